@@ -1,0 +1,75 @@
+"""Demo: ``python -m cellular_ants_env [--scenario NAME] [--policy greedy|random] [--seed N]``.
+
+Runs one episode of the paper's rectangle scenario (by default) with a simple policy, prints
+the final grid and the episode's metrics, and optionally writes them as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import cellular_ants_env
+from cellular_ants_env.policies import GreedyPolicy, RandomPolicy
+
+POLICIES = {"greedy": GreedyPolicy, "random": RandomPolicy}
+
+
+def run_episode(scenario: str, policy_name: str, seed: int) -> tuple[dict[str, Any], str]:
+    """One episode; returns its metrics and the final text render."""
+    env = cellular_ants_env.parallel_env(scenario, render_mode="ansi")
+    policy = POLICIES[policy_name](env, seed=seed)
+    observations, _ = env.reset(seed=seed)
+    policy.reset()
+    episode: dict[str, Any] = {}
+    while env.agents:
+        actions = policy.act({a: observations[a] for a in env.agents})
+        observations, _, _, _, infos = env.step(actions)
+        for info in infos.values():
+            episode = info.get("episode", episode)
+    frame = env.render()
+    assert isinstance(frame, str)
+    return episode, frame
+
+
+def write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
+    """Write ``payload`` to ``path`` through a temporary file, so no half file is ever left."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as handle:
+        json.dump(payload, handle, indent=2, sort_keys=True)
+    os.replace(tmp, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m cellular_ants_env", description=__doc__)
+    parser.add_argument("--scenario", default="paper_rect", help="preset or '<family>/<seed>' (default paper_rect)")
+    parser.add_argument("--policy", default="greedy", choices=sorted(POLICIES), help="policy (default greedy)")
+    parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    parser.add_argument("--json", type=Path, default=None, help="also write the metrics to this JSON file")
+    args = parser.parse_args(argv)
+    try:
+        episode, frame = run_episode(args.scenario, args.policy, args.seed)
+    except ValueError as err:
+        parser.error(str(err))
+    print(f"scenario {args.scenario}, policy {args.policy}, seed {args.seed}: final grid")
+    print(frame)
+    width = max(len(k) for k in episode)
+    for key in cellular_ants_env.EPISODE_METRICS:
+        value = episode[key]
+        print(f"  {key:<{width}}  {value:.3f}" if isinstance(value, float) else f"  {key:<{width}}  {value}")
+    if args.json is not None:
+        write_json_atomic(
+            args.json, {"scenario": args.scenario, "policy": args.policy, "seed": args.seed, "episode": episode}
+        )
+        print(f"metrics written to {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

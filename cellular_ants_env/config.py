@@ -1,0 +1,56 @@
+"""Environment configuration: frozen dataclasses validated on construction."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+from cellular_ants_env.errors import check_float, check_int
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the per-robot reward terms (all magnitudes, ``>= 0``).
+
+    ``reward = progress * (geodesic steps to the nest gained this step)
+    - collision * (1 if the robot's move did not happen)
+    - formation * (mean |remaining distance - neighbour's remaining distance|)
+    + arrival * (1 on the step the robot reaches its nest)
+    - step * (1 for every step the robot is on the grid and not yet arrived)``.
+    Waiting and arrived robots get 0.
+    """
+
+    progress: float = 1.0
+    collision: float = 0.5
+    formation: float = 0.05
+    arrival: float = 5.0
+    step: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, check_float(f"rewards.{f.name}", getattr(self, f.name), minimum=0.0))
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Options of the environment that are not part of the scenario.
+
+    Attributes:
+        max_cycles: steps before truncation; ``None`` takes the scenario's ``max_steps``.
+        radio_range: Chebyshev range in cells within which a robot hears its formation
+            neighbours; ``None`` is unlimited (as in the paper's Webots runs).
+        rewards: reward weights.
+    """
+
+    max_cycles: int | None = None
+    radio_range: int | None = None
+    rewards: RewardWeights = field(default_factory=RewardWeights)
+
+    def __post_init__(self) -> None:
+        if self.max_cycles is not None:
+            check_int("max_cycles", self.max_cycles, minimum=1)
+        if self.radio_range is not None:
+            check_int("radio_range", self.radio_range, minimum=1)
+        if isinstance(self.rewards, dict):
+            object.__setattr__(self, "rewards", RewardWeights(**self.rewards))
+        if not isinstance(self.rewards, RewardWeights):
+            raise ValueError(f"rewards must be a RewardWeights or a dict of its fields, got {self.rewards!r}")

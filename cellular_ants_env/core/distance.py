@@ -1,0 +1,64 @@
+"""Geodesic distances on the grid: 8-connected breadth-first search over free cells.
+
+A move goes to any of the 8 Moore neighbours (diagonals cost one step, like straight moves,
+and may pass between two diagonally touching obstacle cells: only the target cell matters).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+from cellular_ants_env.types import MOVES
+
+#: Distance given to cells that cannot be reached.
+UNREACHABLE: Final[int] = np.iinfo(np.int32).max
+
+
+def distance_fields(free: npt.NDArray[np.bool_], sources: npt.NDArray[np.int64]) -> npt.NDArray[np.int32]:
+    """Steps from each source cell to every cell, vectorised over sources.
+
+    Args:
+        free: ``(H, W)`` cells a robot may stand on.
+        sources: ``(K, 2)`` ``(row, col)`` source cells (they count as free).
+
+    Returns:
+        ``(K, H, W)`` int32 step counts, ``UNREACHABLE`` where no path exists.
+    """
+    height, width = free.shape
+    n_sources = len(sources)
+    dist = np.full((n_sources, height, width), UNREACHABLE, dtype=np.int32)
+    reached = np.zeros((n_sources, height + 2, width + 2), dtype=bool)  # padded by one cell
+    reached[np.arange(n_sources), sources[:, 0] + 1, sources[:, 1] + 1] = True
+    dist[reached[:, 1:-1, 1:-1]] = 0
+    passable = free[None, :, :]
+    step = 0
+    while True:
+        step += 1
+        grown = np.zeros((n_sources, height, width), dtype=bool)
+        for dr, dc in MOVES[1:]:
+            grown |= reached[:, 1 + dr : 1 + dr + height, 1 + dc : 1 + dc + width]
+        frontier = grown & passable & ~reached[:, 1:-1, 1:-1]  # (K, H, W)
+        if not frontier.any():
+            return dist
+        dist[frontier] = step
+        reached[:, 1:-1, 1:-1] |= frontier
+
+
+def distance_field_reference(free: npt.NDArray[np.bool_], source: tuple[int, int]) -> npt.NDArray[np.int32]:
+    """Loop reference of :func:`distance_fields` for one source (plain BFS with a queue)."""
+    height, width = free.shape
+    dist = np.full((height, width), UNREACHABLE, dtype=np.int32)
+    dist[source] = 0
+    queue = deque([source])
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in MOVES[1:]:
+            nr, nc = r + int(dr), c + int(dc)
+            if 0 <= nr < height and 0 <= nc < width and free[nr, nc] and dist[nr, nc] == UNREACHABLE:
+                dist[nr, nc] = dist[r, c] + 1
+                queue.append((nr, nc))
+    return dist

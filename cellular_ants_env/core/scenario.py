@@ -1,0 +1,328 @@
+"""The ``Scenario``: a frozen, validated description of one map and its team (numpy only).
+
+A team is ``n_groups`` subgroups of ``group_size`` robots in a straight-line formation.
+Formation slot ``j`` of every subgroup starts from ``starts[j]``; robot ``i`` belongs to
+group ``i // group_size`` and slot ``i % group_size``; group ``g`` is released at step
+``g * release_interval`` (group 0 is on the grid at reset). ``nests[g][j]`` is the nest of
+slot ``j`` of group ``g``. Slots are numbered left to right (west to east) on the map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from cellular_ants_env.core.distance import UNREACHABLE, distance_fields
+from cellular_ants_env.core.geometry import Cell, Ellipse, MovingObstacle, Rect, Shape, moving_footprints
+from cellular_ants_env.errors import check_int
+
+#: The paper's parameters (Sect. 9.3.2), the defaults of every scenario.
+PAPER_PARAMS: dict[str, int] = {
+    "release_interval": 25,
+    "levels": 10,
+    "evaporation_period": 10,
+    "max_steps": 100,
+}
+
+ASCII_CHARS = {".": "free", "#": "obstacle", "S": "start", "N": "nest"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One map, its obstacles and its team. Validated on construction.
+
+    Attributes:
+        name: identifier used in records and renders.
+        height, width: grid size in cells.
+        starts: ``(row, col)`` start cell of each formation slot, left to right.
+        nests: ``nests[g][j]`` is the nest cell of slot ``j`` of group ``g``.
+        obstacles: static rectangles and ellipses, rasterised onto cells.
+        obstacle_cells: further static obstacle cells (e.g. from an ASCII map).
+        moving_obstacles: shapes that translate along a track (see ``MovingObstacle``).
+        release_interval: steps between the releases of consecutive groups.
+        levels: number of pheromone levels L (the top level is L).
+        evaporation_period: steps for a pheromone cell to lose one level.
+        max_steps: default episode length (truncation).
+        description: free text for docs and renders.
+    """
+
+    name: str
+    height: int
+    width: int
+    starts: tuple[Cell, ...]
+    nests: tuple[tuple[Cell, ...], ...]
+    obstacles: tuple[Shape, ...] = ()
+    obstacle_cells: tuple[Cell, ...] = ()
+    moving_obstacles: tuple[MovingObstacle, ...] = ()
+    release_interval: int = PAPER_PARAMS["release_interval"]
+    levels: int = PAPER_PARAMS["levels"]
+    evaporation_period: int = PAPER_PARAMS["evaporation_period"]
+    max_steps: int = PAPER_PARAMS["max_steps"]
+    description: str = field(default="", compare=False)
+
+    # ------------------------------------------------------------------ validation
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"Scenario.name must be a non-empty string, got {self.name!r}")
+        check_int("Scenario.height", self.height, minimum=1)
+        check_int("Scenario.width", self.width, minimum=1)
+        check_int("Scenario.levels", self.levels, minimum=1)
+        check_int("Scenario.evaporation_period", self.evaporation_period, minimum=1)
+        check_int("Scenario.max_steps", self.max_steps, minimum=1)
+        check_int("Scenario.release_interval", self.release_interval, minimum=0)
+        for attr in ("starts", "nests", "obstacles", "obstacle_cells", "moving_obstacles"):
+            object.__setattr__(self, attr, _as_tuple(attr, getattr(self, attr)))
+        if len(self.starts) == 0:
+            raise ValueError("Scenario.starts must hold at least one start cell, got none")
+        if len(self.nests) == 0:
+            raise ValueError("Scenario.nests must hold the nests of at least one group, got none")
+        object.__setattr__(self, "starts", tuple(self._cell(f"starts[{j}]", c) for j, c in enumerate(self.starts)))
+        nests = []
+        for g, group in enumerate(self.nests):
+            group = _as_tuple(f"nests[{g}]", group)
+            if len(group) != len(self.starts):
+                raise ValueError(
+                    f"Scenario.nests[{g}] must hold one nest per formation slot ({len(self.starts)}), got {len(group)}"
+                )
+            nests.append(tuple(self._cell(f"nests[{g}][{j}]", c) for j, c in enumerate(group)))
+        object.__setattr__(self, "nests", tuple(nests))
+        for i, shape in enumerate(self.obstacles):
+            if not isinstance(shape, (Rect, Ellipse)):
+                raise ValueError(f"Scenario.obstacles[{i}] must be a Rect or an Ellipse, got {type(shape).__name__}")
+        object.__setattr__(
+            self,
+            "obstacle_cells",
+            tuple(self._cell(f"obstacle_cells[{i}]", c) for i, c in enumerate(self.obstacle_cells)),
+        )
+        for i, mover in enumerate(self.moving_obstacles):
+            if not isinstance(mover, MovingObstacle):
+                raise ValueError(f"Scenario.moving_obstacles[{i}] must be a MovingObstacle, got {type(mover).__name__}")
+        self._check_layout()
+
+    def _cell(self, name: str, cell: Any) -> Cell:
+        if (
+            not isinstance(cell, (tuple, list))
+            or len(cell) != 2
+            or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in cell)
+        ):
+            raise ValueError(f"Scenario.{name} must be a (row, col) pair of integers, got {cell!r}")
+        r, c = int(cell[0]), int(cell[1])
+        if not (0 <= r < self.height and 0 <= c < self.width):
+            raise ValueError(
+                f"Scenario.{name}={(r, c)} lies off the {self.height} x {self.width} grid "
+                f"(rows 0..{self.height - 1}, cols 0..{self.width - 1})"
+            )
+        return (r, c)
+
+    def _check_layout(self) -> None:
+        seen: dict[Cell, str] = {}
+        labelled = [(f"starts[{j}]", c) for j, c in enumerate(self.starts)]
+        labelled += [(f"nests[{g}][{j}]", c) for g, grp in enumerate(self.nests) for j, c in enumerate(grp)]
+        for label, cell in labelled:
+            if cell in seen:
+                raise ValueError(
+                    f"Scenario.{label}={cell} is the same cell as Scenario.{seen[cell]}; "
+                    "starts and nests must all differ"
+                )
+            seen[cell] = label
+        static = self.static_mask
+        for label, cell in labelled:
+            if static[cell]:
+                raise ValueError(f"Scenario.{label}={cell} lies on a static obstacle")
+        for i, (_, frames) in enumerate(self.moving_tracks):
+            covered = np.any(frames, axis=0, keepdims=False).astype(bool).reshape(self.height, self.width)
+            for label, cell in labelled:
+                if covered[cell]:
+                    raise ValueError(
+                        f"Scenario.moving_obstacles[{i}] covers Scenario.{label}={cell} at some point of "
+                        "its track; moving obstacles must keep clear of start and nest cells"
+                    )
+        dist = self.nest_distances
+        starts = self.robot_starts
+        for i in range(self.n_robots):
+            if dist[i, starts[i, 0], starts[i, 1]] == UNREACHABLE:
+                g, j = divmod(i, self.group_size)
+                raise ValueError(
+                    f"Scenario.nests[{g}][{j}]={self.nests[g][j]} cannot be reached from "
+                    f"Scenario.starts[{j}]={self.starts[j]} around the static obstacles"
+                )
+        last_release = (self.n_groups - 1) * self.release_interval
+        if last_release >= self.max_steps:
+            raise ValueError(
+                f"Scenario.release_interval={self.release_interval} releases the last of "
+                f"{self.n_groups} groups at step {last_release}, not before "
+                f"Scenario.max_steps={self.max_steps}; allowed: (n_groups - 1) * release_interval < max_steps"
+            )
+
+    # ------------------------------------------------------------------ derived data
+    @property
+    def n_groups(self) -> int:
+        return len(self.nests)
+
+    @property
+    def group_size(self) -> int:
+        return len(self.starts)
+
+    @property
+    def n_robots(self) -> int:
+        return self.n_groups * self.group_size
+
+    @cached_property
+    def static_mask(self) -> npt.NDArray[np.bool_]:
+        """``(H, W)`` static obstacle cells."""
+        mask = np.zeros((self.height, self.width), dtype=bool)
+        for shape in self.obstacles:
+            mask |= shape.mask(self.height, self.width)
+        for cell in self.obstacle_cells:
+            mask[cell] = True
+        mask.setflags(write=False)
+        return mask
+
+    @cached_property
+    def moving_tracks(self) -> tuple[tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]], ...]:
+        """Per moving obstacle: track offsets ``(T, 2)`` and footprints ``(T, H, W)``."""
+        out = []
+        for i, mover in enumerate(self.moving_obstacles):
+            try:
+                out.append(moving_footprints(mover, self.height, self.width))
+            except ValueError as err:
+                raise ValueError(f"Scenario.moving_obstacles[{i}]: {err}") from None
+        return tuple(out)
+
+    @cached_property
+    def robot_starts(self) -> npt.NDArray[np.int64]:
+        """``(n_robots, 2)`` start cell of each robot (slot starts repeated per group)."""
+        out = np.array(self.starts * self.n_groups, dtype=np.int64).reshape(-1, 2)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def robot_nests(self) -> npt.NDArray[np.int64]:
+        """``(n_robots, 2)`` initial nest of each robot."""
+        out = np.array([c for grp in self.nests for c in grp], dtype=np.int64).reshape(-1, 2)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def release_steps(self) -> npt.NDArray[np.int64]:
+        """``(n_robots,)`` step at which each robot is released."""
+        out = np.repeat(np.arange(self.n_groups, dtype=np.int64) * self.release_interval, self.group_size)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def nest_distances(self) -> npt.NDArray[np.int32]:
+        """``(n_robots, H, W)``: geodesic steps to nest ``i`` (the initial nest of robot i)."""
+        out = distance_fields(~self.static_mask, self.robot_nests)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def makespan_lower_bound(self) -> int:
+        """Steps until the last robot could arrive if nothing but static walls were in its way."""
+        starts = self.robot_starts
+        idx = np.arange(self.n_robots)
+        dist = self.nest_distances[idx, starts[:, 0], starts[:, 1]].astype(np.int64)
+        return int(np.max(self.release_steps + dist))
+
+    # ------------------------------------------------------------------ ASCII maps
+    @classmethod
+    def from_ascii(
+        cls,
+        text: str,
+        *,
+        n_groups: int = 2,
+        release_interval: int = PAPER_PARAMS["release_interval"],
+        name: str = "ascii",
+        **params: Any,
+    ) -> Scenario:
+        """Build a scenario from a map: ``.`` free, ``#`` obstacle, ``S`` start, ``N`` nest.
+
+        Start and nest cells are matched to formation slots from left to right (by column,
+        then row). Group 0's nests are the ``N`` cells; group ``g``'s nests lie ``g`` cells
+        behind them, toward the starts along the main direction of travel, so that robots
+        that arrived (and stay on their nests) never block a later group. Every later group
+        starts from the ``S`` cells. Other keyword parameters (``levels``,
+        ``evaporation_period``, ``max_steps``, ``moving_obstacles``, ``description``) are
+        passed to the constructor.
+        """
+        check_int("n_groups", n_groups, minimum=1)
+        rows = [line.strip() for line in text.strip("\n").splitlines()]
+        rows = [row for row in rows if row]
+        if not rows:
+            raise ValueError("from_ascii: text holds no map rows")
+        width = len(rows[0])
+        cells: dict[str, list[Cell]] = {"#": [], "S": [], "N": []}
+        for r, row in enumerate(rows):
+            if len(row) != width:
+                raise ValueError(
+                    f"from_ascii: row {r} has {len(row)} characters, row 0 has {width}; all rows must be as long"
+                )
+            for c, ch in enumerate(row):
+                if ch not in ASCII_CHARS:
+                    allowed = ", ".join(f"{k!r} ({v})" for k, v in ASCII_CHARS.items())
+                    raise ValueError(f"from_ascii: character {ch!r} at row {r}, col {c}; allowed: {allowed}")
+                if ch != ".":
+                    cells[ch].append((r, c))
+        by_slot = lambda cell: (cell[1], cell[0])  # noqa: E731  (left to right)
+        starts = sorted(cells["S"], key=by_slot)
+        nests0 = sorted(cells["N"], key=by_slot)
+        if len(starts) != len(nests0) or not starts:
+            raise ValueError(
+                f"from_ascii: the map must hold as many 'S' as 'N' cells (one per formation slot, "
+                f"at least one); got {len(starts)} 'S' and {len(nests0)} 'N'"
+            )
+        back = _backward_step(starts, nests0)
+        height = len(rows)
+        nests: list[tuple[Cell, ...]] = []
+        for g in range(n_groups):
+            group = tuple((r + g * back[0], c + g * back[1]) for r, c in nests0)
+            for j, (r, c) in enumerate(group):
+                if not (0 <= r < height and 0 <= c < width) or rows[r][c] in "#S" or (g and (r, c) in cells["N"]):
+                    raise ValueError(
+                        f"from_ascii: group {g}'s nest for slot {j} goes {g} cell(s) behind the 'N' cell "
+                        f"{nests0[j]}, at {(r, c)}, which is off the grid or not a free cell; "
+                        f"leave free cells behind the nests or use n_groups < {g + 1}"
+                    )
+            nests.append(group)
+        return cls(
+            name=name,
+            height=height,
+            width=width,
+            starts=tuple(starts),
+            nests=tuple(nests),
+            obstacle_cells=tuple(cells["#"]),
+            release_interval=release_interval,
+            **params,
+        )
+
+    def to_ascii(self) -> str:
+        """The static map as text: ``#`` obstacle, ``S`` start, ``N`` nest of group 0,
+        ``n`` nest of a later group, ``.`` free. Moving obstacles are not drawn."""
+        grid = np.where(self.static_mask, "#", ".").astype("<U1")
+        for r, c in self.starts:
+            grid[r, c] = "S"
+        for g, group in enumerate(self.nests):
+            for r, c in group:
+                grid[r, c] = "N" if g == 0 else "n"
+        return "\n".join("".join(row) for row in grid)
+
+
+def _backward_step(starts: list[Cell], nests: list[Cell]) -> Cell:
+    """Unit step from the nests' centroid toward the starts' centroid along its main axis."""
+    d_row = float(np.mean([s[0] for s in starts]) - np.mean([n[0] for n in nests]))
+    d_col = float(np.mean([s[1] for s in starts]) - np.mean([n[1] for n in nests]))
+    if abs(d_row) >= abs(d_col):
+        return (int(math.copysign(1, d_row)) if d_row else -1, 0)
+    return (0, int(math.copysign(1, d_col)))
+
+
+def _as_tuple(name: str, value: Any) -> tuple[Any, ...]:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+        raise ValueError(f"Scenario.{name} must be a sequence, got {value!r}")
+    return tuple(value)

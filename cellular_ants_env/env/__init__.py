@@ -1,0 +1,43 @@
+"""PettingZoo environments: the native ``ParallelEnv`` and its AEC form."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pettingzoo import AECEnv
+from pettingzoo.utils import conversions, wrappers
+
+from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.env.parallel import CellularAntsEnv
+
+
+def parallel_env(
+    scenario: str | Scenario = "paper_rect",
+    backend: str = "grid",
+    max_cycles: int | None = None,
+    render_mode: str | None = None,
+    **overrides: Any,
+) -> CellularAntsEnv:
+    """A ``ParallelEnv`` of ``scenario`` (a preset name, ``"<family>/<seed>"``, a family name
+    that draws a training map at every reset, or a ``Scenario``). ``overrides`` may set the
+    scenario's ``levels``, ``evaporation_period``, ``release_interval`` and ``max_steps``,
+    and the env's ``radio_range`` and ``rewards`` (a ``RewardWeights`` or a dict of its
+    fields)."""
+    return CellularAntsEnv(scenario, backend=backend, max_cycles=max_cycles, render_mode=render_mode, **overrides)
+
+
+def env(
+    scenario: str | Scenario = "paper_rect",
+    backend: str = "grid",
+    max_cycles: int | None = None,
+    render_mode: str | None = None,
+    **overrides: Any,
+) -> AECEnv:
+    """The AEC form of :func:`parallel_env` (wrapped in PettingZoo's order enforcing)."""
+    aec = conversions.parallel_to_aec(
+        parallel_env(scenario, backend=backend, max_cycles=max_cycles, render_mode=render_mode, **overrides)
+    )
+    return wrappers.OrderEnforcingWrapper(aec)
+
+
+__all__ = ["CellularAntsEnv", "env", "parallel_env"]

@@ -1,0 +1,287 @@
+"""The PettingZoo ``ParallelEnv`` of cellular robotic ants (grid backend)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from cellular_ants_env.config import EnvConfig, RewardWeights
+from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.errors import check_choice
+from cellular_ants_env.layout import ObservationLayout
+from cellular_ants_env.render import render_rgb, render_text
+from cellular_ants_env.scenarios import FAMILIES, Family, get_scenario
+from cellular_ants_env.sim import Simulation
+from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, paper_cell_codes
+
+BACKENDS = ("grid",)
+RENDER_MODES = ("rgb_array", "ansi")
+SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
+CONFIG_OVERRIDES = ("radio_range", "rewards")
+ActionDict = dict[str, Any]
+
+
+class CellularAntsEnv(ParallelEnv):
+    """Cellular robotic ants crossing an unknown area in formation.
+
+    **Spec card** (version ``v0``)
+
+    * *Description*: ``n_groups`` subgroups of robots in a straight-line formation cross a
+      grid with static and moving obstacles to their nests. Each robot sees its Moore
+      neighbourhood (3x3) and what it knows locally; robots lay pheromone on the cells they
+      leave, which evaporates one level every ``evaporation_period`` steps (Ioannidis,
+      Sirakoulis and Andreadis, 2015).
+    * *Agents*: ``robot_0 .. robot_{n-1}``, all present from reset. Robot ``i`` is slot
+      ``i % group_size`` (left to right) of group ``i // group_size``. A robot of a later group
+      waits off-grid until released (observation field ``waiting`` = 1; its action is
+      ignored, any valid action is accepted). A robot on its nest terminates and stays there
+      as an occupied cell.
+    * *Actions*: ``Discrete(9)``: 0 stay, 1 N, 2 NE, 3 E, 4 SE, 5 S, 6 SW, 7 W, 8 NW
+      (``cellular_ants_env.MOVES``). A move into an obstacle, the frame, a cell a robot
+      occupied at the start of the step, or a cell a lower-index robot also moves into does
+      not happen and counts as a collision for that robot (robots that would swap cells both
+      collide). Actions must be given for exactly the live agents (``env.agents``); an action
+      for an unknown or finished agent, or one that is not an integer in 0..8, is an error.
+    * *Observations*: ``Box`` of ``float32``, fields listed by ``ObservationLayout``
+      (``env.layout``): the Moore cells' obstacle, robot, pheromone-level and nest channels,
+      heading, offset to the nest, offset from the slot's start, slot offset from the centre,
+      the two formation neighbours' offsets (radio), waiting and arrived flags.
+    * *Rewards*: per robot, ``RewardWeights``: progress in geodesic steps toward its nest,
+      collision penalty, formation penalty, arrival bonus, step cost.
+    * *Termination*: a robot terminates on the step it reaches its nest; all remaining robots
+      are truncated at ``max_cycles`` (default: the scenario's ``max_steps``).
+    * *Infos*: ``cell`` (row, col) or None while waiting, ``nest``, ``group``, ``slot``,
+      ``arrived``, ``collided``; on the step an episode ends every returned agent's info also
+      holds ``episode``, the metrics of ``cellular_ants_env.EPISODE_METRICS``.
+    * *State*: ``state()`` is the ``(H, W)`` int16 grid in the paper's cell codes
+      (``cellular_ants_env.types.paper_cell_codes``).
+    * *Version history*: v0, first release.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "cellular_ants_v0",
+        "render_modes": list(RENDER_MODES),
+        "render_fps": 5,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "paper_rect",
+        backend: str = "grid",
+        max_cycles: int | None = None,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        check_choice("backend", backend, BACKENDS)
+        if render_mode is not None:
+            check_choice("render_mode", render_mode, RENDER_MODES)
+        unknown = sorted(set(overrides) - set(SCENARIO_OVERRIDES) - set(CONFIG_OVERRIDES))
+        if unknown:
+            raise ValueError(
+                f"unknown option(s) {', '.join(unknown)}; allowed: {', '.join(SCENARIO_OVERRIDES + CONFIG_OVERRIDES)}"
+            )
+        self._scenario_overrides = {k: overrides[k] for k in SCENARIO_OVERRIDES if k in overrides}
+        rewards = overrides.get("rewards", RewardWeights())
+        self.config = EnvConfig(max_cycles=max_cycles, radio_range=overrides.get("radio_range"), rewards=rewards)
+        self.backend = backend
+        self.render_mode = render_mode
+        self._family: Family | None = None
+        if isinstance(scenario, str) and scenario in FAMILIES:
+            self._family = FAMILIES[scenario]
+            base = self._family.make(self._family.train_seeds.start)
+        elif isinstance(scenario, Scenario):
+            base = scenario
+        else:
+            base = get_scenario(scenario)
+        self.scenario = self._override(base)
+        self._sim = Simulation([self.scenario], self.config)
+        self._reset_done = False
+        self._rng = np.random.default_rng()
+
+        n = self.scenario.n_robots
+        self.possible_agents = [f"robot_{i}" for i in range(n)]
+        self.agents: list[str] = []
+        self._index = {name: i for i, name in enumerate(self.possible_agents)}
+        self.layout: ObservationLayout = self._sim.layout
+        low, high = self.layout.bounds()
+        self.observation_spaces = {a: spaces.Box(low, high, dtype=np.float32) for a in self.possible_agents}
+        self.action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
+        codes = paper_cell_codes(n, self.scenario.levels)
+        self.state_space = spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
+        self._live = np.zeros(0, dtype=np.int64)
+
+    # ------------------------------------------------------------------ scenario
+    def _override(self, scenario: Scenario) -> Scenario:
+        if not self._scenario_overrides:
+            return scenario
+        return dataclasses.replace(scenario, **self._scenario_overrides)
+
+    @property
+    def world(self) -> Any:
+        """The underlying CA world (for renderers and evaluation tools; read-only use)."""
+        return self._sim.world
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self.action_spaces[agent]
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Start an episode. ``seed`` seeds the env's generator (used by procedural families
+        to draw a training map). ``options={"scenario": ...}`` switches to another scenario
+        of the same size and team (a preset name, ``"<family>/<seed>"`` or a ``Scenario``)."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"scenario"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {', '.join(unknown)}; allowed: 'scenario'")
+        if "scenario" in options:
+            chosen = options["scenario"]
+            self.scenario = self._override(chosen if isinstance(chosen, Scenario) else get_scenario(chosen))
+        elif self._family is not None:
+            seeds = self._family.train_seeds
+            self.scenario = self._override(self._family.make(int(self._rng.integers(seeds.start, seeds.stop))))
+        self._check_same_shape(self.scenario)
+        obs = self._sim.reset([self.scenario])
+        self._reset_done = True
+        self.agents = self.possible_agents[:]
+        self._live = np.arange(len(self.agents))
+        infos = self._infos(self.agents, self._live, np.zeros(len(self.agents), dtype=bool))
+        return dict(zip(self.agents, obs[0])), infos
+
+    def _check_same_shape(self, scenario: Scenario) -> None:
+        world = self._sim.world
+        got = (scenario.height, scenario.width, scenario.n_robots, scenario.group_size, scenario.levels)
+        want = (world.height, world.width, world.n_robots, world.group_size, world.levels)
+        if got != want:
+            raise ValueError(
+                f"scenario {scenario.name!r} has (height, width, robots, group size, levels) = {got}; "
+                f"this env was built for {want}: make a new env for it"
+            )
+
+    def step(self, actions: ActionDict) -> tuple[dict[str, Any], ...]:
+        """Apply one action per live agent and advance one CA step."""
+        if not self._reset_done:
+            raise RuntimeError("step() called before reset(); call env.reset() first")
+        agents = self.agents
+        if not agents:
+            raise RuntimeError("step() called after the episode ended; call env.reset() to start a new one")
+        chosen = self._actions_array(actions, agents)
+        result = self._sim.step(chosen[None, :])
+        live = self._live
+        terminated = result.terminated[0, live]
+        truncated = bool(result.truncated[0])
+        obs = dict(zip(agents, result.observations[0, live]))
+        rewards = dict(zip(agents, result.rewards[0, live].tolist()))
+        terminations = dict(zip(agents, terminated.tolist()))
+        truncations = dict.fromkeys(agents, truncated)
+        infos = self._infos(agents, live, result.collided[0, live])
+        if truncated or bool(self._sim.done()[0]):
+            episode = self._sim.episode_metrics(0)
+            for info in infos.values():
+                info["episode"] = dict(episode)
+            self.agents, self._live = [], live[:0]
+        elif terminated.any():
+            keep = ~terminated
+            self._live = live[keep]
+            self.agents = [a for a, k in zip(agents, keep.tolist()) if k]
+        return obs, rewards, terminations, truncations, infos
+
+    def _actions_array(self, actions: ActionDict, agents: list[str]) -> npt.NDArray[np.int64]:
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
+        if len(actions) != len(agents) or actions.keys() != set(agents):
+            self._explain_keys(actions, agents)
+        values = [actions[a] for a in agents]
+        array = np.asarray(values)
+        if (
+            array.shape != (len(agents),)
+            or array.dtype.kind not in "iu"
+            or (len(values) and (array.min() < 0 or array.max() >= N_ACTIONS))
+        ):
+            self._explain_values(values, agents)
+        chosen = np.zeros(self._sim.n_robots, dtype=np.int64)
+        chosen[self._live] = array
+        return chosen
+
+    def _explain_keys(self, actions: ActionDict, agents: list[str]) -> None:
+        live = set(agents)
+        for name in actions:
+            if name not in self._index:
+                raise ValueError(
+                    f"actions: unknown agent {name!r}; agents are {self.possible_agents[0]}..{self.possible_agents[-1]}"
+                )
+            if name not in live:
+                raise ValueError(f"actions: agent {name!r} has finished this episode; give actions only for env.agents")
+        missing = [a for a in agents if a not in actions]
+        raise ValueError(
+            f"actions: missing action for live agent(s) {', '.join(missing)}; give one for every agent in env.agents"
+        )
+
+    @staticmethod
+    def _explain_values(values: list[Any], agents: list[str]) -> None:
+        allowed = ", ".join(f"{i} ({name})" for i, name in enumerate(ACTION_NAMES))
+        for name, value in zip(agents, values):
+            ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and 0 <= int(value) < N_ACTIONS
+            if not ok and not (
+                isinstance(value, np.ndarray)
+                and value.shape == ()
+                and value.dtype.kind in "iu"
+                and 0 <= int(value) < N_ACTIONS
+            ):
+                raise ValueError(
+                    f"actions[{name!r}] must be an integer in 0..{N_ACTIONS - 1} ({allowed}); got {value!r}"
+                )
+        raise ValueError(f"actions must be integers in 0..{N_ACTIONS - 1} ({allowed})")
+
+    def _infos(self, agents: list[str], live: npt.NDArray[np.int64], collided: npt.NDArray[np.bool_]) -> dict[str, Any]:
+        world = self._sim.world
+        row, col = world.to_rc(world.position[0, live])
+        nrow, ncol = world.to_rc(world.nest[0, live])
+        status = world.status[0, live]
+        cells = [None if s == WAITING else (r, c) for s, r, c in zip(status.tolist(), row.tolist(), col.tolist())]
+        return {
+            a: {"cell": cell, "nest": (nr, nc), "group": g, "slot": s, "arrived": st == ARRIVED, "collided": hit}
+            for a, cell, nr, nc, g, s, st, hit in zip(
+                agents,
+                cells,
+                nrow.tolist(),
+                ncol.tolist(),
+                world.group[0, live].tolist(),
+                world.slot[0, live].tolist(),
+                status.tolist(),
+                collided.tolist(),
+            )
+        }
+
+    def state(self) -> npt.NDArray[np.int16]:
+        if not self._reset_done:
+            raise RuntimeError("state() called before reset(); call env.reset() first")
+        return self._sim.state(0)
+
+    def episode_metrics(self) -> dict[str, Any]:
+        """Metrics of the current episode so far (the same keys as ``infos[...]["episode"]``)."""
+        return self._sim.episode_metrics(0)
+
+    def render(self) -> npt.NDArray[np.uint8] | str | None:
+        if self.render_mode is None:
+            return None
+        if not self._reset_done:
+            raise RuntimeError("render() called before reset(); call env.reset() first")
+        if self.render_mode == "ansi":
+            return render_text(self._sim.world, 0)
+        return render_rgb(self._sim.world, 0)
+
+    def close(self) -> None:
+        """Nothing to release for the grid backend (no window)."""

@@ -1,0 +1,103 @@
+"""The observation layout: every field of a robot's observation vector, by name.
+
+An observation is a flat ``float32`` vector. Policies read fields by name through
+``ObservationLayout`` (``layout.get(obs, "to_nest")``), never by magic slices. All values
+are exact small integers (or halves, for ``slot_offset``) stored as floats.
+
+| field       | size | meaning                                                                 |
+|-------------|------|-------------------------------------------------------------------------|
+| obstacle    | 9    | Moore cell (row-major 3x3, index 4 = own cell) is an obstacle or the frame |
+| robot       | 9    | a robot stands on the Moore cell (index 4 is the robot itself)           |
+| pheromone   | 9    | pheromone level of the Moore cell, 0 (none) .. L                         |
+| nest        | 9    | the Moore cell is a nest cell (of any robot)                             |
+| heading     | 2    | (d_row, d_col) of the robot's last move that happened, (0, 0) before any |
+| to_nest     | 2    | (d_row, d_col) from the robot to its current nest                        |
+| from_start  | 2    | (d_row, d_col) from the start cell of its slot to the robot             |
+| slot_offset | 1    | formation slot minus the centre slot: < 0 left (west), > 0 right (east)  |
+| left        | 3    | (present, d_row, d_col) of the left formation neighbour ("radio")        |
+| right       | 3    | (present, d_row, d_col) of the right formation neighbour                 |
+| waiting     | 1    | 1 while the robot waits off-grid for its release (cells are all 0 then)  |
+| arrived     | 1    | 1 once the robot is on its nest                                          |
+
+A neighbour is present when that slot exists, its robot is on the grid (released) and
+within the radio range; otherwise its three values are 0. While waiting, ``to_nest`` and
+``from_start`` are measured from the start cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+FIELD_SIZES: tuple[tuple[str, int], ...] = (
+    ("obstacle", 9),
+    ("robot", 9),
+    ("pheromone", 9),
+    ("nest", 9),
+    ("heading", 2),
+    ("to_nest", 2),
+    ("from_start", 2),
+    ("slot_offset", 1),
+    ("left", 3),
+    ("right", 3),
+    ("waiting", 1),
+    ("arrived", 1),
+)
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Names, slices and bounds of the observation vector for one grid size.
+
+    Attributes:
+        height, width: grid size (bounds of the offsets).
+        levels: pheromone levels L.
+        group_size: robots per subgroup (bounds of ``slot_offset``).
+    """
+
+    height: int
+    width: int
+    levels: int
+    group_size: int
+    slices: dict[str, slice] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        slices, start = {}, 0
+        for name, size in FIELD_SIZES:
+            slices[name] = slice(start, start + size)
+            start += size
+        object.__setattr__(self, "slices", slices)
+
+    @property
+    def size(self) -> int:
+        """Length of the observation vector."""
+        return sum(size for _, size in FIELD_SIZES)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in FIELD_SIZES)
+
+    def bounds(self) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+        """``(low, high)`` vectors of the observation ``Box``."""
+        span = float(max(self.height, self.width) - 1)
+        half = (self.group_size - 1) / 2.0
+        low = np.zeros(self.size, dtype=np.float32)
+        high = np.ones(self.size, dtype=np.float32)
+        high[self.slices["pheromone"]] = self.levels
+        low[self.slices["heading"]] = -1.0
+        for name in ("to_nest", "from_start"):
+            low[self.slices[name]], high[self.slices[name]] = -span, span
+        low[self.slices["slot_offset"]], high[self.slices["slot_offset"]] = -half, half
+        for name in ("left", "right"):
+            offsets = slice(self.slices[name].start + 1, self.slices[name].stop)
+            low[offsets], high[offsets] = -span, span
+        return low, high
+
+    def get(self, obs: npt.NDArray[np.float32], name: str) -> npt.NDArray[np.float32]:
+        """Field ``name`` of one observation ``(D,)`` or of a batch ``(..., D)``."""
+        try:
+            return obs[..., self.slices[name]]
+        except KeyError:
+            raise ValueError(f"unknown observation field {name!r}; fields: {', '.join(self.names)}") from None

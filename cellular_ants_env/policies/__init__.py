@@ -1,0 +1,5 @@
+"""Policies: they see observations only (never the simulation)."""
+
+from cellular_ants_env.policies.base import ACTION_OF_STEP, BasePolicy, GreedyPolicy, Policy, RandomPolicy
+
+__all__ = ["ACTION_OF_STEP", "BasePolicy", "GreedyPolicy", "Policy", "RandomPolicy"]

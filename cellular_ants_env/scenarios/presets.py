@@ -1,0 +1,70 @@
+"""Named scenarios: the paper's 2-D CA experiments (Sect. 9.3.2, Fig. 9.10).
+
+The chapter gives the parameters (21 x 25 cells, 100 steps, two subgroups of five robots in a
+line in the first row, the second released 25 steps after the first, 10 pheromone levels,
+evaporation one level per 10 steps) but not the obstacles' exact cells, so the geometry is
+ours: 21 rows by 25 columns, starts in row 0 at columns 2, 7, 12, 17, 22 (four free cells
+between robots), group 0's nests in row 20 below them and group 1's in row 19 (robots stay on
+their nests when they arrive, so a later group needs its own row). The obstacles sit on the
+lines of slots 1, 2 and 3, so the three middle robots must bypass them.
+"""
+
+from __future__ import annotations
+
+from cellular_ants_env.core.geometry import Ellipse, MovingObstacle, Rect
+from cellular_ants_env.core.scenario import Scenario
+
+PAPER_HEIGHT = 21
+PAPER_WIDTH = 25
+PAPER_COLUMNS = (2, 7, 12, 17, 22)
+PAPER_STARTS = tuple((0, c) for c in PAPER_COLUMNS)
+PAPER_NESTS = (tuple((20, c) for c in PAPER_COLUMNS), tuple((19, c) for c in PAPER_COLUMNS))
+
+
+def paper_scenario(name: str, description: str, **shapes: object) -> Scenario:
+    """A scenario on the paper's grid and team with the given obstacle fields."""
+    return Scenario(
+        name=name,
+        height=PAPER_HEIGHT,
+        width=PAPER_WIDTH,
+        starts=PAPER_STARTS,
+        nests=PAPER_NESTS,
+        description=description,
+        **shapes,  # type: ignore[arg-type]
+    )
+
+
+def paper_rect() -> Scenario:
+    """Fig. 9.10a: rectangular obstacles."""
+    return paper_scenario(
+        "paper_rect",
+        "The paper's 2-D CA experiment with rectangular obstacles (Fig. 9.10a).",
+        obstacles=(Rect(6, 5, 4, 9), Rect(12, 15, 3, 5)),
+    )
+
+
+def paper_ellipse() -> Scenario:
+    """Fig. 9.10b: elliptical obstacles."""
+    return paper_scenario(
+        "paper_ellipse",
+        "The paper's 2-D CA experiment with elliptical obstacles (Fig. 9.10b).",
+        obstacles=(Ellipse(7.5, 9.0, 2.5, 4.5), Ellipse(13.0, 17.5, 2.0, 2.5)),
+    )
+
+
+def paper_dynamic() -> Scenario:
+    """The paper's setting with a moving obstacle beside a static one."""
+    return paper_scenario(
+        "paper_dynamic",
+        "The paper's 2-D CA setting with a static rectangle and a rectangle that sweeps "
+        "back and forth across the lines of slots 3 and 4, one cell every 2 steps.",
+        obstacles=(Rect(6, 5, 4, 9),),
+        moving_obstacles=(MovingObstacle(Rect(12, 14, 2, 3), waypoints=((0, 6),), period=2, mode="bounce"),),
+    )
+
+
+PRESETS = {
+    "paper_rect": paper_rect,
+    "paper_ellipse": paper_ellipse,
+    "paper_dynamic": paper_dynamic,
+}
