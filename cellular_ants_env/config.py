@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import Literal
 
-from cellular_ants_env.errors import check_float, check_int
+from cellular_ants_env.errors import check_choice, check_float, check_int
 
 
 @dataclass(frozen=True)
@@ -39,17 +40,23 @@ class EnvConfig:
         radio_range: Chebyshev range in cells within which a robot hears its formation
             neighbours; ``None`` is unlimited (as in the paper's Webots runs).
         rewards: reward weights.
+        progress: distance behind the progress reward: ``"geodesic"`` (steps around the
+            static obstacles), ``"chebyshev"`` (steps on an empty grid), or ``"auto"``:
+            geodesic while ``robots x cells`` fits ``GEODESIC_CELL_BUDGET`` (2**22), else
+            Chebyshev (per-nest fields for 1000 robots on 256 x 256 would take 260 MB).
     """
 
     max_cycles: int | None = None
     radio_range: int | None = None
     rewards: RewardWeights = field(default_factory=RewardWeights)
+    progress: Literal["auto", "geodesic", "chebyshev"] = "auto"
 
     def __post_init__(self) -> None:
         if self.max_cycles is not None:
             check_int("max_cycles", self.max_cycles, minimum=1)
         if self.radio_range is not None:
             check_int("radio_range", self.radio_range, minimum=1)
+        check_choice("progress", self.progress, ("auto", "geodesic", "chebyshev"))
         if isinstance(self.rewards, dict):
             object.__setattr__(self, "rewards", RewardWeights(**self.rewards))
         if not isinstance(self.rewards, RewardWeights):

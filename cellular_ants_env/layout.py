@@ -4,24 +4,26 @@ An observation is a flat ``float32`` vector. Policies read fields by name throug
 ``ObservationLayout`` (``layout.get(obs, "to_nest")``), never by magic slices. All values
 are exact small integers (or halves, for ``slot_offset``) stored as floats.
 
-| field       | size | meaning                                                                 |
-|-------------|------|-------------------------------------------------------------------------|
-| obstacle    | 9    | Moore cell (row-major 3x3, index 4 = own cell) is an obstacle or the frame |
-| robot       | 9    | a robot stands on the Moore cell (index 4 is the robot itself)           |
-| pheromone   | 9    | pheromone level of the Moore cell, 0 (none) .. L                         |
-| nest        | 9    | the Moore cell is a nest cell (of any robot)                             |
-| heading     | 2    | (d_row, d_col) of the robot's last move that happened, (0, 0) before any |
-| to_nest     | 2    | (d_row, d_col) from the robot to its current nest                        |
-| from_start  | 2    | (d_row, d_col) from the start cell of its slot to the robot             |
-| slot_offset | 1    | formation slot minus the centre slot: < 0 left (west), > 0 right (east)  |
-| left        | 3    | (present, d_row, d_col) of the left formation neighbour ("radio")        |
-| right       | 3    | (present, d_row, d_col) of the right formation neighbour                 |
-| waiting     | 1    | 1 while the robot waits off-grid for its release (cells are all 0 then)  |
-| arrived     | 1    | 1 once the robot is on its nest                                          |
+| field         | size | meaning                                                                  |
+|---------------|------|--------------------------------------------------------------------------|
+| obstacle      | 9    | Moore cell (row-major 3x3, index 4 = own cell) is an obstacle or the frame |
+| robot         | 9    | a robot stands on the Moore cell (index 4 is the robot itself)            |
+| nest          | 9    | the Moore cell is a nest cell (of any robot)                              |
+| pheromone     | 9    | pheromone level of the Moore cell, 0 (none) .. L                          |
+| heading       | 2    | (d_row, d_col) of the robot's last move that happened, (0, 0) before any  |
+| to_nest       | 2    | (d_row, d_col) from the robot to its current nest                         |
+| to_start      | 2    | (d_row, d_col) from the robot to the start cell of its formation slot     |
+| left          | 2    | (d_row, d_col) to the left formation neighbour ("radio"), 0 if absent     |
+| right         | 2    | (d_row, d_col) to the right formation neighbour, 0 if absent              |
+| left_present  | 1    | 1 when the left neighbour is heard                                        |
+| right_present | 1    | 1 when the right neighbour is heard                                       |
+| slot_offset   | 1    | formation slot minus the centre slot: < 0 left (west), > 0 right (east)   |
+| waiting       | 1    | 1 while the robot waits off-grid for its release (cells are all 0 then)   |
+| arrived       | 1    | 1 once the robot is on its nest                                           |
 
 A neighbour is present when that slot exists, its robot is on the grid (released) and
-within the radio range; otherwise its three values are 0. While waiting, ``to_nest`` and
-``from_start`` are measured from the start cell.
+within the radio range (and the robot itself is on the grid); otherwise its offset and flag
+are 0. While waiting, ``to_nest`` and ``to_start`` are measured from the start cell.
 """
 
 from __future__ import annotations
@@ -34,17 +36,21 @@ import numpy.typing as npt
 FIELD_SIZES: tuple[tuple[str, int], ...] = (
     ("obstacle", 9),
     ("robot", 9),
-    ("pheromone", 9),
     ("nest", 9),
+    ("pheromone", 9),
     ("heading", 2),
     ("to_nest", 2),
-    ("from_start", 2),
+    ("to_start", 2),
+    ("left", 2),
+    ("right", 2),
+    ("left_present", 1),
+    ("right_present", 1),
     ("slot_offset", 1),
-    ("left", 3),
-    ("right", 3),
     ("waiting", 1),
     ("arrived", 1),
 )
+#: Fields that are offsets in cells, bounded by the grid's size.
+OFFSET_FIELDS = ("to_nest", "to_start", "left", "right")
 
 
 @dataclass(frozen=True)
@@ -87,12 +93,9 @@ class ObservationLayout:
         high = np.ones(self.size, dtype=np.float32)
         high[self.slices["pheromone"]] = self.levels
         low[self.slices["heading"]] = -1.0
-        for name in ("to_nest", "from_start"):
+        for name in OFFSET_FIELDS:
             low[self.slices[name]], high[self.slices[name]] = -span, span
         low[self.slices["slot_offset"]], high[self.slices["slot_offset"]] = -half, half
-        for name in ("left", "right"):
-            offsets = slice(self.slices[name].start + 1, self.slices[name].stop)
-            low[offsets], high[offsets] = -span, span
         return low, high
 
     def get(self, obs: npt.NDArray[np.float32], name: str) -> npt.NDArray[np.float32]:

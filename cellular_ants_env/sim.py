@@ -13,9 +13,9 @@ import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.config import EnvConfig
-from cellular_ants_env.core.observe import observe
+from cellular_ants_env.core.observe import Observer
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.core.world import World
+from cellular_ants_env.core.world import MOVER, NEST, WALL, World
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.types import ACTIVE, ARRIVED, WAITING, paper_cell_codes
 
@@ -42,6 +42,7 @@ class StepResult:
     rewards: npt.NDArray[np.float64]
     terminated: npt.NDArray[np.bool_]
     truncated: npt.NDArray[np.bool_]
+    done: npt.NDArray[np.bool_]  # (B,) all arrived or truncated
     collided: npt.NDArray[np.bool_]
 
 
@@ -53,7 +54,10 @@ class Simulation:
         first = scenarios[0]
         self.layout = ObservationLayout(first.height, first.width, first.levels, first.group_size)
         self.max_cycles = config.max_cycles if config.max_cycles is not None else first.max_steps
-        self.world = World(scenarios)
+        geodesic = config.progress == "geodesic" or (config.progress == "auto" and first.geodesic_affordable)
+        self.world = World(scenarios, geodesic=geodesic)
+        self.observer = Observer(self.world, self.layout, config.radio_range)
+        self._to_nest = self.layout.slices["to_nest"]
         self._start_metrics()
 
     @property
@@ -68,7 +72,7 @@ class Simulation:
         """Lay out ``scenarios`` and return the first observations ``(B, N, D)``."""
         self.world.reset(scenarios)
         self._start_metrics()
-        return observe(self.world, self.layout, self.config.radio_range)
+        return self.observer.observe(self.world)
 
     def _start_metrics(self) -> None:
         b, n = self.world.batch, self.world.n_robots
@@ -77,79 +81,99 @@ class Simulation:
         self.formation_sum = np.zeros(b, dtype=np.float64)
         self.formation_steps = np.zeros(b, dtype=np.int64)
         self.swaps = np.zeros(b, dtype=np.int64)
-        self._remaining = self.world.geodesic_to_nest()
+        self._remaining = self._distance_to_nest(None)
+        self._events = -1
+
+    def _refresh(self) -> None:
+        """Event-driven quantities: who is active, which formation pairs count."""
+        world = self.world
+        b, n = world.batch, world.n_robots
+        status = world.status
+        b_idx = np.arange(b)[:, None]
+        robot = b_idx * n + np.arange(n)
+        self._active = (status == ACTIVE).astype(np.float64)
+        right, left = world.neighbour[..., 1], world.neighbour[..., 0]
+        safe_right = np.maximum(right, 0)
+        counted = (
+            (right >= 0)
+            & (status != WAITING)
+            & (status[b_idx, safe_right] != WAITING)
+            & ~((status == ARRIVED) & (status[b_idx, safe_right] == ARRIVED))
+        )  # (B, N): the pair (i, right neighbour of i) counts
+        self._pair_counted = counted.astype(np.float64)
+        self._right_idx = np.where(right >= 0, b_idx * n + safe_right, robot)
+        self._left_idx = np.where(left >= 0, b_idx * n + np.maximum(left, 0), robot)
+        n_pairs = counted.sum(axis=1)
+        self._has_pairs = n_pairs > 0
+        self._inv_pairs = 1.0 / np.maximum(n_pairs, 1)
+        left_counted = (left >= 0) & counted[b_idx, np.maximum(left, 0)]
+        self._inv_terms = 1.0 / np.maximum(counted.astype(np.int64) + left_counted, 1)
+        self._has_left = (left >= 0).astype(np.float64)
+        self._no_env = np.zeros(b, dtype=bool)
+        self._no_env.setflags(write=False)
+        self._events = world.events
 
     # ------------------------------------------------------------------ step
     def step(self, actions: npt.NDArray[np.int64]) -> StepResult:
         """Advance all environments by one step with validated ``(B, N)`` actions in 0..8."""
         world = self.world
-        was_active = world.status == ACTIVE
+        if world.events != self._events:
+            self._refresh()
+        was_active = self._active  # (B, N) float, before the step
         outcome = world.step(actions)
         self.collisions += outcome.collided
-        self.path_length += outcome.step_length
+        self.path_length.reshape(-1)[outcome.moved] += outcome.moved_length
+        obs = self.observer.observe(world)
 
-        remaining = world.geodesic_to_nest()
-        progress = np.where(was_active, self._remaining - remaining, 0)
+        chebyshev = np.abs(obs[..., self._to_nest]).max(axis=-1)  # (B, N) float32
+        remaining = self._distance_to_nest(chebyshev)
+        progress = self._remaining - remaining  # 0 for robots that did not move
         self._remaining = remaining
-        robot_dev = self._formation_deviation(self._chebyshev_to_nest())
+        robot_dev = self._formation_deviation(chebyshev)
 
         w = self.config.rewards
-        rewards = (
-            w.progress * progress
-            - w.collision * outcome.collided
-            - w.formation * robot_dev * was_active
-            + w.arrival * outcome.arrived_now
-            - w.step * was_active
-        )
-        truncated = (world.t >= self.max_cycles) & ~(world.status == ARRIVED).all(axis=1)
-        obs = observe(world, self.layout, self.config.radio_range)
-        return StepResult(obs, rewards, outcome.arrived_now, truncated, outcome.collided)
+        rewards = w.progress * progress - w.collision * outcome.collided
+        rewards -= (w.step + w.formation * robot_dev) * was_active
+        if outcome.arrived_now is not world.no_arrival:
+            rewards += w.arrival * outcome.arrived_now
+        if world.t_max >= self.max_cycles or outcome.arrived_now is not world.no_arrival:
+            all_arrived = world.n_arrived == world.n_robots
+            truncated = (world.t >= self.max_cycles) & ~all_arrived
+            done = truncated | all_arrived
+        else:
+            truncated = done = self._no_env
+        return StepResult(obs, rewards, outcome.arrived_now, truncated, done, outcome.collided)
 
-    def _chebyshev_to_nest(self) -> npt.NDArray[np.int64]:
-        row, col = self.world.to_rc(self.world.position)
-        nrow, ncol = self.world.to_rc(self.world.nest)
-        return np.maximum(np.abs(nrow - row), np.abs(ncol - col))
+    def _distance_to_nest(self, chebyshev: npt.NDArray[np.float32] | None) -> npt.NDArray[np.float32]:
+        """Distance behind the progress reward (geodesic or Chebyshev, see ``EnvConfig``)."""
+        if self.world.geodesic:
+            return self.world.geodesic_to_nest()
+        if chebyshev is None:
+            points = self.world.points
+            return np.abs(points[1] - points[0]).max(axis=-1).astype(np.float32)
+        return chebyshev
 
-    def _formation_deviation(self, remaining: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
-        """Line-formation deviation now; updates the episode's running formation error.
+    def _formation_deviation(self, remaining: npt.NDArray[np.float32]) -> npt.NDArray[np.float64]:
+        """Line-formation deviation now; adds the per-env mean pair deviation to the
+        episode's running sum and returns each robot's mean deviation ``(B, N)``.
 
         A pair of neighbouring slots deviates by the difference of their Chebyshev distances
         to their nests (0 when they are level, as in a straight-line formation advancing
-        together). Pairs count while both robots are released and not both arrived.
-        The per-env mean pair deviation is added to the episode's running sum; returns each
-        robot's mean deviation from its counted neighbours ``(B, N)``.
+        together). Pairs count while both robots are released and not both arrived (the pair
+        set is taken at the start of the step).
         """
-        world = self.world
-        b_idx = np.arange(world.batch)[:, None]
-        right = world.neighbour[..., 1]
-        safe = np.maximum(right, 0)
-        status = world.status
-        counted = (
-            (right >= 0)
-            & (status != WAITING)
-            & (status[b_idx, safe] != WAITING)
-            & ~((status == ARRIVED) & (status[b_idx, safe] == ARRIVED))
-        )  # (B, N): pair (i, right of i)
-        dev = np.where(counted, np.abs(remaining - remaining[b_idx, safe]), 0).astype(np.float64)
-        n_pairs = counted.sum(axis=1)
-        has_pairs = n_pairs > 0
-        pair_mean = np.where(has_pairs, dev.sum(axis=1) / np.maximum(n_pairs, 1), 0.0)
-        self.formation_sum += pair_mean
-        self.formation_steps += has_pairs
-        # each robot: its pair to the right plus the pair its left neighbour counts
-        left = world.neighbour[..., 0]
-        safe_left = np.maximum(left, 0)
-        left_counted = (left >= 0) & counted[b_idx, safe_left]
-        left_dev = np.where(left_counted, dev[b_idx, safe_left], 0.0)
-        n_terms = counted.astype(np.int64) + left_counted
-        robot_dev = (dev + left_dev) / np.maximum(n_terms, 1)
-        return robot_dev
+        flat = remaining.reshape(-1)
+        dev = np.abs(remaining - flat[self._right_idx]) * self._pair_counted  # (B, N)
+        self.formation_sum += dev.sum(axis=1) * self._inv_pairs
+        self.formation_steps += self._has_pairs
+        from_left = dev.reshape(-1)[self._left_idx] * self._has_left  # the pair (left of i, i)
+        return (dev + from_left) * self._inv_terms
 
     # ------------------------------------------------------------------ metrics
     def done(self) -> npt.NDArray[np.bool_]:
         """``(B,)`` whether each episode is over (all arrived, or ``max_cycles`` reached)."""
         w = self.world
-        return (w.status == ARRIVED).all(axis=1) | (w.t >= self.max_cycles)
+        return (w.n_arrived == w.n_robots) | (w.t >= self.max_cycles)
 
     def episode_metrics(self, b: int) -> dict[str, Any]:
         """Metrics of environment ``b``'s episode so far (see ``EPISODE_METRICS``)."""
@@ -158,10 +182,10 @@ class Simulation:
         arrived = w.status[b] == ARRIVED
         success = bool(arrived.all())
         # path efficiency over the robots that arrived: straight line start -> nest over travelled
-        nest_row, nest_col = w.to_rc(w.nest[b, arrived])
-        start = scenario.robot_starts[arrived]
-        straight = float(np.hypot(nest_row - start[:, 0], nest_col - start[:, 1]).sum())
+        delta = w.points[1, b, arrived] - scenario.robot_starts[arrived]
+        straight = float(np.hypot(delta[:, 0], delta[:, 1]).sum())
         travelled = float(self.path_length[b, arrived].sum())
+        steps = int(self.formation_steps[b])
         return {
             "success_rate": float(arrived.mean()),
             "success": success,
@@ -170,9 +194,7 @@ class Simulation:
             "collisions": int(self.collisions[b].sum()),
             "path_length": float(self.path_length[b].sum()),
             "path_efficiency": straight / travelled if travelled > 0 else 0.0,
-            "formation_error": float(self.formation_sum[b] / self.formation_steps[b])
-            if self.formation_steps[b]
-            else 0.0,
+            "formation_error": float(self.formation_sum[b] / steps) if steps else 0.0,
             "swaps": int(self.swaps[b]),
             "steps": int(w.t[b]),
         }
@@ -184,11 +206,10 @@ class Simulation:
         pheromone over nest over free."""
         w = self.world
         codes = paper_cell_codes(w.n_robots, w.levels)
-        inner = (b, slice(1, -1), slice(1, -1))
         pher = w.pheromone()[b]
-        grid = np.where(w.nest_cell[inner], codes["nest"], codes["free"]).astype(np.int16)
+        grid = np.where(w.cells(NEST)[b], codes["nest"], codes["free"])
         grid = np.where(pher > 0, codes["pheromone_first"] - 1 + pher, grid)
-        grid = np.where(w.wall[inner] | w.mover[inner], codes["obstacle"], grid)
-        occupant = w.occupant[inner].astype(np.int16)
+        grid = np.where(w.cells(WALL | MOVER)[b], codes["obstacle"], grid)
+        occupant = w.occupants()[b]
         grid = np.where(occupant > 0, occupant, grid)  # robot i is code i + 1
         return grid.astype(np.int16)

@@ -62,3 +62,35 @@ def distance_field_reference(free: npt.NDArray[np.bool_], source: tuple[int, int
                 dist[nr, nc] = dist[r, c] + 1
                 queue.append((nr, nc))
     return dist
+
+
+#: Largest ``robots x cells`` for which per-nest geodesic fields are kept (int32: 16 MiB).
+GEODESIC_CELL_BUDGET: Final[int] = 2**22
+
+
+def component_labels(free: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
+    """Label the 8-connected regions of ``free`` cells: ``(H, W)``, -1 on blocked cells.
+
+    Two cells get the same label exactly when a robot can walk from one to the other.
+    """
+    height, width = free.shape
+    labels = np.full((height, width), -1, dtype=np.int64)
+    free_list = free.tolist()
+    label_rows = labels.tolist()
+    steps = [(int(dr), int(dc)) for dr, dc in MOVES[1:]]
+    next_label = 0
+    for r0 in range(height):
+        for c0 in range(width):
+            if not free_list[r0][c0] or label_rows[r0][c0] >= 0:
+                continue
+            label_rows[r0][c0] = next_label
+            queue = deque([(r0, c0)])
+            while queue:
+                r, c = queue.popleft()
+                for dr, dc in steps:
+                    nr, nc = r + dr, c + dc
+                    if 0 <= nr < height and 0 <= nc < width and free_list[nr][nc] and label_rows[nr][nc] < 0:
+                        label_rows[nr][nc] = next_label
+                        queue.append((nr, nc))
+            next_label += 1
+    return np.array(label_rows, dtype=np.int64).reshape(height, width)

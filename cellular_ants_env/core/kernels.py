@@ -43,6 +43,12 @@ def pheromone_levels(deposit_step: npt.NDArray[np.integer], now: npt.ArrayLike, 
     return np.clip(levels - age // period, 0, levels)
 
 
+def pheromone_table(levels: int, period: int) -> IntArr:
+    """``table[age]``: the level of a cell marked ``age`` steps ago, for ``age`` in
+    ``0 .. levels * period`` (the last entry, 0, serves every older age with ``mode="clip"``)."""
+    return pheromone_levels(np.zeros(1, dtype=np.int64), np.arange(levels * period + 1), period, levels)
+
+
 def pheromone_levels_reference(deposit_step: int, now: int, period: int, levels: int) -> int:
     """Loop reference of :func:`pheromone_levels`: evaporate one level per ``period`` steps."""
     if deposit_step > now:
@@ -86,7 +92,7 @@ def first_claims(targets: IntArr) -> BoolArr:
     return winners
 
 
-def resolve_moves(target: IntArr, moving: BoolArr, target_open: BoolArr) -> tuple[BoolArr, BoolArr]:
+def resolve_moves(target: IntArr, moving: BoolArr, target_open: BoolArr) -> tuple[IntArr, BoolArr]:
     """Decide which robots move, given their targets (1-D, in priority order).
 
     The rule (synchronous, from the state at the start of the step): a robot that asks to
@@ -96,19 +102,29 @@ def resolve_moves(target: IntArr, moving: BoolArr, target_open: BoolArr) -> tupl
     that would swap cells both target occupied cells, so neither moves.
 
     Returns:
-        ``(moved, collided)`` boolean masks: a robot whose requested move did not happen
-        collided.
+        ``(moved, collided)``: the indices of the robots that move (ascending), and a mask
+        of the robots whose requested move did not happen (they collided).
     """
-    candidates = np.flatnonzero(moving & target_open)
-    moved = np.zeros_like(moving)
-    if len(candidates):
-        moved[candidates[first_claims(target[candidates])]] = True
-    return moved, moving & ~moved
+    wants_open = moving & target_open
+    candidates = np.flatnonzero(wants_open)
+    collided = moving ^ wants_open  # moving into a closed cell
+    if len(candidates) > 1 and _has_duplicates(target[candidates]):
+        first = first_claims(target[candidates])
+        collided[candidates[~first]] = True
+        candidates = candidates[first]
+    return candidates, collided
+
+
+def _has_duplicates(values: IntArr) -> bool:
+    if len(values) <= 64:  # a set is cheaper than a sort for a few values
+        return len(set(values.tolist())) < len(values)
+    ordered = np.sort(values)
+    return bool((ordered[1:] == ordered[:-1]).any())
 
 
 def resolve_moves_reference(
     target: list[int], moving: list[bool], target_open: list[bool]
-) -> tuple[list[bool], list[bool]]:
+) -> tuple[list[int], list[bool]]:
     """Loop reference of :func:`resolve_moves`."""
     claimed: set[int] = set()
     moved = [False] * len(target)
@@ -117,4 +133,4 @@ def resolve_moves_reference(
             claimed.add(cell)
             moved[i] = True
     collided = [w and not m for w, m in zip(moving, moved)]
-    return moved, collided
+    return [i for i, m in enumerate(moved) if m], collided

@@ -1,7 +1,8 @@
 """Observations of every robot of a batch in one vectorised pass (numpy only).
 
-See :mod:`cellular_ants_env.layout` for the fields. The result is a fresh ``float32`` array:
-nothing in it is a view of the world's state.
+See :mod:`cellular_ants_env.layout` for the fields. Every call returns a fresh ``float32``
+array: nothing in it is a view of the world's state. Fields that change only on events
+(release, arrival, slot swap) are kept in a template refreshed when ``World.events`` moves.
 """
 
 from __future__ import annotations
@@ -9,49 +10,79 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.core.kernels import moore_offsets, pheromone_levels
-from cellular_ants_env.core.world import World
+from cellular_ants_env.core.kernels import moore_offsets
+from cellular_ants_env.core.world import MOVER, NEST, ROBOT, WALL, World
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.types import ARRIVED, MOVES, WAITING
 
+#: ``CODE_CHANNELS[code] = (obstacle, robot, nest)`` of a cell's bit set.
+CODE_CHANNELS = np.array(
+    [[(c & (WALL | MOVER)) != 0, (c & ROBOT) != 0, (c & NEST) != 0] for c in range(16)], dtype=np.float32
+)
+MOVES_F32 = MOVES.astype(np.float32)
 
-def observe(world: World, layout: ObservationLayout, radio_range: int | None) -> npt.NDArray[np.float32]:
-    """``(B, N, D)`` observations of all robots of ``world``."""
-    batch, n = world.batch, world.n_robots
-    sl = layout.slices
-    out = np.empty((batch, n, layout.size), dtype=np.float32)
-    position = world.position
-    waiting = world.status == WAITING  # (B, N)
-    patch = position[..., None] + moore_offsets(world.padded_width)  # (B, N, 9) flat cells
-    out[..., sl["obstacle"]] = world.wall.reshape(-1)[patch] | world.mover.reshape(-1)[patch]
-    out[..., sl["robot"]] = world.occupant.reshape(-1)[patch] != 0
-    out[..., sl["pheromone"]] = pheromone_levels(
-        world.deposit.reshape(-1)[patch], world.t[:, None, None], world.period, world.levels
-    )
-    out[..., sl["nest"]] = world.nest_cell.reshape(-1)[patch]
-    if waiting.any():
-        out[..., : sl["nest"].stop][waiting] = 0.0
-    out[..., sl["heading"]] = MOVES[world.heading]
 
-    row, col = world.to_rc(position)
-    rc = np.stack([row, col], axis=-1)  # (B, N, 2)
-    nest_rc = np.stack(world.to_rc(world.nest), axis=-1)
-    start_rc = np.stack(world.to_rc(world.start), axis=-1)
-    out[..., sl["to_nest"]] = nest_rc - rc
-    out[..., sl["from_start"]] = rc - start_rc
-    out[..., sl["slot_offset"]] = (world.slot - (world.group_size - 1) / 2.0)[..., None]
+class Observer:
+    """Builds ``(B, N, D)`` observations of a world; one per world and layout."""
 
-    b_idx = np.arange(batch)[:, None]
-    for side, name in enumerate(("left", "right")):
-        mate = world.neighbour[..., side]  # (B, N), -1 when the slot has no neighbour there
-        safe = np.maximum(mate, 0)
-        offset = rc[b_idx, safe] - rc  # (B, N, 2)
-        present = (mate >= 0) & (world.status[b_idx, safe] != WAITING) & ~waiting
-        if radio_range is not None:
-            present &= np.abs(offset).max(axis=-1) <= radio_range
-        field = out[..., sl[name]]
-        field[..., 0] = present
-        field[..., 1:] = offset * present[..., None]
-    out[..., sl["waiting"]] = waiting[..., None]
-    out[..., sl["arrived"]] = (world.status == ARRIVED)[..., None]
-    return out
+    def __init__(self, world: World, layout: ObservationLayout, radio_range: int | None) -> None:
+        if layout.names[:4] != ("obstacle", "robot", "nest", "pheromone"):
+            raise ValueError("Observer needs the layout's first fields to be obstacle, robot, nest, pheromone")
+        self.layout = layout
+        self.radio_range = radio_range
+        self.moore = moore_offsets(world.padded_width)
+        sl = layout.slices
+        self.cells_end = sl["pheromone"].stop  # the four Moore channels come first
+        self.points = slice(sl["to_nest"].start, sl["right"].stop)  # to_nest, to_start, left, right
+        self.pheromone_lut = world.pheromone_lut.astype(np.float32)
+        self._events = -1
+
+    def _refresh(self, world: World) -> None:
+        """Rebuild the event-driven fields (presence, slot, flags) and the point indices."""
+        b, n, sl = world.batch, world.n_robots, self.layout.slices
+        status = world.status
+        b_idx = np.arange(b)[:, None]
+        waiting = status == WAITING
+        robot = b_idx * n + np.arange(n)  # (B, N) global robot index
+        template = np.zeros((b, n, self.layout.size), dtype=np.float32)
+        point_idx = np.empty((b, n, 4), dtype=np.int64)  # rows of points.reshape(-1, 2)
+        point_idx[..., 0] = b * n + robot  # nest
+        point_idx[..., 1] = 2 * b * n + robot  # start
+        for side, name in enumerate(("left", "right")):
+            mate = world.neighbour[..., side]
+            safe = np.maximum(mate, 0)
+            present = (mate >= 0) & (status[b_idx, safe] != WAITING) & ~waiting
+            template[..., sl[f"{name}_present"]] = present[..., None]
+            point_idx[..., 2 + side] = np.where(present, b_idx * n + safe, robot)  # self: offset 0
+        template[..., sl["slot_offset"]] = (world.slot - (world.group_size - 1) / 2.0)[..., None]
+        template[..., sl["waiting"]] = waiting[..., None]
+        template[..., sl["arrived"]] = (status == ARRIVED)[..., None]
+        self.template = template
+        self.point_idx = point_idx
+        self.waiting = waiting if waiting.any() else None
+        self._events = world.events
+
+    def observe(self, world: World) -> npt.NDArray[np.float32]:
+        """``(B, N, D)`` observations of all robots of ``world`` now."""
+        if world.events != self._events:
+            self._refresh(world)
+        b, n = world.batch, world.n_robots
+        out = self.template.copy()
+        patch = world.position[..., None] + self.moore  # (B, N, 9) flat cells
+        channels = CODE_CHANNELS[world.code[patch]]  # (B, N, 9, 3)
+        out[..., : self.cells_end - 9].reshape(b, n, 3, 9)[...] = channels.transpose(0, 1, 3, 2)
+        now = world.t_max if b == 1 else world.t[:, None, None]
+        age = now - world.deposit[patch]
+        out[..., self.cells_end - 9 : self.cells_end] = np.take(self.pheromone_lut, age, mode="clip")
+        if self.waiting is not None:
+            out[..., : self.cells_end][self.waiting] = 0.0
+        sl = self.layout.slices
+        out[..., sl["heading"]] = MOVES_F32[world.heading]
+        rel = world.points.reshape(-1, 2)[self.point_idx] - world.points[0][:, :, None, :]  # (B, N, 4, 2)
+        if self.radio_range is not None:
+            heard = np.abs(rel[:, :, 2:]).max(axis=-1) <= self.radio_range  # (B, N, 2)
+            rel[:, :, 2:] *= heard[..., None]
+            out[..., sl["left_present"]] *= heard[..., 0:1]
+            out[..., sl["right_present"]] *= heard[..., 1:2]
+        out[..., self.points] = rel.reshape(b, n, 8)
+        return out

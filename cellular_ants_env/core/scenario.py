@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.core.distance import UNREACHABLE, distance_fields
+from cellular_ants_env.core.distance import GEODESIC_CELL_BUDGET, component_labels, distance_fields
 from cellular_ants_env.core.geometry import Cell, Ellipse, MovingObstacle, Rect, Shape, moving_footprints
 from cellular_ants_env.errors import check_int
 
@@ -142,10 +142,10 @@ class Scenario:
                         f"Scenario.moving_obstacles[{i}] covers Scenario.{label}={cell} at some point of "
                         "its track; moving obstacles must keep clear of start and nest cells"
                     )
-        dist = self.nest_distances
-        starts = self.robot_starts
+        labels = component_labels(~self.static_mask)
+        starts, nests = self.robot_starts, self.robot_nests
         for i in range(self.n_robots):
-            if dist[i, starts[i, 0], starts[i, 1]] == UNREACHABLE:
+            if labels[starts[i, 0], starts[i, 1]] != labels[nests[i, 0], nests[i, 1]]:
                 g, j = divmod(i, self.group_size)
                 raise ValueError(
                     f"Scenario.nests[{g}][{j}]={self.nests[g][j]} cannot be reached from "
@@ -215,6 +215,12 @@ class Scenario:
         out.setflags(write=False)
         return out
 
+    @property
+    def geodesic_affordable(self) -> bool:
+        """Whether per-nest geodesic fields fit the budget (``n_robots * H * W`` cells at most
+        ``GEODESIC_CELL_BUDGET``); larger scenarios fall back to Chebyshev distances."""
+        return self.n_robots * self.height * self.width <= GEODESIC_CELL_BUDGET
+
     @cached_property
     def nest_distances(self) -> npt.NDArray[np.int32]:
         """``(n_robots, H, W)``: geodesic steps to nest ``i`` (the initial nest of robot i)."""
@@ -224,10 +230,15 @@ class Scenario:
 
     @cached_property
     def makespan_lower_bound(self) -> int:
-        """Steps until the last robot could arrive if nothing but static walls were in its way."""
-        starts = self.robot_starts
-        idx = np.arange(self.n_robots)
-        dist = self.nest_distances[idx, starts[:, 0], starts[:, 1]].astype(np.int64)
+        """Steps until the last robot could arrive with nothing but static walls in its way:
+        max over robots of release step + geodesic steps from start to nest (Chebyshev steps,
+        a weaker bound, when ``geodesic_affordable`` is False)."""
+        starts, nests = self.robot_starts, self.robot_nests
+        if self.geodesic_affordable:
+            idx = np.arange(self.n_robots)
+            dist = self.nest_distances[idx, starts[:, 0], starts[:, 1]].astype(np.int64)
+        else:
+            dist = np.abs(nests - starts).max(axis=1)
         return int(np.max(self.release_steps + dist))
 
     # ------------------------------------------------------------------ ASCII maps

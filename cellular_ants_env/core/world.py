@@ -3,8 +3,9 @@
 ``B`` environments of the same size (``H x W``, ``N`` robots, same levels and evaporation)
 are stepped together; a single environment is ``B = 1``. Cells are addressed by global flat
 indices into padded grids (see :mod:`cellular_ants_env.core.kernels`); robots by
-``(b, i)``. Nothing here allocates per cell on a step: the cost of a step grows with the
-number of robots (and of moving-obstacle cells), not with the grid's area.
+``(b, i)`` or by the global robot index ``b * N + i``. Nothing here touches every cell on a
+step: the cost of a step grows with the number of robots (and of moving-obstacle cells), not
+with the grid's area.
 
 Order of one step, all from the state at the start of the step:
 
@@ -23,12 +24,18 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.core.kernels import first_claims, move_offsets, resolve_moves
+from cellular_ants_env.core.kernels import first_claims, move_offsets, pheromone_table, resolve_moves
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, WAITING
+from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, MOVES, WAITING
 
-#: ``deposit_step`` of a cell that was never marked.
+#: ``deposit`` of a cell that was never marked.
 NEVER: Final[int] = -(2**30)
+#: Bits of ``World.code``, one byte per cell.
+WALL: Final[int] = 1  # static obstacle or the frame
+MOVER: Final[int] = 2  # a moving obstacle covers the cell
+ROBOT: Final[int] = 4  # a robot stands on the cell
+NEST: Final[int] = 8  # the cell is a nest
+CLOSED: Final[int] = WALL | MOVER | ROBOT  # a robot cannot move in
 
 IntArr = npt.NDArray[np.int64]
 BoolArr = npt.NDArray[np.bool_]
@@ -38,18 +45,17 @@ BoolArr = npt.NDArray[np.bool_]
 class StepOutcome:
     """What one step did, per robot ``(B, N)``."""
 
-    moved: BoolArr
-    collided: BoolArr
-    arrived_now: BoolArr
-    released_now: BoolArr
-    step_length: npt.NDArray[np.float64]
+    moved: IntArr  # (K,) global robot indices b * N + i of the robots that moved
+    moved_length: npt.NDArray[np.float64]  # (K,) length of each of those moves (1 or sqrt 2)
+    collided: BoolArr  # (B, N)
+    arrived_now: BoolArr  # (B, N)
 
 
 @dataclass
 class MovingSet:
     """Moving obstacles of the batch, padded to ``M`` obstacles, ``T`` track positions and
     ``F`` cells per footprint. Padding cells point at flat index 0 of each grid (a corner of
-    the obstacle frame), so they never block or free anything."""
+    the obstacle frame, an obstacle anyway), so they never block or free anything."""
 
     frames: IntArr  # (B, M, T, F) global flat cell indices of each footprint
     track_len: IntArr  # (B, M), 0 for padding obstacles
@@ -59,19 +65,27 @@ class MovingSet:
 
 
 class World:
-    """State of ``B`` environments and the CA update. Integer indices only."""
+    """State of ``B`` environments and the CA update. Integer indices only.
 
-    def __init__(self, scenarios: list[Scenario]) -> None:
+    Attributes (``B`` environments, ``N`` robots each, ``C = B * Hp * Wp`` cells):
+        code: ``(C,)`` uint8 bit set per cell (``WALL``, ``MOVER``, ``ROBOT``, ``NEST``).
+        deposit: ``(C,)`` int32 step of the last pheromone deposit (``NEVER``).
+        t: ``(B,)`` steps done.
+        position, nest, start: ``(B, N)`` global flat cells of each robot, its current nest
+            and its slot's start (a waiting robot's position is its start).
+        points: ``(3, B, N, 2)`` unpadded ``(row, col)`` of robot, nest and start.
+        status: ``(B, N)`` ``WAITING``, ``ACTIVE`` or ``ARRIVED``.
+        heading: ``(B, N)`` last action that moved the robot (0 before any).
+        group, slot, nest_id: ``(B, N)``; ``nest_id`` names the nest (robot i's initial one).
+        neighbour: ``(B, N, 2)`` robot index of the left and right formation neighbour, -1.
+        events: count of status and slot changes (observers refresh cached fields on it).
+    """
+
+    def __init__(self, scenarios: list[Scenario], geodesic: bool = True) -> None:
         first = scenarios[0]
+        key = (first.height, first.width, first.n_robots, first.group_size, first.levels, first.evaporation_period)
         for s in scenarios[1:]:
-            if (s.height, s.width, s.n_robots, s.group_size, s.levels, s.evaporation_period) != (
-                first.height,
-                first.width,
-                first.n_robots,
-                first.group_size,
-                first.levels,
-                first.evaporation_period,
-            ):
+            if (s.height, s.width, s.n_robots, s.group_size, s.levels, s.evaporation_period) != key:
                 raise ValueError(
                     "World: every scenario of a batch must share height, width, robot count, group "
                     f"size, levels and evaporation_period; {s.name!r} differs from {first.name!r}"
@@ -84,8 +98,14 @@ class World:
         self.group_size = first.group_size
         self.levels = first.levels
         self.period = first.evaporation_period
+        self.pheromone_lut = pheromone_table(self.levels, self.period)
         self.moves = move_offsets(self.padded_width)
         self.grid_base = np.arange(self.batch, dtype=np.int64) * self.cells_per_grid  # (B,)
+        self.events = 0
+        self.geodesic = geodesic
+        #: the (read-only) "nobody arrived" mask a step returns when nobody arrived
+        self.no_arrival = np.zeros((self.batch, self.n_robots), dtype=bool)
+        self.no_arrival.setflags(write=False)
         self.reset(scenarios)
 
     # ------------------------------------------------------------------ reset
@@ -93,59 +113,63 @@ class World:
         """Lay out ``scenarios`` (one per batch entry) at step 0."""
         if len(scenarios) != self.batch:
             raise ValueError(f"World.reset needs {self.batch} scenarios, got {len(scenarios)}")
-        shape = (self.batch, self.padded_height, self.padded_width)
-        inner = (slice(None), slice(1, -1), slice(1, -1))
         self.scenarios = list(scenarios)
-        self.wall = np.ones(shape, dtype=bool)
-        self.wall[inner] = np.stack([s.static_mask for s in scenarios])
-        self.mover = np.zeros(shape, dtype=bool)
-        self.occupant = np.zeros(shape, dtype=np.int16)  # robot index + 1, 0 when empty
-        self.deposit = np.full(shape, NEVER, dtype=np.int32)
-        self.nest_cell = np.zeros(shape, dtype=bool)
-        self.t = np.zeros(self.batch, dtype=np.int64)
+        b, n = self.batch, self.n_robots
+        wall = np.ones((b, self.padded_height, self.padded_width), dtype=bool)
+        wall[:, 1:-1, 1:-1] = np.stack([s.static_mask for s in scenarios])
+        self.code = np.where(wall, WALL, 0).astype(np.uint8).reshape(-1)
+        self.deposit = np.full(b * self.cells_per_grid, NEVER, dtype=np.int32)
+        self.t = np.zeros(b, dtype=np.int64)
 
-        to_flat = self.to_flat
-        self.start = np.stack([to_flat(s.robot_starts) for s in scenarios]) + self.grid_base[:, None]
-        self.nest = np.stack([to_flat(s.robot_nests) for s in scenarios]) + self.grid_base[:, None]
-        self.nest_id = np.tile(np.arange(self.n_robots, dtype=np.int64), (self.batch, 1))
+        base = self.grid_base[:, None]
+        self.points = np.zeros((3, b, n, 2), dtype=np.int64)
+        self.points[1] = np.stack([s.robot_nests for s in scenarios])
+        self.points[2] = np.stack([s.robot_starts for s in scenarios])
+        self.points[0] = self.points[2]
+        self.nest = self.to_flat(self.points[1]) + base
+        self.start = self.to_flat(self.points[2]) + base
+        self.code[self.nest.reshape(-1)] |= NEST
+        self.nest_id = np.tile(np.arange(n, dtype=np.int64), (b, 1))
         self.release_step = np.stack([s.release_steps for s in scenarios]).astype(np.int64)
-        self.slot = np.tile(np.arange(self.n_robots, dtype=np.int64) % self.group_size, (self.batch, 1))
-        self.group = np.tile(np.arange(self.n_robots, dtype=np.int64) // self.group_size, (self.batch, 1))
-        self.nest_cell.reshape(-1)[self.nest.reshape(-1)] = True
+        self.slot = np.tile(np.arange(n, dtype=np.int64) % self.group_size, (b, 1))
+        self.group = np.tile(np.arange(n, dtype=np.int64) // self.group_size, (b, 1))
         self._link_neighbours()
-        # (B, N, H*W) geodesic distance to each nest id, flat over the unpadded map
-        self.nest_distance = np.stack([s.nest_distances.reshape(self.n_robots, -1) for s in scenarios])
+        if self.geodesic:
+            # geodesic steps to each nest id over padded flat cells, flattened: (B * N * Hp * Wp,)
+            dist = np.zeros((b, n, self.padded_height, self.padded_width), dtype=np.float32)  # frame: never read
+            dist[:, :, 1:-1, 1:-1] = np.stack([s.nest_distances for s in scenarios])
+            self.nest_distance = dist.reshape(-1)
 
-        self.position = self.start.copy()  # (B, N); meaningful only while not WAITING
-        self.status = np.full((self.batch, self.n_robots), WAITING, dtype=np.int8)
-        self.heading = np.zeros((self.batch, self.n_robots), dtype=np.int64)  # last action that moved
-        self.arrival_step = np.full((self.batch, self.n_robots), -1, dtype=np.int64)
+        self.position = self.start.copy()
+        self.status = np.full((b, n), WAITING, dtype=np.int8)
+        self.heading = np.zeros((b, n), dtype=np.int64)
+        self.arrival_step = np.full((b, n), -1, dtype=np.int64)
+        self.next_release = int(self.release_step.min())
+        self.n_arrived = np.zeros(b, dtype=np.int64)
+        self.t_max = 0
+        self._cached_events = -1
+        self._distance_events = -1
         self.movers = self._build_movers(scenarios)
         self._paint_movers()
         self._release()
+        self.events += 1
 
     def _link_neighbours(self) -> None:
-        """``neighbour[b, i] = (left, right)`` robot indices of robot i's formation
-        neighbours in its group (slot - 1 and slot + 1), -1 where the slot has none."""
+        """``neighbour[b, i] = (left, right)``: robot indices of slot - 1 and slot + 1 of
+        robot i's group, -1 where the slot has no neighbour on that side."""
         size = self.group_size
-        slot_robot = np.empty((self.batch, self.n_robots // size, size), dtype=np.int64)
         b_idx = np.arange(self.batch)[:, None]
+        slot_robot = np.empty((self.batch, self.n_robots // size, size), dtype=np.int64)
         slot_robot[b_idx, self.group, self.slot] = np.arange(self.n_robots)
         padded = np.pad(slot_robot, ((0, 0), (0, 0), (1, 1)), constant_values=-1)  # (B, G, S + 2)
-        left = padded[b_idx, self.group, self.slot]  # slot - 1 in padded terms
+        left = padded[b_idx, self.group, self.slot]  # slot - 1, in padded numbering
         right = padded[b_idx, self.group, self.slot + 2]
         self.neighbour = np.stack([left, right], axis=-1)  # (B, N, 2)
 
     def to_flat(self, cells: npt.ArrayLike) -> IntArr:
-        """Local flat indices (within one padded grid) of unpadded ``(row, col)`` cells."""
-        rc = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-        return (rc[:, 0] + 1) * self.padded_width + (rc[:, 1] + 1)
-
-    def to_rc(self, flat: IntArr) -> tuple[IntArr, IntArr]:
-        """Unpadded ``(row, col)`` of global flat indices."""
-        local = flat % self.cells_per_grid
-        row, col = np.divmod(local, self.padded_width)
-        return row - 1, col - 1
+        """Local flat indices (within one padded grid) of unpadded ``(..., 2)`` cells."""
+        rc = np.asarray(cells, dtype=np.int64)
+        return (rc[..., 0] + 1) * self.padded_width + (rc[..., 1] + 1)
 
     def _build_movers(self, scenarios: list[Scenario]) -> MovingSet:
         tracks = [s.moving_tracks for s in scenarios]
@@ -168,45 +192,59 @@ class World:
 
     def _mover_cells(self, phase: IntArr) -> IntArr:
         """``(B, M, F)`` footprint cells of every moving obstacle at ``phase``."""
-        ms = self.movers
         b_idx, m_idx = np.indices(phase.shape)
-        return ms.frames[b_idx, m_idx, phase]
+        return self.movers.frames[b_idx, m_idx, phase]
 
     def _paint_movers(self) -> None:
-        flat = self.mover.reshape(-1)
-        flat[self._mover_cells(self.movers.phase)] = True
-        flat[self.grid_base] = False  # padding cells point at the frame corner
-        self.wall.reshape(-1)[self.grid_base] = True
+        self.code[self._mover_cells(self.movers.phase)] |= MOVER
 
     # ------------------------------------------------------------------ step
     def step(self, actions: IntArr) -> StepOutcome:
         """Advance every environment by one CA step. ``actions`` is ``(B, N)`` in 0..8."""
-        occupant = self.occupant.reshape(-1)
-        active = self.status == ACTIVE  # (B, N)
+        if self.events != self._cached_events:
+            self._cache_masks()
+        code = self.code
+        flat_actions = actions.reshape(-1)
         position = self.position.reshape(-1)
-        target = (self.position + self.moves[actions]).reshape(-1)
-        moving = (active & (actions != 0)).reshape(-1)
-        target_open = ~self.wall.reshape(-1)[target] & ~self.mover.reshape(-1)[target] & (occupant[target] == 0)
-        moved, collided = resolve_moves(target, moving, target_open)
-        left = position[moved]
-        entered = target[moved]
+        target = position + self.moves[flat_actions]
+        moving = self._active_flat & (flat_actions != 0)
+        moved, collided = resolve_moves(target, moving, (code[target] & CLOSED) == 0)
         now = self.t + 1
-        robot_ids = occupant[left]
-        occupant[left] = 0
-        occupant[entered] = robot_ids
-        self.deposit.reshape(-1)[left] = np.repeat(now, self.n_robots)[moved]
-        position[moved] = entered
-        self.heading.reshape(-1)[moved] = actions.reshape(-1)[moved]
-        moved_2d = moved.reshape(self.batch, self.n_robots)
-        arrived_now = active & (self.position == self.nest)
-        self.status[arrived_now] = ARRIVED
-        self.arrival_step[arrived_now] = np.broadcast_to(now[:, None], arrived_now.shape)[arrived_now]
         self.t = now
+        self.t_max += 1
+        arrived_now = self.no_arrival
+        if len(moved):
+            left, entered = position[moved], target[moved]
+            code[left] -= ROBOT
+            code[entered] += ROBOT
+            self.deposit[left] = now[moved // self.n_robots] if self.batch > 1 else self.t_max
+            position[moved] = entered
+            moved_actions = flat_actions[moved]
+            self.points[0].reshape(-1, 2)[moved] += MOVES[moved_actions]
+            self.heading.reshape(-1)[moved] = moved_actions
+            reached = entered == self.nest.reshape(-1)[moved]
+            if reached.any():
+                arrived_now = self._arrive(moved[reached])
         if self.movers.track_len.size:
             self._advance_movers()
-        released = self._release()
-        step_length = np.where(moved_2d, MOVE_LENGTHS[actions], 0.0)
-        return StepOutcome(moved_2d, collided.reshape(moved_2d.shape), arrived_now, released, step_length)
+        if self.next_release <= self.t_max:
+            self._release()
+        return StepOutcome(moved, MOVE_LENGTHS[flat_actions[moved]], collided.reshape(actions.shape), arrived_now)
+
+    def _cache_masks(self) -> None:
+        """Event-driven masks used on every step."""
+        self._active_flat = (self.status == ACTIVE).reshape(-1)
+        self._cached_events = self.events
+
+    def _arrive(self, robots: IntArr) -> BoolArr:
+        """Mark global robot indices ``robots`` as arrived now; returns the ``(B, N)`` mask."""
+        arrived_now = np.zeros(self.batch * self.n_robots, dtype=bool)
+        arrived_now[robots] = True
+        self.status.reshape(-1)[robots] = ARRIVED
+        self.arrival_step.reshape(-1)[robots] = self.t[robots // self.n_robots]
+        self.n_arrived += np.bincount(robots // self.n_robots, minlength=self.batch)
+        self.events += 1
+        return arrived_now.reshape(self.batch, self.n_robots)
 
     def _advance_movers(self) -> None:
         ms = self.movers
@@ -215,45 +253,61 @@ class World:
         if not due.any():
             return
         nxt = np.where(due, (ms.phase + 1) % np.maximum(ms.track_len, 1), ms.phase)
-        cells = self._mover_cells(nxt)  # (B, M, F)
-        clear = (self.occupant.reshape(-1)[cells] == 0).all(axis=-1)
+        clear = (self.code[self._mover_cells(nxt)] & ROBOT == 0).all(axis=-1)  # (B, M)
         go = due & clear
         if not go.any():
             return
-        flat = self.mover.reshape(-1)
-        flat[self._mover_cells(ms.phase)[go]] = False
+        self.code[self._mover_cells(ms.phase)[go]] &= ~np.uint8(MOVER)
         ms.phase = np.where(go, nxt, ms.phase)
         ms.wait = np.where(go, 0, ms.wait)
-        self._paint_movers()
+        self._paint_movers()  # repaint all: obstacles may overlap
 
-    def _release(self) -> BoolArr:
+    def _release(self) -> None:
         """Put due waiting robots on their start cells when free; lower index first."""
-        due = (self.status == WAITING) & (self.release_step <= self.t[:, None])
-        released = np.zeros_like(due)
-        if not due.any():
-            return released
-        cand = np.flatnonzero(due)
-        start = self.start.reshape(-1)[cand]
-        free = (self.occupant.reshape(-1)[start] == 0) & ~self.mover.reshape(-1)[start]
-        cand, start = cand[free], start[free]
-        win = first_claims(start)
-        cand, start = cand[win], start[win]
-        released.reshape(-1)[cand] = True
-        self.status.reshape(-1)[cand] = ACTIVE
-        self.position.reshape(-1)[cand] = start
-        self.occupant.reshape(-1)[start] = (cand % self.n_robots + 1).astype(np.int16)
-        return released
+        waiting = self.status == WAITING
+        due = waiting & (self.release_step <= self.t[:, None])
+        if due.any():
+            cand = np.flatnonzero(due)
+            start = self.start.reshape(-1)[cand]
+            free = (self.code[start] & (ROBOT | MOVER)) == 0
+            cand, start = cand[free], start[free]
+            win = first_claims(start)
+            cand, start = cand[win], start[win]
+            if len(cand):
+                self.status.reshape(-1)[cand] = ACTIVE
+                self.position.reshape(-1)[cand] = start
+                self.points[0].reshape(-1, 2)[cand] = self.points[2].reshape(-1, 2)[cand]
+                self.code[start] |= ROBOT
+                self.events += 1
+        still = self.status == WAITING
+        self.next_release = int(self.release_step[still].min()) if still.any() else np.iinfo(np.int64).max
+        if still.any() and self.next_release <= self.t_max:
+            self.next_release = self.t_max + 1  # a start cell is blocked: try again next step
 
     # ------------------------------------------------------------------ queries
-    def pheromone(self) -> npt.NDArray[np.int64]:
+    def pheromone(self) -> IntArr:
         """``(B, H, W)`` pheromone level of every cell now."""
-        dep = self.deposit[:, 1:-1, 1:-1]
-        age = self.t[:, None, None] - dep
-        return np.clip(self.levels - age // self.period, 0, self.levels)
+        grid = self.deposit.reshape(self.batch, self.padded_height, self.padded_width)[:, 1:-1, 1:-1]
+        return np.take(self.pheromone_lut, self.t[:, None, None] - grid, mode="clip").astype(np.int64)
 
-    def geodesic_to_nest(self) -> IntArr:
-        """``(B, N)`` geodesic steps from each robot's cell (or start) to its current nest."""
-        row, col = self.to_rc(self.position)
-        local = row * self.width + col
-        b_idx = np.arange(self.batch)[:, None]
-        return self.nest_distance[b_idx, self.nest_id, local].astype(np.int64)
+    def cells(self, bit: int) -> BoolArr:
+        """``(B, H, W)`` cells whose code has ``bit`` set."""
+        grid = self.code.reshape(self.batch, self.padded_height, self.padded_width)[:, 1:-1, 1:-1]
+        return (grid & bit) != 0
+
+    def occupants(self) -> IntArr:
+        """``(B, H, W)`` robot index + 1 on each cell, 0 where no robot stands."""
+        out = np.zeros(self.batch * self.cells_per_grid, dtype=np.int64)
+        on_grid = self.status != WAITING
+        ids = np.broadcast_to(np.arange(self.n_robots) + 1, on_grid.shape)
+        out[self.position[on_grid]] = ids[on_grid]
+        return out.reshape(self.batch, self.padded_height, self.padded_width)[:, 1:-1, 1:-1]
+
+    def geodesic_to_nest(self) -> npt.NDArray[np.float32]:
+        """``(B, N)`` geodesic steps from each robot's cell (or start) to its current nest
+        (only when the world was built with ``geodesic=True``)."""
+        if self.events != self._distance_events:
+            robots = np.arange(self.batch)[:, None] * self.n_robots + self.nest_id  # (B, N)
+            self._distance_base = robots * self.cells_per_grid - self.grid_base[:, None]
+            self._distance_events = self.events
+        return self.nest_distance[self._distance_base + self.position]

@@ -115,6 +115,10 @@ class CellularAntsEnv(ParallelEnv):
         codes = paper_cell_codes(n, self.scenario.levels)
         self.state_space = spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
         self._live = np.zeros(0, dtype=np.int64)
+        self._info_events = -1
+        pw = self.scenario.width + 2
+        #: (row, col) of every local flat cell of the padded grid
+        self._cell_of = [(k // pw - 1, k % pw - 1) for k in range((self.scenario.height + 2) * pw)]
 
     # ------------------------------------------------------------------ scenario
     def _override(self, scenario: Scenario) -> Scenario:
@@ -156,6 +160,7 @@ class CellularAntsEnv(ParallelEnv):
         obs = self._sim.reset([self.scenario])
         self._reset_done = True
         self.agents = self.possible_agents[:]
+        self._agent_set = set(self.agents)
         self._live = np.arange(len(self.agents))
         infos = self._infos(self.agents, self._live, np.zeros(len(self.agents), dtype=bool))
         return dict(zip(self.agents, obs[0])), infos
@@ -187,15 +192,16 @@ class CellularAntsEnv(ParallelEnv):
         terminations = dict(zip(agents, terminated.tolist()))
         truncations = dict.fromkeys(agents, truncated)
         infos = self._infos(agents, live, result.collided[0, live])
-        if truncated or bool(self._sim.done()[0]):
+        if result.done[0]:
             episode = self._sim.episode_metrics(0)
             for info in infos.values():
                 info["episode"] = dict(episode)
-            self.agents, self._live = [], live[:0]
-        elif terminated.any():
+            self.agents, self._live, self._agent_set = [], live[:0], set()
+        elif True in terminations.values():
             keep = ~terminated
             self._live = live[keep]
             self.agents = [a for a, k in zip(agents, keep.tolist()) if k]
+            self._agent_set = set(self.agents)
         return obs, rewards, terminations, truncations, infos
 
     def _actions_array(self, actions: ActionDict, agents: list[str]) -> npt.NDArray[np.int64]:
@@ -247,23 +253,26 @@ class CellularAntsEnv(ParallelEnv):
 
     def _infos(self, agents: list[str], live: npt.NDArray[np.int64], collided: npt.NDArray[np.bool_]) -> dict[str, Any]:
         world = self._sim.world
-        row, col = world.to_rc(world.position[0, live])
-        nrow, ncol = world.to_rc(world.nest[0, live])
-        status = world.status[0, live]
-        cells = [None if s == WAITING else (r, c) for s, r, c in zip(status.tolist(), row.tolist(), col.tolist())]
+        if world.events != self._info_events:
+            self._cache_info_fields(world)
+        cell_of = self._cell_of
+        cells = [cell_of[p] for p in world.position[0, live].tolist()]
+        if self._any_waiting:
+            waiting = (world.status[0, live] == WAITING).tolist()
+            cells = [None if w else c for w, c in zip(waiting, cells)]
+        fixed = self._info_fixed
         return {
-            a: {"cell": cell, "nest": (nr, nc), "group": g, "slot": s, "arrived": st == ARRIVED, "collided": hit}
-            for a, cell, nr, nc, g, s, st, hit in zip(
-                agents,
-                cells,
-                nrow.tolist(),
-                ncol.tolist(),
-                world.group[0, live].tolist(),
-                world.slot[0, live].tolist(),
-                status.tolist(),
-                collided.tolist(),
-            )
+            a: {"cell": cell, "nest": f[0], "group": f[1], "slot": f[2], "arrived": f[3], "collided": hit}
+            for a, cell, f, hit in zip(agents, cells, [fixed[i] for i in live.tolist()], collided.tolist())
         }
+
+    def _cache_info_fields(self, world: Any) -> None:
+        """Per-robot info fields that change only on events (release, arrival, swap)."""
+        nests = [tuple(rc) for rc in world.points[1, 0].tolist()]
+        arrived = (world.status[0] == ARRIVED).tolist()
+        self._info_fixed = list(zip(nests, world.group[0].tolist(), world.slot[0].tolist(), arrived))
+        self._any_waiting = bool((world.status[0] == WAITING).any())
+        self._info_events = world.events
 
     def state(self) -> npt.NDArray[np.int16]:
         if not self._reset_done:

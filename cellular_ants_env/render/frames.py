@@ -13,7 +13,8 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.core.world import World
+from cellular_ants_env.core.world import MOVER, WALL, World
+from cellular_ants_env.core.world import NEST as NEST_BIT
 from cellular_ants_env.types import ARRIVED, WAITING
 
 CELL_PX: Final[int] = 16
@@ -51,11 +52,10 @@ def pheromone_colour(level: npt.NDArray[np.int64], levels: int) -> npt.NDArray[n
 
 def cell_colours(world: World, b: int = 0) -> npt.NDArray[np.uint8]:
     """``(H, W, 3)`` colour of every cell without robots' marks."""
-    inner = (b, slice(1, -1), slice(1, -1))
     img = pheromone_colour(world.pheromone()[b], world.levels)
-    img[world.nest_cell[inner]] = NEST
-    img[world.wall[inner]] = OBSTACLE
-    img[world.mover[inner]] = MOVING
+    img[world.cells(NEST_BIT)[b]] = NEST
+    img[world.cells(WALL)[b]] = OBSTACLE
+    img[world.cells(MOVER)[b]] = MOVING
     return img
 
 
@@ -64,12 +64,11 @@ def render_rgb(world: World, b: int = 0, cell_px: int = CELL_PX) -> npt.NDArray[
     height, width = world.height, world.width
     img = np.repeat(np.repeat(cell_colours(world, b), cell_px, axis=0), cell_px, axis=1)
     grid = img.reshape(height, cell_px, width, cell_px, 3)
-    inner = (b, slice(1, -1), slice(1, -1))
-    nest_rows, nest_cols = np.nonzero(world.nest_cell[inner] & ~world.wall[inner])
+    nest_rows, nest_cols = np.nonzero(world.cells(NEST_BIT)[b] & ~world.cells(WALL | MOVER)[b])
     for edge in (0, -1):
         grid[nest_rows, edge, nest_cols, :] = NEST_BORDER
         grid[nest_rows, :, nest_cols, edge] = NEST_BORDER
-    rows, cols = world.to_rc(world.position[b])
+    rows, cols = world.points[0, b, :, 0], world.points[0, b, :, 1]
     scale = max(1, cell_px // 8)
     for i in np.flatnonzero(world.status[b] != WAITING):
         r, c = int(rows[i]), int(cols[i])
@@ -99,14 +98,13 @@ def render_text(world: World, b: int = 0) -> str:
     """Text view: ``#`` obstacle, ``M`` moving obstacle, ``N`` nest, ``1``-``9`` pheromone
     (level scaled to 1..9), robots as letters ``a``, ``b``, ... by agent index (``@`` past 26)
     and upper-case once arrived; ``.`` free."""
-    inner = (b, slice(1, -1), slice(1, -1))
     pher = world.pheromone()[b]
     scaled = np.ceil(pher * 9 / world.levels).astype(np.int64)
     grid = np.where(pher > 0, scaled.astype(str), ".").astype("<U1")
-    grid[world.nest_cell[inner]] = "N"
-    grid[world.wall[inner]] = "#"
-    grid[world.mover[inner]] = "M"
-    rows, cols = world.to_rc(world.position[b])
+    grid[world.cells(NEST_BIT)[b]] = "N"
+    grid[world.cells(WALL)[b]] = "#"
+    grid[world.cells(MOVER)[b]] = "M"
+    rows, cols = world.points[0, b, :, 0], world.points[0, b, :, 1]
     for i in np.flatnonzero(world.status[b] != WAITING):
         letter = chr(ord("a") + i) if i < 26 else "@"
         grid[rows[i], cols[i]] = letter.upper() if world.status[b, i] == ARRIVED else letter

@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from cellular_ants_env.core.distance import UNREACHABLE, distance_fields
+from cellular_ants_env.core.distance import component_labels
 from cellular_ants_env.core.geometry import Ellipse, MovingObstacle, Rect, Shape
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.errors import check_int
@@ -129,9 +129,10 @@ def _clear_of_movers(scenario: Scenario) -> bool:
     blocked = scenario.static_mask.copy()
     for _, frames in scenario.moving_tracks:
         blocked |= frames.any(axis=0)
-    dist = distance_fields(~blocked, scenario.robot_nests)
-    starts = scenario.robot_starts
-    return bool(np.all(dist[np.arange(scenario.n_robots), starts[:, 0], starts[:, 1]] != UNREACHABLE))
+    labels = component_labels(~blocked)
+    starts, nests = scenario.robot_starts, scenario.robot_nests
+    start_labels = labels[starts[:, 0], starts[:, 1]]
+    return bool(np.all((start_labels >= 0) & (start_labels == labels[nests[:, 0], nests[:, 1]])))
 
 
 FAMILIES = {
