@@ -138,6 +138,8 @@ def shifted(mask: npt.NDArray[np.bool_], d_row: int, d_col: int) -> npt.NDArray[
     """``mask`` translated by ``(d_row, d_col)``; cells pushed past the edge are dropped."""
     height, width = mask.shape
     out = np.zeros_like(mask)
+    if abs(d_row) >= height or abs(d_col) >= width:
+        return out
     src_r = slice(max(0, -d_row), min(height, height - d_row))
     src_c = slice(max(0, -d_col), min(width, width - d_col))
     dst_r = slice(max(0, d_row), min(height, height + d_row))

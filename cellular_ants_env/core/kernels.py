@@ -62,22 +62,6 @@ def pheromone_levels_reference(deposit_step: int, now: int, period: int, levels:
     return level
 
 
-def gather_patches(cells: npt.NDArray[np.generic], centres: IntArr, offsets: IntArr) -> npt.NDArray[np.generic]:
-    """Moore patches of ``centres`` (any shape) from a flat array: shape ``centres.shape + (9,)``."""
-    return cells[centres[..., None] + offsets]
-
-
-def gather_patches_reference(
-    grid: npt.NDArray[np.generic], cells_rc: list[tuple[int, int, int]]
-) -> npt.NDArray[np.generic]:
-    """Loop reference: ``grid`` is ``(B, Hp, Wp)``, ``cells_rc`` padded ``(b, r, c)`` centres."""
-    out = np.zeros((len(cells_rc), len(MOORE)), dtype=grid.dtype)
-    for i, (b, r, c) in enumerate(cells_rc):
-        for k, (dr, dc) in enumerate(MOORE):
-            out[i, k] = grid[b, r + dr, c + dc]
-    return out
-
-
 def first_claims(targets: IntArr) -> BoolArr:
     """For each entry, whether it is the first (lowest position) to claim its target.
 

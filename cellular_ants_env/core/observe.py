@@ -86,3 +86,49 @@ class Observer:
             out[..., sl["right_present"]] *= heard[..., 1:2]
         out[..., self.points] = rel.reshape(b, n, 8)
         return out
+
+
+def observe_reference(world: World, layout: ObservationLayout, radio_range: int | None) -> npt.NDArray[np.float32]:
+    """Loop reference of :meth:`Observer.observe`, robot by robot and cell by cell."""
+    b_total, n = world.batch, world.n_robots
+    sl = layout.slices
+    out = np.zeros((b_total, n, layout.size), dtype=np.float32)
+    hp, wp = world.padded_height, world.padded_width
+    code = world.code.reshape(b_total, hp, wp)
+    deposit = world.deposit.reshape(b_total, hp, wp)
+
+    def rc_of(flat: int) -> tuple[int, int]:
+        local = flat % world.cells_per_grid
+        return local // wp - 1, local % wp - 1
+
+    for b in range(b_total):
+        for i in range(n):
+            o = out[b, i]
+            r, c = rc_of(int(world.position[b, i]))
+            waiting = world.status[b, i] == WAITING
+            if not waiting:
+                for k in range(9):
+                    cell = int(code[b, r + 1 + k // 3 - 1, c + 1 + k % 3 - 1])
+                    age = int(world.t[b]) - int(deposit[b, r + 1 + k // 3 - 1, c + 1 + k % 3 - 1])
+                    o[sl["obstacle"].start + k] = (cell & (WALL | MOVER)) != 0
+                    o[sl["robot"].start + k] = (cell & ROBOT) != 0
+                    o[sl["nest"].start + k] = (cell & NEST) != 0
+                    o[sl["pheromone"].start + k] = min(max(world.levels - age // world.period, 0), world.levels)
+            o[sl["heading"]] = MOVES[int(world.heading[b, i])]
+            nr, nc = rc_of(int(world.nest[b, i]))
+            sr, sc = rc_of(int(world.start[b, i]))
+            o[sl["to_nest"]] = (nr - r, nc - c)
+            o[sl["to_start"]] = (sr - r, sc - c)
+            for side, name in enumerate(("left", "right")):
+                mate = int(world.neighbour[b, i, side])
+                if mate < 0 or waiting or world.status[b, mate] == WAITING:
+                    continue
+                mr, mc = rc_of(int(world.position[b, mate]))
+                if radio_range is not None and max(abs(mr - r), abs(mc - c)) > radio_range:
+                    continue
+                o[sl[name]] = (mr - r, mc - c)
+                o[sl[f"{name}_present"]] = 1.0
+            o[sl["slot_offset"]] = world.slot[b, i] - (world.group_size - 1) / 2.0
+            o[sl["waiting"]] = waiting
+            o[sl["arrived"]] = world.status[b, i] == ARRIVED
+    return out

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NoReturn
 
 import numpy as np
 import numpy.typing as npt
@@ -22,7 +22,7 @@ from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, p
 BACKENDS = ("grid",)
 RENDER_MODES = ("rgb_array", "ansi")
 SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
-CONFIG_OVERRIDES = ("radio_range", "rewards")
+CONFIG_OVERRIDES = ("radio_range", "rewards", "progress")
 ActionDict = dict[str, Any]
 
 
@@ -88,7 +88,12 @@ class CellularAntsEnv(ParallelEnv):
             )
         self._scenario_overrides = {k: overrides[k] for k in SCENARIO_OVERRIDES if k in overrides}
         rewards = overrides.get("rewards", RewardWeights())
-        self.config = EnvConfig(max_cycles=max_cycles, radio_range=overrides.get("radio_range"), rewards=rewards)
+        self.config = EnvConfig(
+            max_cycles=max_cycles,
+            radio_range=overrides.get("radio_range"),
+            rewards=rewards,
+            progress=overrides.get("progress", "auto"),
+        )
         self.backend = backend
         self.render_mode = render_mode
         self._family: Family | None = None
@@ -146,10 +151,7 @@ class CellularAntsEnv(ParallelEnv):
         of the same size and team (a preset name, ``"<family>/<seed>"`` or a ``Scenario``)."""
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"scenario"})
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {', '.join(unknown)}; allowed: 'scenario'")
+        options = dict(options or {})  # other keys are ignored (PettingZoo's checks send some)
         if "scenario" in options:
             chosen = options["scenario"]
             self.scenario = self._override(chosen if isinstance(chosen, Scenario) else get_scenario(chosen))
@@ -207,21 +209,26 @@ class CellularAntsEnv(ParallelEnv):
     def _actions_array(self, actions: ActionDict, agents: list[str]) -> npt.NDArray[np.int64]:
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
-        if len(actions) != len(agents) or actions.keys() != set(agents):
+        if len(actions) != len(agents) or actions.keys() != self._agent_set:
             self._explain_keys(actions, agents)
         values = [actions[a] for a in agents]
-        array = np.asarray(values)
+        try:
+            array = np.asarray(values)
+        except ValueError:  # ragged: some value is not a scalar
+            self._explain_values(values, agents)
         if (
             array.shape != (len(agents),)
             or array.dtype.kind not in "iu"
-            or (len(values) and (array.min() < 0 or array.max() >= N_ACTIONS))
+            or bool in map(type, values)
+            or min(values) < 0
+            or max(values) >= N_ACTIONS
         ):
             self._explain_values(values, agents)
         chosen = np.zeros(self._sim.n_robots, dtype=np.int64)
         chosen[self._live] = array
         return chosen
 
-    def _explain_keys(self, actions: ActionDict, agents: list[str]) -> None:
+    def _explain_keys(self, actions: ActionDict, agents: list[str]) -> NoReturn:
         live = set(agents)
         for name in actions:
             if name not in self._index:
@@ -236,7 +243,7 @@ class CellularAntsEnv(ParallelEnv):
         )
 
     @staticmethod
-    def _explain_values(values: list[Any], agents: list[str]) -> None:
+    def _explain_values(values: list[Any], agents: list[str]) -> NoReturn:
         allowed = ", ".join(f"{i} ({name})" for i, name in enumerate(ACTION_NAMES))
         for name, value in zip(agents, values):
             ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and 0 <= int(value) < N_ACTIONS

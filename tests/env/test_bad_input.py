@@ -1,0 +1,105 @@
+"""Every kind of bad input raises ValueError/RuntimeError naming the field and what is allowed."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import cellular_ants_env as ca
+
+
+@pytest.fixture
+def env() -> ca.CellularAntsEnv:
+    e = ca.parallel_env("paper_rect")
+    e.reset(seed=0)
+    return e
+
+
+def all_stay(env: ca.CellularAntsEnv) -> dict[str, Any]:
+    return dict.fromkeys(env.agents, 0)
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        (9, r"actions\['robot_3'\] must be an integer in 0..8"),
+        (-1, r"actions\['robot_3'\] must be an integer in 0..8"),
+        (float("nan"), r"actions\['robot_3'\].*got nan"),
+        (2.0, r"actions\['robot_3'\].*got 2.0"),
+        ("N", r"actions\['robot_3'\].*got 'N'"),
+        (None, r"actions\['robot_3'\].*got None"),
+        (np.array([1, 2]), r"actions\['robot_3'\]"),
+        (True, r"actions\['robot_3'\].*got True"),
+    ],
+)
+def test_bad_action_values(env: ca.CellularAntsEnv, value: Any, message: str) -> None:
+    actions = all_stay(env)
+    actions["robot_3"] = value
+    with pytest.raises(ValueError, match=message):
+        env.step(actions)
+
+
+def test_numpy_integer_actions_are_accepted(env: ca.CellularAntsEnv) -> None:
+    actions = {a: np.int64(5) for a in env.agents}
+    actions["robot_0"] = np.array(3)
+    env.step(actions)
+
+
+def test_unknown_missing_and_finished_agents(env: ca.CellularAntsEnv) -> None:
+    actions = all_stay(env)
+    actions["robot_99"] = 0
+    with pytest.raises(ValueError, match="unknown agent 'robot_99'; agents are robot_0..robot_9"):
+        env.step(actions)
+    actions = all_stay(env)
+    del actions["robot_4"]
+    with pytest.raises(ValueError, match="missing action for live agent.*robot_4"):
+        env.step(actions)
+    with pytest.raises(ValueError, match="must be a dict"):
+        env.step([0] * 10)  # type: ignore[arg-type]
+
+
+def test_action_for_an_arrived_robot_is_an_error() -> None:
+    env = ca.parallel_env(ca.Scenario.from_ascii("S.\nNS\n.N", n_groups=1))
+    env.reset(seed=0)
+    env.step({"robot_0": 5, "robot_1": 0})
+    with pytest.raises(ValueError, match="'robot_0' has finished this episode"):
+        env.step({"robot_0": 0, "robot_1": 0})
+
+
+def test_step_before_reset_and_after_the_end() -> None:
+    env = ca.parallel_env("paper_rect", max_cycles=1)
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step({})
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.state()
+    env.reset(seed=0)
+    env.step(all_stay(env))
+    with pytest.raises(RuntimeError, match="after the episode ended"):
+        env.step({})
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"backend": "webots"}, "backend must be one of 'grid'"),
+        ({"render_mode": "human"}, "render_mode must be one of 'rgb_array', 'ansi'"),
+        ({"max_cycles": 0}, "max_cycles must be >= 1, got 0"),
+        ({"max_cycles": 2.5}, "max_cycles must be an integer"),
+        ({"radio_range": -2}, "radio_range must be >= 1"),
+        ({"levels": 0}, "Scenario.levels must be >= 1, got 0"),
+        ({"evaporation_period": -3}, "Scenario.evaporation_period must be >= 1"),
+        ({"release_interval": 200}, "release_interval=200"),
+        ({"rewards": {"collision": -1.0}}, "rewards.collision must be >= 0.0"),
+        ({"rewards": {"bonus": 1.0}}, "unexpected keyword argument 'bonus'"),
+        ({"rewards": {"progress": float("nan")}}, "rewards.progress must be a finite number"),
+        ({"speed": 3}, "unknown option.*speed.*allowed: levels"),
+        ({"progress": "manhattan"}, "progress must be one of 'auto', 'geodesic', 'chebyshev'"),
+        ({"scenario": "paper_circle"}, "unknown scenario 'paper_circle'; allowed: paper_rect"),
+        ({"scenario": 7}, "scenario must be a preset name"),
+    ],
+)
+def test_bad_configuration(kwargs: dict[str, Any], message: str) -> None:
+    with pytest.raises((ValueError, TypeError), match=message):
+        ca.parallel_env(**kwargs)
