@@ -76,7 +76,9 @@ def first_claims(targets: IntArr) -> BoolArr:
     return winners
 
 
-def resolve_moves(target: IntArr, moving: BoolArr, target_open: BoolArr) -> tuple[IntArr, BoolArr]:
+def resolve_moves(
+    target: IntArr, moving: BoolArr, target_open: BoolArr, scratch: IntArr | None = None
+) -> tuple[IntArr, BoolArr]:
     """Decide which robots move, given their targets (1-D, in priority order).
 
     The rule (synchronous, from the state at the start of the step): a robot that asks to
@@ -85,6 +87,10 @@ def resolve_moves(target: IntArr, moving: BoolArr, target_open: BoolArr) -> tupl
     claimed by a robot earlier in the order (lower agent index, lower batch index). Robots
     that would swap cells both target occupied cells, so neither moves.
 
+    ``scratch``, when given, is an int64 array over all cells filled with ``NO_CLAIM``
+    (left so on return); with it many candidates are resolved by a scatter-min instead of a
+    sort.
+
     Returns:
         ``(moved, collided)``: the indices of the robots that move (ascending), and a mask
         of the robots whose requested move did not happen (they collided).
@@ -92,15 +98,29 @@ def resolve_moves(target: IntArr, moving: BoolArr, target_open: BoolArr) -> tupl
     wants_open = moving & target_open
     candidates = np.flatnonzero(wants_open)
     collided = moving ^ wants_open  # moving into a closed cell
-    if len(candidates) > 1 and _has_duplicates(target[candidates]):
-        first = first_claims(target[candidates])
-        collided[candidates[~first]] = True
-        candidates = candidates[first]
-    return candidates, collided
+    if len(candidates) <= 1:
+        return candidates, collided
+    cells = target[candidates]
+    if scratch is not None and len(candidates) > SMALL:
+        np.minimum.at(scratch, cells, candidates)  # the lowest index claiming each cell
+        first = scratch[cells] == candidates
+        scratch[cells] = NO_CLAIM
+    elif _has_duplicates(cells):
+        first = first_claims(cells)
+    else:
+        return candidates, collided
+    collided[candidates[~first]] = True
+    return candidates[first], collided
+
+
+#: Below this many candidates a Python set finds duplicate targets fastest.
+SMALL = 64
+#: Value of an unclaimed cell in the ``scratch`` array of :func:`resolve_moves`.
+NO_CLAIM = np.iinfo(np.int64).max
 
 
 def _has_duplicates(values: IntArr) -> bool:
-    if len(values) <= 64:  # a set is cheaper than a sort for a few values
+    if len(values) <= SMALL:  # a set is cheaper than a sort for a few values
         return len(set(values.tolist())) < len(values)
     ordered = np.sort(values)
     return bool((ordered[1:] == ordered[:-1]).any())

@@ -15,9 +15,14 @@ from cellular_ants_env.core.world import MOVER, NEST, ROBOT, WALL, World
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.types import ARRIVED, MOVES, WAITING
 
-#: ``CODE_CHANNELS[code] = (obstacle, robot, nest)`` of a cell's bit set.
+#: ``CODE_CHANNELS[k, code]``: channel ``k`` (obstacle, robot, nest) of a cell's bit set.
 CODE_CHANNELS = np.array(
-    [[(c & (WALL | MOVER)) != 0, (c & ROBOT) != 0, (c & NEST) != 0] for c in range(16)], dtype=np.float32
+    [
+        [(c & (WALL | MOVER)) != 0 for c in range(16)],
+        [(c & ROBOT) != 0 for c in range(16)],
+        [(c & NEST) != 0 for c in range(16)],
+    ],
+    dtype=np.float32,
 )
 MOVES_F32 = MOVES.astype(np.float32)
 
@@ -45,7 +50,7 @@ class Observer:
         waiting = status == WAITING
         robot = b_idx * n + np.arange(n)  # (B, N) global robot index
         template = np.zeros((b, n, self.layout.size), dtype=np.float32)
-        point_idx = np.empty((b, n, 4), dtype=np.int64)  # rows of points.reshape(-1, 2)
+        point_idx = np.empty((b, n, 4), dtype=np.int64)  # (row, col) pairs of points.reshape(-1, 2)
         point_idx[..., 0] = b * n + robot  # nest
         point_idx[..., 1] = 2 * b * n + robot  # start
         for side, name in enumerate(("left", "right")):
@@ -58,7 +63,9 @@ class Observer:
         template[..., sl["waiting"]] = waiting[..., None]
         template[..., sl["arrived"]] = (status == ARRIVED)[..., None]
         self.template = template
-        self.point_idx = point_idx
+        pair = np.arange(2)
+        self.point_idx = (point_idx[..., None] * 2 + pair).reshape(b, n, 8)  # into points.reshape(-1)
+        self.self_idx = np.tile(robot[..., None] * 2 + pair, (1, 1, 4))  # the robot's own (row, col)
         self.waiting = waiting if waiting.any() else None
         self._events = world.events
 
@@ -69,22 +76,24 @@ class Observer:
         b, n = world.batch, world.n_robots
         out = self.template.copy()
         patch = world.position[..., None] + self.moore  # (B, N, 9) flat cells
-        channels = CODE_CHANNELS[world.code[patch]]  # (B, N, 9, 3)
-        out[..., : self.cells_end - 9].reshape(b, n, 3, 9)[...] = channels.transpose(0, 1, 3, 2)
+        channels = np.take(CODE_CHANNELS, world.code[patch], axis=1)  # (3, B, N, 9)
+        out[..., : self.cells_end - 9].reshape(b, n, 3, 9)[...] = channels.transpose(1, 2, 0, 3)
         now = world.t_max if b == 1 else world.t[:, None, None]
         age = now - world.deposit[patch]
         out[..., self.cells_end - 9 : self.cells_end] = np.take(self.pheromone_lut, age, mode="clip")
         if self.waiting is not None:
             out[..., : self.cells_end][self.waiting] = 0.0
         sl = self.layout.slices
-        out[..., sl["heading"]] = MOVES_F32[world.heading]
-        rel = world.points.reshape(-1, 2)[self.point_idx] - world.points[0][:, :, None, :]  # (B, N, 4, 2)
+        out[..., sl["heading"]] = np.take(MOVES_F32, world.heading, axis=0)
+        points = world.points.reshape(-1)
+        rel = points[self.point_idx] - points[self.self_idx]  # (B, N, 8): nest, start, left, right
         if self.radio_range is not None:
-            heard = np.abs(rel[:, :, 2:]).max(axis=-1) <= self.radio_range  # (B, N, 2)
-            rel[:, :, 2:] *= heard[..., None]
+            mates = rel[..., 4:].reshape(b, n, 2, 2)
+            heard = np.abs(mates).max(axis=-1) <= self.radio_range  # (B, N, 2)
+            mates *= heard[..., None]
             out[..., sl["left_present"]] *= heard[..., 0:1]
             out[..., sl["right_present"]] *= heard[..., 1:2]
-        out[..., self.points] = rel.reshape(b, n, 8)
+        out[..., self.points] = rel
         return out
 
 

@@ -24,7 +24,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.core.kernels import first_claims, move_offsets, pheromone_table, resolve_moves
+from cellular_ants_env.core.kernels import NO_CLAIM, first_claims, move_offsets, pheromone_table, resolve_moves
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, MOVES, WAITING
 
@@ -119,6 +119,7 @@ class World:
         wall[:, 1:-1, 1:-1] = np.stack([s.static_mask for s in scenarios])
         self.code = np.where(wall, WALL, 0).astype(np.uint8).reshape(-1)
         self.deposit = np.full(b * self.cells_per_grid, NEVER, dtype=np.int32)
+        self._claims = np.full(b * self.cells_per_grid, NO_CLAIM, dtype=np.int64)  # scratch of resolve_moves
         self.t = np.zeros(b, dtype=np.int64)
 
         base = self.grid_base[:, None]
@@ -208,7 +209,7 @@ class World:
         position = self.position.reshape(-1)
         target = position + self.moves[flat_actions]
         moving = self._active_flat & (flat_actions != 0)
-        moved, collided = resolve_moves(target, moving, (code[target] & CLOSED) == 0)
+        moved, collided = resolve_moves(target, moving, (code[target] & CLOSED) == 0, self._claims)
         now = self.t + 1
         self.t = now
         self.t_max += 1
@@ -220,7 +221,7 @@ class World:
             self.deposit[left] = now[moved // self.n_robots] if self.batch > 1 else self.t_max
             position[moved] = entered
             moved_actions = flat_actions[moved]
-            self.points[0].reshape(-1, 2)[moved] += MOVES[moved_actions]
+            self.points[0].reshape(-1, 2)[moved] += np.take(MOVES, moved_actions, axis=0)
             self.heading.reshape(-1)[moved] = moved_actions
             reached = entered == self.nest.reshape(-1)[moved]
             if reached.any():

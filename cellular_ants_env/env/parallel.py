@@ -121,6 +121,7 @@ class CellularAntsEnv(ParallelEnv):
         self.state_space = spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
         self._live = np.zeros(0, dtype=np.int64)
         self._info_events = -1
+        self._info_fixed: list[dict[str, Any]] = []
         pw = self.scenario.width + 2
         #: (row, col) of every local flat cell of the padded grid
         self._cell_of = [(k // pw - 1, k % pw - 1) for k in range((self.scenario.height + 2) * pw)]
@@ -187,11 +188,15 @@ class CellularAntsEnv(ParallelEnv):
         chosen = self._actions_array(actions, agents)
         result = self._sim.step(chosen[None, :])
         live = self._live
+        everyone = len(live) == self._sim.n_robots
         terminated = result.terminated[0, live]
         truncated = bool(result.truncated[0])
-        obs = dict(zip(agents, result.observations[0, live]))
+        obs = dict(zip(agents, result.observations[0] if everyone else result.observations[0, live]))
         rewards = dict(zip(agents, result.rewards[0, live].tolist()))
-        terminations = dict(zip(agents, terminated.tolist()))
+        if result.terminated is self._sim.world.no_arrival:
+            terminations = dict.fromkeys(agents, False)
+        else:
+            terminations = dict(zip(agents, terminated.tolist()))
         truncations = dict.fromkeys(agents, truncated)
         infos = self._infos(agents, live, result.collided[0, live])
         if result.done[0]:
@@ -211,18 +216,20 @@ class CellularAntsEnv(ParallelEnv):
             raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
         if len(actions) != len(agents) or actions.keys() != self._agent_set:
             self._explain_keys(actions, agents)
-        values = [actions[a] for a in agents]
-        try:
-            array = np.asarray(values)
-        except ValueError:  # ragged: some value is not a scalar
-            self._explain_values(values, agents)
-        if (
-            array.shape != (len(agents),)
-            or array.dtype.kind not in "iu"
-            or bool in map(type, values)
-            or min(values) < 0
-            or max(values) >= N_ACTIONS
-        ):
+        values = list(map(actions.__getitem__, agents))
+        kinds = set(map(type, values))
+        if kinds == {int}:  # the common case: plain Python ints
+            array = np.array(values, dtype=np.int64)
+        else:
+            if not all(issubclass(k, (int, np.integer, np.ndarray)) and k is not bool for k in kinds):
+                self._explain_values(values, agents)
+            try:
+                array = np.asarray(values)
+            except ValueError:  # ragged: some value is not a scalar
+                self._explain_values(values, agents)
+            if array.shape != (len(agents),) or array.dtype.kind not in "iu":
+                self._explain_values(values, agents)
+        if array.min() < 0 or array.max() >= N_ACTIONS:
             self._explain_values(values, agents)
         chosen = np.zeros(self._sim.n_robots, dtype=np.int64)
         chosen[self._live] = array
@@ -260,25 +267,31 @@ class CellularAntsEnv(ParallelEnv):
 
     def _infos(self, agents: list[str], live: npt.NDArray[np.int64], collided: npt.NDArray[np.bool_]) -> dict[str, Any]:
         world = self._sim.world
-        if world.events != self._info_events:
-            self._cache_info_fields(world)
-        cell_of = self._cell_of
-        cells = [cell_of[p] for p in world.position[0, live].tolist()]
+        if world.events != self._info_events or len(live) != len(self._info_fixed):
+            self._cache_info_fields(world, live)
+        cells: list[Any] = list(map(self._cell_of.__getitem__, world.position[0, live].tolist()))
         if self._any_waiting:
             waiting = (world.status[0, live] == WAITING).tolist()
             cells = [None if w else c for w, c in zip(waiting, cells)]
-        fixed = self._info_fixed
-        return {
-            a: {"cell": cell, "nest": f[0], "group": f[1], "slot": f[2], "arrived": f[3], "collided": hit}
-            for a, cell, f, hit in zip(agents, cells, [fixed[i] for i in live.tolist()], collided.tolist())
-        }
+        infos = {}
+        for agent, fixed, cell, hit in zip(agents, self._info_fixed, cells, collided.tolist()):
+            info = fixed.copy()  # the template has every key already: no resizing
+            info["cell"] = cell
+            info["collided"] = hit
+            infos[agent] = info
+        return infos
 
-    def _cache_info_fields(self, world: Any) -> None:
-        """Per-robot info fields that change only on events (release, arrival, swap)."""
-        nests = [tuple(rc) for rc in world.points[1, 0].tolist()]
-        arrived = (world.status[0] == ARRIVED).tolist()
-        self._info_fixed = list(zip(nests, world.group[0].tolist(), world.slot[0].tolist(), arrived))
-        self._any_waiting = bool((world.status[0] == WAITING).any())
+    def _cache_info_fields(self, world: Any, live: npt.NDArray[np.int64]) -> None:
+        """Info fields of the live robots that change only on events (release, arrival, swap)."""
+        nests = [tuple(rc) for rc in world.points[1, 0, live].tolist()]
+        arrived = (world.status[0, live] == ARRIVED).tolist()
+        self._info_fixed = [
+            {"cell": None, "nest": nest, "group": group, "slot": slot, "arrived": done, "collided": False}
+            for nest, group, slot, done in zip(
+                nests, world.group[0, live].tolist(), world.slot[0, live].tolist(), arrived
+            )
+        ]
+        self._any_waiting = bool((world.status[0, live] == WAITING).any())
         self._info_events = world.events
 
     def state(self) -> npt.NDArray[np.int16]:

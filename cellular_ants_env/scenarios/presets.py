@@ -11,6 +11,8 @@ lines of slots 1, 2 and 3, so the three middle robots must bypass them.
 
 from __future__ import annotations
 
+import numpy as np
+
 from cellular_ants_env.core.geometry import Ellipse, MovingObstacle, Rect
 from cellular_ants_env.core.scenario import Scenario
 
@@ -68,3 +70,35 @@ PRESETS = {
     "paper_ellipse": paper_ellipse,
     "paper_dynamic": paper_dynamic,
 }
+
+
+OPEN_GRID_PATTERN = r"open_(\d+)x(\d+)_r(\d+)"
+
+
+def open_grid(height: int, width: int, n_robots: int) -> Scenario:
+    """``open_<H>x<W>_r<N>``: an obstacle-free ``H x W`` grid with one group of ``N`` robots.
+
+    Used for scaling measurements. Robots start in the top rows, evenly spread with at
+    least one free cell between neighbours (at most ``width // 2`` per row), and their nests
+    mirror the starts in the bottom rows.
+    """
+    per_row = max(1, min(n_robots, width // 2))
+    rows = -(-n_robots // per_row)
+    if 2 * rows >= height:
+        raise ValueError(
+            f"open grid {height} x {width} cannot hold {n_robots} robots: they need {rows} start rows "
+            f"and {rows} nest rows (at most {width // 2} robots per row); allowed: 2 * rows < height"
+        )
+    cols = np.linspace(0, width - 1, per_row).round().astype(int).tolist()
+    cells = [(r, c) for r in range(rows) for c in cols][:n_robots]
+    starts = tuple(cells)
+    nests = (tuple((height - 1 - r, c) for r, c in cells),)
+    return Scenario(
+        name=f"open_{height}x{width}_r{n_robots}",
+        height=height,
+        width=width,
+        starts=starts,
+        nests=nests,
+        max_steps=2 * height,
+        description=f"An empty {height} x {width} grid crossed by one group of {n_robots} robots.",
+    )

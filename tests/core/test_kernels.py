@@ -14,6 +14,7 @@ from cellular_ants_env.core.distance import (
     distance_fields,
 )
 from cellular_ants_env.core.kernels import (
+    NO_CLAIM,
     first_claims,
     pheromone_levels,
     pheromone_levels_reference,
@@ -53,6 +54,19 @@ def test_resolve_moves_agrees_with_loop_reference(rows: list[tuple[int, bool, bo
     assert moved.tolist() == ref_moved
     assert collided.tolist() == ref_collided
     assert len(set(target[moved].tolist())) == len(moved)  # no two robots enter one cell
+
+
+@pytest.mark.parametrize("count", [65, 300, 3000])
+def test_resolve_moves_with_many_candidates_agrees_with_loop_reference(count: int) -> None:
+    rng = np.random.default_rng(count)
+    target = rng.integers(0, count, size=count)  # many shared targets
+    moving, open_ = rng.random(count) < 0.8, rng.random(count) < 0.8
+    scratch = np.full(count, NO_CLAIM, dtype=np.int64)
+    moved, collided = resolve_moves(target, moving, open_, scratch)
+    ref_moved, ref_collided = resolve_moves_reference(target.tolist(), moving.tolist(), open_.tolist())
+    assert moved.tolist() == ref_moved and collided.tolist() == ref_collided
+    assert (scratch == NO_CLAIM).all()  # the scratch array is left clean
+    assert np.array_equal(resolve_moves(target, moving, open_)[0], moved)  # same without scratch
 
 
 def test_first_claims_prefers_lower_positions() -> None:

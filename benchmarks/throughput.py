@@ -1,0 +1,149 @@
+"""Throughput of the grid backend: env-steps/s and agent-steps/s with random actions.
+
+Measures each scenario through the PettingZoo ``ParallelEnv`` API (dicts in and out, resets
+included when an episode ends) and through the raw simulation (integer arrays), then the
+raw step cost as the grid grows at a fixed robot count and as the robot count grows on a
+fixed grid. Scenarios come from the registry. Medians over repeats; writes JSON to
+``benchmarks/results/throughput.json`` and prints Markdown tables.
+
+    python benchmarks/throughput.py            # full run (about a minute)
+    python benchmarks/throughput.py --quick    # a few seconds
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import cellular_ants_env as ca
+from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.sim import Simulation
+
+API_CASES = ("paper_rect", "open_70x70_r10", "open_256x256_r100", "open_256x256_r1000")
+AREA_CASES = ("open_32x32_r100", "open_64x64_r100", "open_128x128_r100", "open_256x256_r100", "open_512x512_r100")
+ROBOT_CASES = ("open_256x256_r10", "open_256x256_r100", "open_256x256_r1000", "open_256x256_r10000")
+RESULTS = Path(__file__).resolve().parent / "results" / "throughput.json"
+
+
+def time_api(scenario: str, steps: int, seed: int) -> float:
+    """Seconds per env step through the ParallelEnv API (random actions, resets included)."""
+    env = ca.parallel_env(scenario)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    pool = rng.integers(0, 9, size=(64, len(env.possible_agents))).tolist()
+    full = [dict(zip(env.possible_agents, row)) for row in pool]
+    start = time.perf_counter()
+    for k in range(steps):
+        if not env.agents:
+            env.reset()
+        row = full[k % 64]
+        actions = row if len(env.agents) == len(row) else {a: row[a] for a in env.agents}
+        env.step(actions)
+    return (time.perf_counter() - start) / steps
+
+
+def time_raw(scenario: str, steps: int, seed: int) -> float:
+    """Seconds per step of the raw simulation on integer arrays (B = 1)."""
+    s = ca.get_scenario(scenario)
+    sim = Simulation([s], EnvConfig(max_cycles=10**9))
+    sim.reset([s])
+    rng = np.random.default_rng(seed)
+    pool = rng.integers(0, 9, size=(64, 1, s.n_robots))
+    start = time.perf_counter()
+    for k in range(steps):
+        sim.step(pool[k % 64])
+    return (time.perf_counter() - start) / steps
+
+
+def median_time(fn: Any, scenario: str, steps: int, repeats: int) -> float:
+    fn(scenario, max(10, steps // 10), 0)  # warm-up
+    return statistics.median(fn(scenario, steps, r) for r in range(repeats))
+
+
+def steps_for(n_robots: int, budget: int) -> int:
+    return max(50, budget // max(n_robots, 100))
+
+
+def write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as handle:
+        json.dump(payload, handle, indent=2)
+    os.replace(tmp, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="short run (a few seconds)")
+    parser.add_argument("--repeats", type=int, default=None, help="repeats per measurement (median)")
+    parser.add_argument("--out", type=Path, default=RESULTS, help=f"JSON output (default {RESULTS})")
+    args = parser.parse_args(argv)
+    repeats = args.repeats or (3 if args.quick else 7)
+    budget = 200_000 if args.quick else 2_000_000  # agent-steps per measurement
+
+    rows = []
+    for name in API_CASES:
+        n = ca.get_scenario(name).n_robots
+        steps = steps_for(n, budget)
+        api = median_time(time_api, name, steps, repeats)
+        raw = median_time(time_raw, name, steps, repeats)
+        rows.append(
+            {
+                "scenario": name,
+                "robots": n,
+                "api_env_steps_per_s": 1 / api,
+                "api_agent_steps_per_s": n / api,
+                "raw_env_steps_per_s": 1 / raw,
+                "raw_agent_steps_per_s": n / raw,
+                "steps": steps,
+            }
+        )
+    scaling = []
+    for name in dict.fromkeys(AREA_CASES + ROBOT_CASES):
+        s = ca.get_scenario(name)
+        raw = median_time(time_raw, name, steps_for(s.n_robots, budget // 4), repeats)
+        scaling.append(
+            {"scenario": name, "cells": s.height * s.width, "robots": s.n_robots, "raw_us_per_step": raw * 1e6}
+        )
+
+    payload = {
+        "machine": {
+            "python": sys.version.split()[0],
+            "numpy": np.__version__,
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+        },
+        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "repeats": repeats,
+        "throughput": rows,
+        "scaling": scaling,
+    }
+    write_json_atomic(args.out, payload)
+    print("| scenario | robots | API env-steps/s | API agent-steps/s | raw env-steps/s | raw agent-steps/s |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for r in rows:
+        print(
+            f"| {r['scenario']} | {r['robots']} | {r['api_env_steps_per_s']:,.0f} | {r['api_agent_steps_per_s']:,.0f} "
+            f"| {r['raw_env_steps_per_s']:,.0f} | {r['raw_agent_steps_per_s']:,.0f} |"
+        )
+    print()
+    print("| scenario | cells | robots | raw step (us) |")
+    print("|---|---:|---:|---:|")
+    for r in scaling:
+        print(f"| {r['scenario']} | {r['cells']:,} | {r['robots']:,} | {r['raw_us_per_step']:,.1f} |")
+    print(f"\nwritten to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
