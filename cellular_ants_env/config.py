@@ -44,12 +44,16 @@ class EnvConfig:
             static obstacles), ``"chebyshev"`` (steps on an empty grid), or ``"auto"``:
             geodesic while ``robots x cells`` fits ``GEODESIC_CELL_BUDGET`` (2**22), else
             Chebyshev (per-nest fields for 1000 robots on 256 x 256 would take 260 MB).
+        slot_swaps: when a robot has crossed its formation neighbour (strictly beyond it along
+            the formation axis), the two exchange slots, nests and slot starts, as in the paper's
+            formation control; ``False`` keeps every robot's slot and nest fixed.
     """
 
     max_cycles: int | None = None
     radio_range: int | None = None
     rewards: RewardWeights = field(default_factory=RewardWeights)
     progress: Literal["auto", "geodesic", "chebyshev"] = "auto"
+    slot_swaps: bool = True
 
     def __post_init__(self) -> None:
         if self.max_cycles is not None:
@@ -57,6 +61,7 @@ class EnvConfig:
         if self.radio_range is not None:
             check_int("radio_range", self.radio_range, minimum=1)
         check_choice("progress", self.progress, ("auto", "geodesic", "chebyshev"))
+        check_choice("slot_swaps", self.slot_swaps, (True, False))
         if isinstance(self.rewards, dict):
             object.__setattr__(self, "rewards", RewardWeights(**self.rewards))
         if not isinstance(self.rewards, RewardWeights):

@@ -55,7 +55,7 @@ class Simulation:
         self.layout = ObservationLayout(first.height, first.width, first.levels, first.group_size)
         self.max_cycles = config.max_cycles if config.max_cycles is not None else first.max_steps
         geodesic = config.progress == "geodesic" or (config.progress == "auto" and first.geodesic_affordable)
-        self.world = World(scenarios, geodesic=geodesic)
+        self.world = World(scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps)
         self.observer = Observer(self.world, self.layout, config.radio_range)
         self._to_nest = self.layout.slices["to_nest"]
         self._start_metrics()
@@ -80,7 +80,6 @@ class Simulation:
         self.path_length = np.zeros((b, n), dtype=np.float64)
         self.formation_sum = np.zeros(b, dtype=np.float64)
         self.formation_steps = np.zeros(b, dtype=np.int64)
-        self.swaps = np.zeros(b, dtype=np.int64)
         self._remaining = self._distance_to_nest(None)
         self._events = -1
 
@@ -128,6 +127,8 @@ class Simulation:
         chebyshev = np.abs(obs[..., self._to_nest]).max(axis=-1)  # (B, N) float32
         remaining = self._distance_to_nest(chebyshev)
         progress = self._remaining - remaining  # 0 for robots that did not move
+        if len(outcome.swapped):
+            progress.reshape(-1)[outcome.swapped] = 0.0  # a new nest is not progress
         self._remaining = remaining
         robot_dev = self._formation_deviation(chebyshev)
 
@@ -195,7 +196,7 @@ class Simulation:
             "path_length": float(self.path_length[b].sum()),
             "path_efficiency": straight / travelled if travelled > 0 else 0.0,
             "formation_error": float(self.formation_sum[b] / steps) if steps else 0.0,
-            "swaps": int(self.swaps[b]),
+            "swaps": int(w.swap_count[b]),
             "steps": int(w.t[b]),
         }
 

@@ -12,8 +12,9 @@ Order of one step, all from the state at the start of the step:
 1. robots move (:func:`~cellular_ants_env.core.kernels.resolve_moves`);
 2. every cell a robot left is marked with the top pheromone level;
 3. robots standing on their nest arrive (and stay there as occupied cells);
-4. moving obstacles that are due advance one cell unless that would cover a robot;
-5. waiting robots whose release step has come enter their start cell if it is free.
+4. formation neighbours that crossed each other swap slots and nests (see ``_swap_crossed``);
+5. moving obstacles that are due advance one cell unless that would cover a robot;
+6. waiting robots whose release step has come enter their start cell if it is free.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ MOVER: Final[int] = 2  # a moving obstacle covers the cell
 ROBOT: Final[int] = 4  # a robot stands on the cell
 NEST: Final[int] = 8  # the cell is a nest
 CLOSED: Final[int] = WALL | MOVER | ROBOT  # a robot cannot move in
+NO_ROBOTS: Final = np.zeros(0, dtype=np.int64)
 
 IntArr = npt.NDArray[np.int64]
 BoolArr = npt.NDArray[np.bool_]
@@ -49,6 +51,7 @@ class StepOutcome:
     moved_length: npt.NDArray[np.float64]  # (K,) length of each of those moves (1 or sqrt 2)
     collided: BoolArr  # (B, N)
     arrived_now: BoolArr  # (B, N)
+    swapped: IntArr  # (S,) global robot indices that exchanged slots this step
 
 
 @dataclass
@@ -81,7 +84,7 @@ class World:
         events: count of status and slot changes (observers refresh cached fields on it).
     """
 
-    def __init__(self, scenarios: list[Scenario], geodesic: bool = True) -> None:
+    def __init__(self, scenarios: list[Scenario], geodesic: bool = True, slot_swaps: bool = True) -> None:
         first = scenarios[0]
         key = (first.height, first.width, first.n_robots, first.group_size, first.levels, first.evaporation_period)
         for s in scenarios[1:]:
@@ -103,6 +106,7 @@ class World:
         self.grid_base = np.arange(self.batch, dtype=np.int64) * self.cells_per_grid  # (B,)
         self.events = 0
         self.geodesic = geodesic
+        self.slot_swaps = slot_swaps
         #: the (read-only) "nobody arrived" mask a step returns when nobody arrived
         self.no_arrival = np.zeros((self.batch, self.n_robots), dtype=bool)
         self.no_arrival.setflags(write=False)
@@ -147,6 +151,11 @@ class World:
         self.arrival_step = np.full((b, n), -1, dtype=np.int64)
         self.next_release = int(self.release_step.min())
         self.n_arrived = np.zeros(b, dtype=np.int64)
+        self.swap_count = np.zeros(b, dtype=np.int64)
+        # formation axis: unit step along the dominant axis from slot 0's start to the last slot's
+        spread = np.stack([np.asarray(s.starts[-1]) - np.asarray(s.starts[0]) for s in scenarios])  # (B, 2)
+        horizontal = np.abs(spread[:, 1]) >= np.abs(spread[:, 0])
+        self.axis = np.where(horizontal[:, None], [[0, 1]], [[1, 0]]) * np.sign(spread.sum(axis=1, keepdims=True))
         self.t_max = 0
         self._cached_events = -1
         self._distance_events = -1
@@ -210,6 +219,7 @@ class World:
         target = position + self.moves[flat_actions]
         moving = self._active_flat & (flat_actions != 0)
         moved, collided = resolve_moves(target, moving, (code[target] & CLOSED) == 0, self._claims)
+        swapped = NO_ROBOTS
         now = self.t + 1
         self.t = now
         self.t_max += 1
@@ -226,11 +236,53 @@ class World:
             reached = entered == self.nest.reshape(-1)[moved]
             if reached.any():
                 arrived_now = self._arrive(moved[reached])
+            if self.slot_swaps:
+                swapped = self._swap_crossed()
+                if len(swapped):
+                    on_nest = self.position.reshape(-1)[swapped] == self.nest.reshape(-1)[swapped]
+                    if on_nest.any():
+                        now_arrived = self._arrive(swapped[on_nest])
+                        arrived_now = now_arrived if arrived_now is self.no_arrival else arrived_now | now_arrived
         if self.movers.track_len.size:
             self._advance_movers()
         if self.next_release <= self.t_max:
             self._release()
-        return StepOutcome(moved, MOVE_LENGTHS[flat_actions[moved]], collided.reshape(actions.shape), arrived_now)
+        return StepOutcome(
+            moved, MOVE_LENGTHS[flat_actions[moved]], collided.reshape(actions.shape), arrived_now, swapped
+        )
+
+    def _swap_crossed(self) -> IntArr:
+        """Swap the slots (and nests and slot starts) of formation neighbours that crossed.
+
+        Slots are numbered along the formation axis (``axis``: east for a row formation). When
+        a bypass has put a robot strictly beyond its right neighbour along the axis, both being
+        on the grid and not arrived, the two exchange slots, nests and slot start cells; agent
+        names never change. A robot takes part in at most one swap per step. Returns the global
+        indices of the robots that swapped.
+        """
+        b_idx = np.arange(self.batch)[:, None]
+        proj = (self.points[0] * self.axis[:, None, :]).sum(axis=-1)  # (B, N)
+        right = self.neighbour[..., 1]
+        safe = np.maximum(right, 0)
+        active = self.status == ACTIVE
+        crossed = (right >= 0) & active & active[b_idx, safe] & (proj > proj[b_idx, safe])
+        if not crossed.any():
+            return NO_ROBOTS
+        bb, left = np.nonzero(crossed)
+        partner = safe[bb, left]
+        keep = ~np.isin(bb * self.n_robots + left, bb * self.n_robots + partner)  # no chains
+        bb, left, partner = bb[keep], left[keep], partner[keep]
+        a, c = bb * self.n_robots + left, bb * self.n_robots + partner  # global robot indices
+        for arr in (self.slot, self.nest, self.nest_id, self.start):
+            flat = arr.reshape(-1)
+            flat[a], flat[c] = flat[c], flat[a].copy()
+        for k in (1, 2):  # nest and start coordinates
+            pts = self.points[k].reshape(-1, 2)
+            pts[a], pts[c] = pts[c], pts[a].copy()
+        self._link_neighbours()
+        self.swap_count += np.bincount(bb, minlength=self.batch)
+        self.events += 1
+        return np.concatenate([a, c])
 
     def _cache_masks(self) -> None:
         """Event-driven masks used on every step."""

@@ -22,7 +22,7 @@ from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, p
 BACKENDS = ("grid",)
 RENDER_MODES = ("rgb_array", "ansi")
 SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
-CONFIG_OVERRIDES = ("radio_range", "rewards", "progress")
+CONFIG_OVERRIDES = ("radio_range", "rewards", "progress", "slot_swaps")
 ActionDict = dict[str, Any]
 
 
@@ -60,6 +60,12 @@ class CellularAntsEnv(ParallelEnv):
       holds ``episode``, the metrics of ``cellular_ants_env.EPISODE_METRICS``.
     * *State*: ``state()`` is the ``(H, W)`` int16 grid in the paper's cell codes
       (``cellular_ants_env.types.paper_cell_codes``).
+    * *Slot swaps* (``slot_swaps=True``, the paper's formation control): after the moves of
+      a step, formation neighbours that have crossed, the left one strictly beyond the right
+      one along the formation axis (east for a row formation), both on the grid and not
+      arrived, exchange slots, nests and slot start cells. A robot's observation then shows
+      its new nest and slot; agent names never change. Swaps are counted in the episode's
+      ``swaps``. A policy requests a swap by crossing its neighbour.
     * *Version history*: v0, first release.
     """
 
@@ -93,6 +99,7 @@ class CellularAntsEnv(ParallelEnv):
             radio_range=overrides.get("radio_range"),
             rewards=rewards,
             progress=overrides.get("progress", "auto"),
+            slot_swaps=overrides.get("slot_swaps", True),
         )
         self.backend = backend
         self.render_mode = render_mode

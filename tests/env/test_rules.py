@@ -134,3 +134,28 @@ def test_vectorised_observations_agree_with_the_loop_reference(rng: np.random.Ge
                 if not env.agents:
                     break
                 obs, *_ = env.step({a: int(rng.integers(0, 9)) for a in env.agents})
+
+
+def test_neighbours_that_cross_swap_slots_and_nests() -> None:
+    # Fig. 9.7b: a bypass puts robot_0 (slot 0) beyond robot_1 (slot 1); they exchange slots.
+    env = ascii_env("S.S..\n.....\n.....\nN.N..")
+    env.reset(seed=0)
+    act(env, robot_0="SE")  # robot_0 to (1, 1), still left of robot_1 at (0, 2)
+    _, _, _, _, infos = act(env, robot_0="E")  # (1, 2): level with robot_1's column, no crossing
+    assert infos["robot_0"]["slot"] == 0 and env.episode_metrics()["swaps"] == 0
+    obs, _, _, _, infos = act(env, robot_0="E")  # (1, 3): strictly beyond robot_1
+    assert (infos["robot_0"]["slot"], infos["robot_1"]["slot"]) == (1, 0)
+    assert infos["robot_0"]["nest"] == (3, 2) and infos["robot_1"]["nest"] == (3, 0)
+    assert env.layout.get(obs["robot_0"], "to_nest").tolist() == [2, -1]
+    assert env.layout.get(obs["robot_0"], "to_start").tolist() == [-1, -1]  # slot 1 starts at (0, 2)
+    assert env.layout.get(obs["robot_1"], "right_present")[0] == 1  # robot_1's right is now robot_0
+    assert env.layout.get(obs["robot_1"], "right").tolist() == [1, 1]
+    assert env.episode_metrics()["swaps"] == 1
+
+
+def test_slot_swaps_can_be_turned_off() -> None:
+    env = ascii_env("S.S..\n.....\n.....\nN.N..", slot_swaps=False)
+    env.reset(seed=0)
+    for move in ("SE", "E", "E"):
+        _, _, _, _, infos = act(env, robot_0=move)
+    assert infos["robot_0"]["slot"] == 0 and env.episode_metrics()["swaps"] == 0
