@@ -1,0 +1,250 @@
+"""The CA-rule policy: the paper's hand-built rules, acting on observations only.
+
+Every step each robot applies the decision order of the paper's flowchart
+(:data:`~cellular_ants_env.policies.rules.DECISION_RULES`):
+
+1. **Collision avoidance** when an obstacle is in its Moore neighbourhood (or a bypass is under
+   way). If its greedy move (one cell toward the nest, diagonal first) is free it takes it;
+   otherwise it starts a bypass on the side given by its formation slot (right of centre goes
+   right, left goes left; the centre robot takes the side with more free cells, ties to the
+   right) and follows the obstacle's wall (:data:`~cellular_ants_env.policies.rules.SCAN_RULES`)
+   until it is back on its straight line (start to nest) nearer the nest than where the bypass
+   began, with the greedy move free (the Bug2 leaving rule).
+2. **Pheromone following** when a front cell holds pheromone: the ACO transition rule (Eq.
+   9.4) over the free front cells with pheromone, ``p_j ~ tau_j^alpha * eta_j^beta`` with
+   ``eta_j = 1 / (1 + distance to the nest after the move)``, quantised to ``1 / L`` steps and
+   sampled from the policy's seeded generator. Front cells are those whose move brings the
+   robot nearer its nest along its greedy direction, excluding moves back along its heading.
+3. **Formation control** otherwise: the robot reads its two formation neighbours' offsets
+   (a communication) and waits while one of them is behind it along the direction of travel,
+   else moves greedily. Slot swaps happen in the environment when a robot crosses its
+   neighbour. On the final approach (within ``sync_distance`` of the nest) formation control
+   takes precedence over pheromone, so every subgroup arrives together (ours).
+
+Before moving, a robot stays instead if its target holds a robot, or if a robot it knows of
+(one it sees, or a formation neighbour) that is earlier in reading order (north first, then
+west) could move into the same cell; after ``patience`` such yields in a row it goes anyway.
+The memory per robot is small: the bypass flag, side and hit distance, and the yield count.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from cellular_ants_env.errors import check_float, check_int
+from cellular_ants_env.policies.base import ACTION_OF_STEP, ActArray, BasePolicy, ObsArray
+from cellular_ants_env.policies.rules import (
+    ACO,
+    DECISION_TABLE,
+    FAMILY_NAMES,
+    FAMILY_TABLE,
+    FOLLOW_WALL,
+    GREEDY,
+    GREEDY_OR_BYPASS,
+    NONE,
+    RING,
+    RING_MOORE,
+    SCAN_TABLE,
+)
+
+RING_OF_STEP = ACTION_OF_STEP - 1  # (d_row + 1) * 3 + (d_col + 1) -> ring index, -1 for (0, 0)
+BIT = 1 << np.arange(8)
+#: ``LEXI_BEFORE[k]``: ring cell k comes before the robot in reading order (north, then west).
+LEXI_BEFORE = (RING[:, 0] < 0) | ((RING[:, 0] == 0) & (RING[:, 1] < 0))
+#: ``CONTENDS[t, j]``: a robot on ring cell j, earlier in reading order, could also enter ring cell t.
+CONTENDS = (np.abs(RING[:, None, :] - RING[None, :, :]).max(axis=-1) <= 1) & (np.arange(8)[:, None] != np.arange(8))
+CONTENDS &= LEXI_BEFORE[None, :]
+
+
+@dataclass
+class Memory:
+    """Per-robot memory, one row per robot."""
+
+    bypass: npt.NDArray[np.bool_]
+    side: npt.NDArray[np.int64]  # scan side: 0 clockwise, 1 counter-clockwise
+    hit: npt.NDArray[np.float64]  # remaining distance where the bypass began
+    yields: npt.NDArray[np.int64]  # consecutive yields
+
+    @classmethod
+    def empty(cls, n: int) -> Memory:
+        return cls(np.zeros(n, bool), np.zeros(n, np.int64), np.zeros(n), np.zeros(n, np.int64))
+
+    def grow(self, n: int) -> None:
+        if n > len(self.bypass):
+            extra = Memory.empty(n - len(self.bypass))
+            for name in ("bypass", "side", "hit", "yields"):
+                setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
+
+
+class CARulePolicy(BasePolicy):
+    """The reference scripted agent (see the module docstring)."""
+
+    name = "ca_rules"
+
+    def __init__(
+        self,
+        env: Any,
+        seed: int | None = 0,
+        *,
+        alpha: float = 1.0,
+        beta: float = 2.0,
+        sync_distance: int = 3,
+        patience: int = 2,
+    ) -> None:
+        super().__init__(env, seed)
+        self.alpha = check_float("alpha", alpha, minimum=0.0)
+        self.beta = check_float("beta", beta, minimum=0.0)
+        self.sync_distance = check_int("sync_distance", sync_distance, minimum=0)
+        self.patience = check_int("patience", patience, minimum=0)
+        self.agents: list[str] = list(getattr(env, "possible_agents", []))
+        self._row = {a: i for i, a in enumerate(self.agents)}
+        self.memory = Memory.empty(len(self.agents))
+        #: Rule family that decided each robot's last action (``FAMILY_NAMES``), by memory row.
+        self.family = np.zeros(len(self.agents), dtype=np.int64)
+
+    def reset(self) -> None:
+        super().reset()
+        self.memory = Memory.empty(len(self.agents))
+        self.family = np.zeros(len(self.agents), dtype=np.int64)
+
+    def act(self, observations: dict[str, ObsArray]) -> dict[str, int]:
+        if not observations:
+            return {}
+        names = list(observations)
+        rows = np.array([self._row[a] for a in names], dtype=np.int64)
+        actions = self.act_batch(np.stack([observations[a] for a in names]), rows)
+        return dict(zip(names, actions.tolist()))
+
+    def families(self) -> dict[str, str]:
+        """Rule family of each agent's last decision, by agent name."""
+        return {a: FAMILY_NAMES[int(self.family[i])] for a, i in self._row.items()}
+
+    # ------------------------------------------------------------------ the decision
+    def act_batch(self, obs: ObsArray, rows: npt.NDArray[np.int64] | None = None) -> ActArray:
+        """Actions for ``obs`` ``(K, D)``; ``rows`` are the robots' memory rows (default 0..K-1)."""
+        k = len(obs)
+        if rows is None:
+            rows = np.arange(k)
+        self.memory.grow(int(rows.max()) + 1 if k else 0)
+        if len(self.family) < len(self.memory.bypass):
+            self.family = np.concatenate([self.family, np.zeros(len(self.memory.bypass) - len(self.family), np.int64)])
+        get = self.layout.get
+        mem = self.memory
+        bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
+
+        obstacle = get(obs, "obstacle")[:, RING_MOORE] > 0.5  # (K, 8)
+        robot = get(obs, "robot")[:, RING_MOORE] > 0.5
+        pheromone = get(obs, "pheromone")[:, RING_MOORE]
+        to_nest = get(obs, "to_nest").astype(np.int64)
+        line = to_nest - get(obs, "to_start").astype(np.int64)  # start -> nest
+        heading = get(obs, "heading").astype(np.int64)
+        active = (get(obs, "waiting")[:, 0] < 0.5) & (get(obs, "arrived")[:, 0] < 0.5)
+        lane = np.arange(k)
+
+        # where the robot wants to go, and where it stands
+        step = np.sign(to_nest)
+        greedy = RING_OF_STEP[(step[:, 0] + 1) * 3 + (step[:, 1] + 1)]  # (K,) ring, -1 at the nest
+        greedy_safe = np.maximum(greedy, 0)
+        greedy_blocked = obstacle[lane, greedy_safe]
+        remaining = np.abs(to_nest).max(axis=1).astype(np.float64)
+        offset = -get(obs, "to_start")  # start -> robot
+        cross = offset[:, 0] * line[:, 1] - offset[:, 1] * line[:, 0]
+        on_line = np.abs(cross) < 0.5 * np.hypot(line[:, 0], line[:, 1])
+        vertical = np.abs(line[:, 0]) >= np.abs(line[:, 1])
+        travel = np.where(vertical[:, None], np.stack([np.sign(line[:, 0]), 0 * line[:, 0]], 1),
+                          np.stack([0 * line[:, 1], np.sign(line[:, 1])], 1))  # (K, 2) unit
+        axis = np.where(vertical[:, None], [[0, 1]], [[1, 0]])  # formation axis: slots increase
+
+        # leave a bypass (Bug2): back on the line, nearer than the hit point, way ahead free
+        leave = bypass & on_line & (remaining < hit) & ~greedy_blocked
+        bypass = bypass & ~leave & active
+
+        # facts of the decision table
+        obstacle_near = obstacle.any(axis=1)
+        forward = (RING @ step.T).T > 0  # (K, 8): moves toward the nest
+        not_back = ((RING @ heading.T).T >= 0) | (np.abs(heading).sum(axis=1) == 0)[:, None]
+        candidates = forward & not_back & (pheromone > 0) & ~robot & ~obstacle
+        pheromone_ahead = candidates.any(axis=1)
+        near_nest = remaining <= self.sync_distance
+        behind = np.zeros(k, dtype=bool)
+        for name in ("left", "right"):
+            mate = get(obs, name)
+            behind |= (get(obs, f"{name}_present")[:, 0] > 0.5) & ((mate * travel).sum(axis=1) < 0)
+        facts = (
+            bypass.astype(np.int64)
+            | obstacle_near << 1
+            | pheromone_ahead << 2
+            | near_nest << 3
+            | behind << 4
+        )
+        family = np.where(active, FAMILY_TABLE[facts], NONE)
+        decision = np.where(active, DECISION_TABLE[facts], -1)
+
+        # avoidance: start a bypass where the greedy move is blocked
+        starting = (decision == GREEDY_OR_BYPASS) & greedy_blocked
+        slot = get(obs, "slot_offset")[:, 0]
+        plus_side = ((RING @ axis.T).T > 0) & ~obstacle  # free cells on the +axis side
+        minus_side = ((RING @ axis.T).T < 0) & ~obstacle
+        toward_plus = np.where(slot > 0, True, np.where(slot < 0, False, plus_side.sum(1) >= minus_side.sum(1)))
+        detour = axis * np.where(toward_plus, 1, -1)[:, None]
+        turn = step[:, 0] * detour[:, 1] - step[:, 1] * detour[:, 0]  # > 0: counter-clockwise
+        side = np.where(starting, (turn > 0).astype(np.int64), side)
+        hit = np.where(starting, remaining, hit)
+        bypass = bypass | starting
+
+        pattern = (obstacle * BIT).sum(axis=1)
+        heading_ring = np.maximum(RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)], 0)
+        toward_wall = (heading_ring + np.where(side == 0, -2, 2)) % 8
+        follow = decision == FOLLOW_WALL
+        moved_before = np.abs(heading).sum(axis=1) > 0
+        scan_start = np.where(follow & moved_before, toward_wall, greedy_safe)
+        scanned = SCAN_TABLE[pattern, scan_start, side]
+        target = np.where(follow | starting, scanned, np.where((decision == GREEDY) | (decision == GREEDY_OR_BYPASS), greedy, -1))
+
+        # pheromone: the ACO transition rule, quantised
+        aco = decision == ACO
+        if aco.any():
+            target = np.where(aco, self._aco(candidates, pheromone, to_nest), target)
+
+        # a robot in the way, or a contender earlier in reading order: stay
+        has_target = target >= 0
+        t_safe = np.maximum(target, 0)
+        blocked_now = has_target & (robot[lane, t_safe] | obstacle[lane, t_safe])
+        contender = (robot & CONTENDS[t_safe]).any(axis=1)
+        move = RING[t_safe]
+        for name in ("left", "right"):
+            mate = get(obs, name).astype(np.int64)
+            present = get(obs, f"{name}_present")[:, 0] > 0.5
+            near_target = (np.abs(move - mate).max(axis=1) <= 1) & (np.abs(move - mate).sum(axis=1) > 0)
+            earlier = (mate[:, 0] < 0) | ((mate[:, 0] == 0) & (mate[:, 1] < 0))
+            contender |= present & near_target & earlier
+        yielding = has_target & ~blocked_now & contender & (yields < self.patience)
+        go = has_target & ~blocked_now & ~yielding
+        actions = np.where(go, target + 1, 0)
+
+        mem.bypass[rows] = bypass & active
+        mem.side[rows] = side
+        mem.hit[rows] = hit
+        mem.yields[rows] = np.where(yielding, yields + 1, 0)
+        self.family[rows] = family
+        return actions.astype(np.int64)
+
+    def _aco(self, candidates: npt.NDArray[np.bool_], pheromone: npt.NDArray[np.float32], to_nest: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        """Ring cell chosen by Eq. 9.4 among ``candidates`` (K, 8), quantised to 1/L steps."""
+        after = to_nest[:, None, :] - RING[None, :, :]  # (K, 8, 2) offset to the nest after the move
+        eta = 1.0 / (1.0 + np.hypot(after[..., 0], after[..., 1]))
+        weight = np.where(candidates, pheromone.astype(np.float64) ** self.alpha * eta**self.beta, 0.0)
+        total = weight.sum(axis=1, keepdims=True)
+        prob = weight / np.where(total > 0, total, 1.0)
+        levels = self.layout.levels
+        quantised = np.floor(prob * levels + 0.5)
+        none = quantised.sum(axis=1) == 0
+        quantised[none] = prob[none] == prob[none].max(axis=1, keepdims=True)
+        cumulative = np.cumsum(quantised, axis=1)
+        draw = self.rng.random(len(candidates)) * cumulative[:, -1]
+        choice = (cumulative <= draw[:, None]).sum(axis=1)
+        return np.where(candidates.any(axis=1), np.minimum(choice, 7), -1)

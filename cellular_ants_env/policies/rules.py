@@ -1,0 +1,140 @@
+"""The CA rules as data: readable tables compiled to vectorised lookups (numpy only).
+
+Two tables drive :class:`~cellular_ants_env.policies.ca_rules.CARulePolicy`:
+
+* ``DECISION_RULES``, the decision order of the paper's flowchart (Fig. 9.9): which rule
+  family fires and what it does, from five yes/no facts a robot knows;
+* ``SCAN_RULES``, the collision-avoidance rules (Table 9.1, Fig. 9.5): the move chosen from
+  the states of the 8 Moore neighbours when a robot bypasses an obstacle.
+
+The Moore ring is indexed clockwise from north: 0 N, 1 NE, 2 E, 3 SE, 4 S, 5 SW, 6 W, 7 NW
+(ring index ``k`` is action ``k + 1``).
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+from cellular_ants_env.types import MOORE_OF_ACTION, MOVES
+
+#: ``RING[k] = (d_row, d_col)`` of ring direction ``k``; ``RING_MOORE[k]`` its Moore-patch index.
+RING: Final = MOVES[1:].copy()
+RING_MOORE: Final = MOORE_OF_ACTION[1:].copy()
+RING_NAMES: Final = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
+
+# ---------------------------------------------------------------------------- decision order
+#: Rule families, as reported per robot by the policy (``FAMILY_NAMES[code]``).
+FAMILY_NAMES: Final = ("none", "avoidance", "pheromone", "formation")
+NONE, AVOIDANCE, PHEROMONE, FORMATION = range(4)
+#: What the firing rule does.
+DECISION_NAMES: Final = ("stay", "follow_wall", "greedy_or_bypass", "aco", "wait", "greedy")
+STAY, FOLLOW_WALL, GREEDY_OR_BYPASS, ACO, WAIT, GREEDY = range(6)
+
+#: Facts, in the order of the pattern strings below.
+DECISION_FACTS: Final = ("bypassing", "obstacle_near", "pheromone_ahead", "near_nest", "neighbour_behind")
+
+#: The flowchart as a table (first match wins; ``*`` matches either). An obstacle in the
+#: neighbourhood (or a bypass under way) calls for avoidance; else pheromone ahead calls for
+#: the ACO rule, except on the final approach to the nest (ours: there the subgroup
+#: re-synchronises); else the robot talks to its neighbours and waits for one that is behind,
+#: or moves on.
+DECISION_RULES: Final[tuple[tuple[str, str, str], ...]] = (
+    # facts  family       decision
+    ("1****", "avoidance", "follow_wall"),
+    ("01***", "avoidance", "greedy_or_bypass"),
+    ("0010*", "pheromone", "aco"),
+    ("00**1", "formation", "wait"),
+    ("00**0", "formation", "greedy"),
+)
+
+
+def compile_decisions(
+    rules: tuple[tuple[str, str, str], ...] = DECISION_RULES,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """``(family, decision)`` lookup tables over the 32 fact patterns.
+
+    The index of a pattern is ``sum(fact_i << i)`` with facts in ``DECISION_FACTS`` order.
+    Raises ``ValueError`` if some pattern matches no rule.
+    """
+    n_facts = len(DECISION_FACTS)
+    facts = (np.arange(2**n_facts)[:, None] >> np.arange(n_facts)) & 1  # (32, 5)
+    family = np.full(2**n_facts, -1, dtype=np.int64)
+    decision = np.full(2**n_facts, -1, dtype=np.int64)
+    for pattern, fam, dec in rules:
+        if len(pattern) != n_facts or set(pattern) - set("01*"):
+            raise ValueError(f"decision rule pattern {pattern!r} must be {n_facts} of '0', '1', '*'")
+        match = np.ones(2**n_facts, dtype=bool)
+        for i, ch in enumerate(pattern):
+            if ch != "*":
+                match &= facts[:, i] == int(ch)
+        fresh = match & (family < 0)
+        family[fresh] = FAMILY_NAMES.index(fam)
+        decision[fresh] = DECISION_NAMES.index(dec)
+    if (family < 0).any():
+        raise ValueError(f"decision rules leave fact patterns {np.flatnonzero(family < 0).tolist()} undecided")
+    return family, decision
+
+
+# ---------------------------------------------------------------------------- avoidance scan
+#: The collision-avoidance rules in the robot's own frame: the scan starts at cell 0 (the
+#: front: the robot's desired direction, or the wall when following one) and turns step by
+#: step (45 degrees) toward the bypass side. ``o`` obstacle, ``f`` free, ``*`` either.
+#: Rotated to all 8 start directions and mirrored for the two sides this covers every
+#: neighbourhood (Table 9.1 lists 8 of these cases); e.g. a robot heading north that bypasses
+#: to the right with NW and N obstacles and NE free moves NE (Fig. 9.5a).
+SCAN_RULES: Final[tuple[tuple[str, int], ...]] = (
+    # cells 0..7 from the front, turning to the bypass side -> cell to move to (-1: stay)
+    ("f*******", 0),
+    ("of******", 1),
+    ("oof*****", 2),
+    ("ooof****", 3),
+    ("oooof***", 4),
+    ("ooooof**", 5),
+    ("oooooof*", 6),
+    ("ooooooof", 7),
+    ("oooooooo", -1),
+)
+
+
+def compile_scan(rules: tuple[tuple[str, int], ...] = SCAN_RULES) -> npt.NDArray[np.int64]:
+    """``SCAN[pattern, start, side]``: ring direction to move to, or -1 to stay.
+
+    ``pattern`` has bit ``k`` set when ring cell ``k`` is blocked; ``start`` is the ring index
+    of relative cell 0; ``side`` 0 turns clockwise (ring index + 1 per step), 1
+    counter-clockwise. Raises ``ValueError`` if some neighbourhood matches no rule.
+    """
+    blocked = (np.arange(256)[:, None] >> np.arange(8)) & 1  # (256, 8) in ring order
+    table = np.full((256, 8, 2), -2, dtype=np.int64)
+    for start in range(8):
+        for side, turn in enumerate((1, -1)):
+            ring_of_rel = (start + turn * np.arange(8)) % 8  # relative cell -> ring index
+            rel = blocked[:, ring_of_rel]  # (256, 8) relative states
+            for cells, move in rules:
+                if len(cells) != 8 or set(cells) - set("of*"):
+                    raise ValueError(f"scan rule {cells!r} must be 8 of 'o', 'f', '*'")
+                match = np.ones(256, dtype=bool)
+                for j, ch in enumerate(cells):
+                    if ch != "*":
+                        match &= rel[:, j] == (ch == "o")
+                fresh = match & (table[:, start, side] == -2)
+                table[fresh, start, side] = ring_of_rel[move] if move >= 0 else -1
+    if (table == -2).any():
+        raise ValueError("scan rules leave some neighbourhoods undecided")
+    return table
+
+
+def scan_reference(blocked: list[bool], start: int, side: int) -> int:
+    """Loop reference of the compiled scan: first free ring cell from ``start`` turning ``side``."""
+    turn = 1 if side == 0 else -1
+    for j in range(8):
+        k = (start + turn * j) % 8
+        if not blocked[k]:
+            return k
+    return -1
+
+
+FAMILY_TABLE, DECISION_TABLE = compile_decisions()
+SCAN_TABLE: Final = compile_scan()
