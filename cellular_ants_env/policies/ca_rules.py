@@ -68,15 +68,16 @@ class Memory:
     side: npt.NDArray[np.int64]  # scan side: 0 clockwise, 1 counter-clockwise
     hit: npt.NDArray[np.float64]  # remaining distance where the bypass began
     yields: npt.NDArray[np.int64]  # consecutive yields
+    flipped: npt.NDArray[np.bool_]  # the bypass has turned back once
 
     @classmethod
     def empty(cls, n: int) -> Memory:
-        return cls(np.zeros(n, bool), np.zeros(n, np.int64), np.zeros(n), np.zeros(n, np.int64))
+        return cls(np.zeros(n, bool), np.zeros(n, np.int64), np.zeros(n), np.zeros(n, np.int64), np.zeros(n, bool))
 
     def grow(self, n: int) -> None:
         if n > len(self.bypass):
             extra = Memory.empty(n - len(self.bypass))
-            for name in ("bypass", "side", "hit", "yields"):
+            for name in ("bypass", "side", "hit", "yields", "flipped"):
                 setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
 
 
@@ -94,12 +95,14 @@ class CARulePolicy(BasePolicy):
         beta: float = 2.0,
         sync_distance: int = 3,
         patience: int = 2,
+        turn_back: int = 2,
     ) -> None:
         super().__init__(env, seed)
         self.alpha = check_float("alpha", alpha, minimum=0.0)
         self.beta = check_float("beta", beta, minimum=0.0)
         self.sync_distance = check_int("sync_distance", sync_distance, minimum=0)
         self.patience = check_int("patience", patience, minimum=0)
+        self.turn_back = check_int("turn_back", turn_back, minimum=0)
         self.agents: list[str] = list(getattr(env, "possible_agents", []))
         self._row = {a: i for i, a in enumerate(self.agents)}
         self.memory = Memory.empty(len(self.agents))
@@ -135,6 +138,7 @@ class CARulePolicy(BasePolicy):
         get = self.layout.get
         mem = self.memory
         bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
+        flipped = mem.flipped[rows]
 
         obstacle = get(obs, "obstacle")[:, RING_MOORE] > 0.5  # (K, 8)
         robot = get(obs, "robot")[:, RING_MOORE] > 0.5
@@ -159,8 +163,9 @@ class CARulePolicy(BasePolicy):
                           np.stack([0 * line[:, 1], np.sign(line[:, 1])], 1))  # (K, 2) unit
         axis = np.where(vertical[:, None], [[0, 1]], [[1, 0]])  # formation axis: slots increase
 
-        # leave a bypass (Bug2): back on the line, nearer than the hit point, way ahead free
-        leave = bypass & on_line & (remaining < hit) & ~greedy_blocked
+        # leave a bypass (Bug2): back on the line nearer than the hit point; if the way ahead is
+        # blocked there (another obstacle), that is a new hit point
+        leave = bypass & on_line & (remaining < hit)
         bypass = bypass & ~leave & active
 
         # facts of the decision table
@@ -170,10 +175,11 @@ class CARulePolicy(BasePolicy):
         candidates = forward & not_back & (pheromone > 0) & ~robot & ~obstacle
         pheromone_ahead = candidates.any(axis=1)
         near_nest = remaining <= self.sync_distance
-        behind = np.zeros(k, dtype=bool)
+        behind = np.zeros(k, dtype=bool)  # a neighbour behind, not so close that we are in its way
         for name in ("left", "right"):
             mate = get(obs, name)
-            behind |= (get(obs, f"{name}_present")[:, 0] > 0.5) & ((mate * travel).sum(axis=1) < 0)
+            close = np.abs(mate).max(axis=1) <= 2
+            behind |= (get(obs, f"{name}_present")[:, 0] > 0.5) & ((mate * travel).sum(axis=1) < 0) & ~close
         facts = (
             bypass.astype(np.int64)
             | obstacle_near << 1
@@ -196,8 +202,15 @@ class CARulePolicy(BasePolicy):
         hit = np.where(starting, remaining, hit)
         bypass = bypass | starting
 
-        pattern = (obstacle * BIT).sum(axis=1)
+        # a detour that leads ever farther from the nest (e.g. along a wall that joins the grid's
+        # edge) turns back once: the robot reverses along the wall and bypasses on the other side
         heading_ring = np.maximum(RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)], 0)
+        flip = (decision == FOLLOW_WALL) & ~flipped & (remaining > hit + self.turn_back)
+        side = np.where(flip, 1 - side, side)
+        heading_ring = np.where(flip, (heading_ring + 4) % 8, heading_ring)
+        flipped = (flipped | flip) & ~starting & bypass
+
+        pattern = (obstacle * BIT).sum(axis=1)
         toward_wall = (heading_ring + np.where(side == 0, -2, 2)) % 8
         follow = decision == FOLLOW_WALL
         moved_before = np.abs(heading).sum(axis=1) > 0
@@ -230,6 +243,7 @@ class CARulePolicy(BasePolicy):
         mem.side[rows] = side
         mem.hit[rows] = hit
         mem.yields[rows] = np.where(yielding, yields + 1, 0)
+        mem.flipped[rows] = flipped
         self.family[rows] = family
         return actions.astype(np.int64)
 
