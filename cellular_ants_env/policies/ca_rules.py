@@ -68,16 +68,18 @@ class Memory:
     side: npt.NDArray[np.int64]  # scan side: 0 clockwise, 1 counter-clockwise
     hit: npt.NDArray[np.float64]  # remaining distance where the bypass began
     yields: npt.NDArray[np.int64]  # consecutive yields
-    flipped: npt.NDArray[np.bool_]  # the bypass has turned back once
+    flips: npt.NDArray[np.int64]  # times the bypass has turned back
+    stuck: npt.NDArray[np.int64]  # consecutive steps with a robot on the chosen cell
 
     @classmethod
     def empty(cls, n: int) -> Memory:
-        return cls(np.zeros(n, bool), np.zeros(n, np.int64), np.zeros(n), np.zeros(n, np.int64), np.zeros(n, bool))
+        ints = [np.zeros(n, np.int64) for _ in range(4)]
+        return cls(np.zeros(n, bool), ints[0], np.zeros(n), ints[1], ints[2], ints[3])
 
     def grow(self, n: int) -> None:
         if n > len(self.bypass):
             extra = Memory.empty(n - len(self.bypass))
-            for name in ("bypass", "side", "hit", "yields", "flipped"):
+            for name in ("bypass", "side", "hit", "yields", "flips", "stuck"):
                 setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
 
 
@@ -96,6 +98,7 @@ class CARulePolicy(BasePolicy):
         sync_distance: int = 3,
         patience: int = 2,
         turn_back: int = 2,
+        jam_limit: int = 2,
     ) -> None:
         super().__init__(env, seed)
         self.alpha = check_float("alpha", alpha, minimum=0.0)
@@ -103,6 +106,7 @@ class CARulePolicy(BasePolicy):
         self.sync_distance = check_int("sync_distance", sync_distance, minimum=0)
         self.patience = check_int("patience", patience, minimum=0)
         self.turn_back = check_int("turn_back", turn_back, minimum=0)
+        self.jam_limit = check_int("jam_limit", jam_limit, minimum=1)
         self.agents: list[str] = list(getattr(env, "possible_agents", []))
         self._row = {a: i for i, a in enumerate(self.agents)}
         self.memory = Memory.empty(len(self.agents))
@@ -138,7 +142,7 @@ class CARulePolicy(BasePolicy):
         get = self.layout.get
         mem = self.memory
         bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
-        flipped = mem.flipped[rows]
+        flips, stuck = mem.flips[rows], mem.stuck[rows]
 
         obstacle = get(obs, "obstacle")[:, RING_MOORE] > 0.5  # (K, 8)
         robot = get(obs, "robot")[:, RING_MOORE] > 0.5
@@ -203,14 +207,18 @@ class CARulePolicy(BasePolicy):
         bypass = bypass | starting
 
         # a detour that leads ever farther from the nest (e.g. along a wall that joins the grid's
-        # edge) turns back once: the robot reverses along the wall and bypasses on the other side
+        # edge) turns back: the robot reverses along the wall and bypasses on the other side
         heading_ring = np.maximum(RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)], 0)
-        flip = (decision == FOLLOW_WALL) & ~flipped & (remaining > hit + self.turn_back)
+        # (the allowed detour doubles at every turn, so some turn finds the way round)
+        # a robot jammed head-on in a corridor turns back too, unless it already did
+        runaway = (remaining > hit + self.turn_back * 2**flips) | ((stuck >= self.jam_limit) & (flips == 0))
+        flip = (decision == FOLLOW_WALL) & runaway
         side = np.where(flip, 1 - side, side)
         heading_ring = np.where(flip, (heading_ring + 4) % 8, heading_ring)
-        flipped = (flipped | flip) & ~starting & bypass
+        flips = np.where(starting | ~bypass, 0, flips + flip)
 
-        pattern = (obstacle * BIT).sum(axis=1)
+        jammed = stuck >= self.jam_limit  # a robot has been on the chosen cell: scan around it too
+        pattern = ((obstacle | (robot & jammed[:, None])) * BIT).sum(axis=1)
         toward_wall = (heading_ring + np.where(side == 0, -2, 2)) % 8
         follow = decision == FOLLOW_WALL
         moved_before = np.abs(heading).sum(axis=1) > 0
@@ -227,15 +235,21 @@ class CARulePolicy(BasePolicy):
         has_target = target >= 0
         t_safe = np.maximum(target, 0)
         blocked_now = has_target & (robot[lane, t_safe] | obstacle[lane, t_safe])
-        contender = (robot & CONTENDS[t_safe]).any(axis=1)
+        # a robot standing on a nest cell has arrived and will not move: it contends for nothing
+        nest = get(obs, "nest")[:, RING_MOORE] > 0.5
+        seen_contender = ((robot & ~nest) & CONTENDS[t_safe]).any(axis=1)
+        heard_contender = np.zeros(k, dtype=bool)  # formation neighbours out of sight
         move = RING[t_safe]
         for name in ("left", "right"):
             mate = get(obs, name).astype(np.int64)
             present = get(obs, f"{name}_present")[:, 0] > 0.5
+            out_of_sight = np.abs(mate).max(axis=1) > 1
             near_target = (np.abs(move - mate).max(axis=1) <= 1) & (np.abs(move - mate).sum(axis=1) > 0)
             earlier = (mate[:, 0] < 0) | ((mate[:, 0] == 0) & (mate[:, 1] < 0))
-            contender |= present & near_target & earlier
-        yielding = has_target & ~blocked_now & contender & (yields < self.patience)
+            heard_contender |= present & out_of_sight & near_target & earlier
+        # yield to a robot in sight for as long as it may move there; to one only heard of
+        # (it may have arrived) for ``patience`` steps
+        yielding = has_target & ~blocked_now & (seen_contender | (heard_contender & (yields < self.patience)))
         go = has_target & ~blocked_now & ~yielding
         actions = np.where(go, target + 1, 0)
 
@@ -243,7 +257,8 @@ class CARulePolicy(BasePolicy):
         mem.side[rows] = side
         mem.hit[rows] = hit
         mem.yields[rows] = np.where(yielding, yields + 1, 0)
-        mem.flipped[rows] = flipped
+        mem.flips[rows] = np.minimum(flips, 16)
+        mem.stuck[rows] = np.where(has_target & robot[lane, t_safe], stuck + 1, 0)
         self.family[rows] = family
         return actions.astype(np.int64)
 
