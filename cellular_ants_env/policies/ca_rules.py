@@ -70,16 +70,17 @@ class Memory:
     yields: npt.NDArray[np.int64]  # consecutive yields
     flips: npt.NDArray[np.int64]  # times the bypass has turned back
     stuck: npt.NDArray[np.int64]  # consecutive steps with a robot on the chosen cell
+    wall_heading: npt.NDArray[np.int64]  # ring direction of the last move along the wall, -1
 
     @classmethod
     def empty(cls, n: int) -> Memory:
         ints = [np.zeros(n, np.int64) for _ in range(4)]
-        return cls(np.zeros(n, bool), ints[0], np.zeros(n), ints[1], ints[2], ints[3])
+        return cls(np.zeros(n, bool), ints[0], np.zeros(n), ints[1], ints[2], ints[3], np.full(n, -1, np.int64))
 
     def grow(self, n: int) -> None:
         if n > len(self.bypass):
             extra = Memory.empty(n - len(self.bypass))
-            for name in ("bypass", "side", "hit", "yields", "flips", "stuck"):
+            for name in ("bypass", "side", "hit", "yields", "flips", "stuck", "wall_heading"):
                 setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
 
 
@@ -142,7 +143,7 @@ class CARulePolicy(BasePolicy):
         get = self.layout.get
         mem = self.memory
         bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
-        flips, stuck = mem.flips[rows], mem.stuck[rows]
+        flips, stuck, wall_heading = mem.flips[rows], mem.stuck[rows], mem.wall_heading[rows]
 
         obstacle = get(obs, "obstacle")[:, RING_MOORE] > 0.5  # (K, 8)
         robot = get(obs, "robot")[:, RING_MOORE] > 0.5
@@ -170,6 +171,7 @@ class CARulePolicy(BasePolicy):
         # leave a bypass (Bug2): back on the line nearer than the hit point; if the way ahead is
         # blocked there (another obstacle), that is a new hit point
         leave = bypass & on_line & (remaining < hit)
+        was_bypassing = bypass
         bypass = bypass & ~leave & active
 
         # facts of the decision table
@@ -202,15 +204,18 @@ class CARulePolicy(BasePolicy):
         toward_plus = np.where(slot > 0, True, np.where(slot < 0, False, plus_side.sum(1) >= minus_side.sum(1)))
         detour = axis * np.where(toward_plus, 1, -1)[:, None]
         turn = step[:, 0] * detour[:, 1] - step[:, 1] * detour[:, 0]  # > 0: counter-clockwise
-        side = np.where(starting, (turn > 0).astype(np.int64), side)
+        fresh = starting & ~was_bypassing  # a new obstacle; a re-hit keeps its side (Bug2)
+        side = np.where(fresh, (turn > 0).astype(np.int64), side)
         hit = np.where(starting, remaining, hit)
         bypass = bypass | starting
 
+        # the direction of the last move along the wall (a stay keeps it; a turn back reverses it)
+        observed_heading = np.maximum(RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)], 0)
+        heading_ring = np.where(wall_heading >= 0, wall_heading, observed_heading)
         # a detour that leads ever farther from the nest (e.g. along a wall that joins the grid's
-        # edge) turns back: the robot reverses along the wall and bypasses on the other side
-        heading_ring = np.maximum(RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)], 0)
-        # (the allowed detour doubles at every turn, so some turn finds the way round)
-        # a robot jammed head-on in a corridor turns back too, unless it already did
+        # edge) turns back: the robot reverses along the wall and bypasses on the other side (the
+        # allowed detour doubles at every turn, so some turn finds the way round); a robot jammed
+        # head-on in a corridor turns back too, unless it already did
         runaway = (remaining > hit + self.turn_back * 2**flips) | ((stuck >= self.jam_limit) & (flips == 0))
         flip = (decision == FOLLOW_WALL) & runaway
         side = np.where(flip, 1 - side, side)
@@ -221,7 +226,7 @@ class CARulePolicy(BasePolicy):
         pattern = ((obstacle | (robot & jammed[:, None])) * BIT).sum(axis=1)
         toward_wall = (heading_ring + np.where(side == 0, -2, 2)) % 8
         follow = decision == FOLLOW_WALL
-        moved_before = np.abs(heading).sum(axis=1) > 0
+        moved_before = (np.abs(heading).sum(axis=1) > 0) | (wall_heading >= 0)
         scan_start = np.where(follow & moved_before, toward_wall, greedy_safe)
         scanned = SCAN_TABLE[pattern, scan_start, side]
         target = np.where(follow | starting, scanned, np.where((decision == GREEDY) | (decision == GREEDY_OR_BYPASS), greedy, -1))
@@ -259,6 +264,8 @@ class CARulePolicy(BasePolicy):
         mem.yields[rows] = np.where(yielding, yields + 1, 0)
         mem.flips[rows] = np.minimum(flips, 16)
         mem.stuck[rows] = np.where(has_target & robot[lane, t_safe], stuck + 1, 0)
+        new_heading = np.where(go & (follow | starting), target, heading_ring)
+        mem.wall_heading[rows] = np.where(bypass & active, new_heading, -1)
         self.family[rows] = family
         return actions.astype(np.int64)
 
