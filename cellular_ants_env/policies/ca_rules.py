@@ -70,7 +70,7 @@ class Memory:
     yields: npt.NDArray[np.int64]  # consecutive yields
     flips: npt.NDArray[np.int64]  # times the bypass has turned back
     stuck: npt.NDArray[np.int64]  # consecutive steps with a robot on the chosen cell
-    wall_heading: npt.NDArray[np.int64]  # ring direction of the last move along the wall, -1
+    wall: npt.NDArray[np.int64]  # ring direction of the wall cell being followed, -1
 
     @classmethod
     def empty(cls, n: int) -> Memory:
@@ -80,7 +80,7 @@ class Memory:
     def grow(self, n: int) -> None:
         if n > len(self.bypass):
             extra = Memory.empty(n - len(self.bypass))
-            for name in ("bypass", "side", "hit", "yields", "flips", "stuck", "wall_heading"):
+            for name in ("bypass", "side", "hit", "yields", "flips", "stuck", "wall"):
                 setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
 
 
@@ -143,7 +143,7 @@ class CARulePolicy(BasePolicy):
         get = self.layout.get
         mem = self.memory
         bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
-        flips, stuck, wall_heading = mem.flips[rows], mem.stuck[rows], mem.wall_heading[rows]
+        flips, stuck, wall = mem.flips[rows], mem.stuck[rows], mem.wall[rows]
 
         obstacle = get(obs, "obstacle")[:, RING_MOORE] > 0.5  # (K, 8)
         robot = get(obs, "robot")[:, RING_MOORE] > 0.5
@@ -164,8 +164,11 @@ class CARulePolicy(BasePolicy):
         cross = offset[:, 0] * line[:, 1] - offset[:, 1] * line[:, 0]
         on_line = np.abs(cross) < 0.5 * np.hypot(line[:, 0], line[:, 1])
         vertical = np.abs(line[:, 0]) >= np.abs(line[:, 1])
-        travel = np.where(vertical[:, None], np.stack([np.sign(line[:, 0]), 0 * line[:, 0]], 1),
-                          np.stack([0 * line[:, 1], np.sign(line[:, 1])], 1))  # (K, 2) unit
+        travel = np.where(
+            vertical[:, None],
+            np.stack([np.sign(line[:, 0]), 0 * line[:, 0]], 1),
+            np.stack([0 * line[:, 1], np.sign(line[:, 1])], 1),
+        )  # (K, 2) unit
         axis = np.where(vertical[:, None], [[0, 1]], [[1, 0]])  # formation axis: slots increase
 
         # leave a bypass (Bug2): back on the line nearer than the hit point; if the way ahead is
@@ -186,13 +189,7 @@ class CARulePolicy(BasePolicy):
             mate = get(obs, name)
             close = np.abs(mate).max(axis=1) <= 2
             behind |= (get(obs, f"{name}_present")[:, 0] > 0.5) & ((mate * travel).sum(axis=1) < 0) & ~close
-        facts = (
-            bypass.astype(np.int64)
-            | obstacle_near << 1
-            | pheromone_ahead << 2
-            | near_nest << 3
-            | behind << 4
-        )
+        facts = bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
         family = np.where(active, FAMILY_TABLE[facts], NONE)
         decision = np.where(active, DECISION_TABLE[facts], -1)
 
@@ -209,9 +206,6 @@ class CARulePolicy(BasePolicy):
         hit = np.where(starting, remaining, hit)
         bypass = bypass | starting
 
-        # the direction of the last move along the wall (a stay keeps it; a turn back reverses it)
-        observed_heading = np.maximum(RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)], 0)
-        heading_ring = np.where(wall_heading >= 0, wall_heading, observed_heading)
         # a detour that leads ever farther from the nest (e.g. along a wall that joins the grid's
         # edge) turns back: the robot reverses along the wall and bypasses on the other side (the
         # allowed detour doubles at every turn, so some turn finds the way round); a robot jammed
@@ -219,17 +213,26 @@ class CARulePolicy(BasePolicy):
         runaway = (remaining > hit + self.turn_back * 2**flips) | ((stuck >= self.jam_limit) & (flips == 0))
         flip = (decision == FOLLOW_WALL) & runaway
         side = np.where(flip, 1 - side, side)
-        heading_ring = np.where(flip, (heading_ring + 4) % 8, heading_ring)
         flips = np.where(starting | ~bypass, 0, flips + flip)
 
         jammed = stuck >= self.jam_limit  # a robot has been on the chosen cell: scan around it too
         pattern = ((obstacle | (robot & jammed[:, None])) * BIT).sum(axis=1)
-        toward_wall = (heading_ring + np.where(side == 0, -2, 2)) % 8
+        # wall following is Moore-neighbour tracing: the scan starts at the wall cell remembered
+        # from the last step (always adjacent) and turns away from it to the first free cell
+        # (when that cell has come free, a moving obstacle or a corner, the scan starts 90 degrees
+        # from the heading toward the wall side instead)
         follow = decision == FOLLOW_WALL
-        moved_before = (np.abs(heading).sum(axis=1) > 0) | (wall_heading >= 0)
-        scan_start = np.where(follow & moved_before, toward_wall, greedy_safe)
+        wall_blocked = (wall >= 0) & obstacle[lane, np.maximum(wall, 0)]
+        heading_ring = np.maximum(RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)], 0)
+        toward_wall = (heading_ring + np.where(side == 0, -2, 2)) % 8
+        moved_before = np.abs(heading).sum(axis=1) > 0
+        scan_start = np.where(
+            follow, np.where(wall_blocked, wall, np.where(moved_before, toward_wall, greedy_safe)), greedy_safe
+        )
         scanned = SCAN_TABLE[pattern, scan_start, side]
-        target = np.where(follow | starting, scanned, np.where((decision == GREEDY) | (decision == GREEDY_OR_BYPASS), greedy, -1))
+        target = np.where(
+            follow | starting, scanned, np.where((decision == GREEDY) | (decision == GREEDY_OR_BYPASS), greedy, -1)
+        )
 
         # pheromone: the ACO transition rule, quantised
         aco = decision == ACO
@@ -264,12 +267,19 @@ class CARulePolicy(BasePolicy):
         mem.yields[rows] = np.where(yielding, yields + 1, 0)
         mem.flips[rows] = np.minimum(flips, 16)
         mem.stuck[rows] = np.where(has_target & robot[lane, t_safe], stuck + 1, 0)
-        new_heading = np.where(go & (follow | starting), target, heading_ring)
-        mem.wall_heading[rows] = np.where(bypass & active, new_heading, -1)
+        # the cell scanned just before the chosen one (blocked, or the best guess) is the wall;
+        # seen from the new cell it is a Moore neighbour again
+        turn_dir = np.where(side == 0, 1, -1)
+        before = RING[(t_safe - turn_dir) % 8] - RING[t_safe]  # (K, 2), Chebyshev norm 1
+        next_wall = RING_OF_STEP[(before[:, 0] + 1) * 3 + (before[:, 1] + 1)]
+        walled = go & (follow | starting)
+        mem.wall[rows] = np.where(bypass & active, np.where(walled, next_wall, np.where(starting, greedy, wall)), -1)
         self.family[rows] = family
         return actions.astype(np.int64)
 
-    def _aco(self, candidates: npt.NDArray[np.bool_], pheromone: npt.NDArray[np.float32], to_nest: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    def _aco(
+        self, candidates: npt.NDArray[np.bool_], pheromone: npt.NDArray[np.float32], to_nest: npt.NDArray[np.int64]
+    ) -> npt.NDArray[np.int64]:
         """Ring cell chosen by Eq. 9.4 among ``candidates`` (K, 8), quantised to 1/L steps."""
         after = to_nest[:, None, :] - RING[None, :, :]  # (K, 8, 2) offset to the nest after the move
         eta = 1.0 / (1.0 + np.hypot(after[..., 0], after[..., 1]))
