@@ -1,5 +1,6 @@
 """Policies: they see observations only (never the simulation)."""
 
 from cellular_ants_env.policies.base import ACTION_OF_STEP, BasePolicy, GreedyPolicy, Policy, RandomPolicy
+from cellular_ants_env.policies.ca_rules import CARulePolicy
 
-__all__ = ["ACTION_OF_STEP", "BasePolicy", "GreedyPolicy", "Policy", "RandomPolicy"]
+__all__ = ["ACTION_OF_STEP", "BasePolicy", "CARulePolicy", "GreedyPolicy", "Policy", "RandomPolicy"]

@@ -60,6 +60,20 @@ CONTENDS = (np.abs(RING[:, None, :] - RING[None, :, :]).max(axis=-1) <= 1) & (np
 CONTENDS &= LEXI_BEFORE[None, :]
 
 
+#: ``FORWARD[g]``: ring moves that bring a robot nearer along greedy direction g (-1: none).
+FORWARD = np.vstack([(RING @ RING.T) > 0, np.zeros((1, 8), bool)])  # row -1 for "at the nest"
+#: ``NOT_BACK[h]``: ring moves that do not go back against heading h (-1: no heading yet).
+NOT_BACK = np.vstack([(RING @ RING.T) >= 0, np.ones((1, 8), bool)])
+#: ``PLUS_SIDE[vertical]`` / ``MINUS_SIDE``: ring cells on the side of higher / lower slots.
+PLUS_SIDE = np.stack([RING[:, 0] > 0, RING[:, 1] > 0])
+MINUS_SIDE = np.stack([RING[:, 0] < 0, RING[:, 1] < 0])
+
+
+def chebyshev(v: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:
+    """``max(|v_row|, |v_col|)`` of ``(K, 2)`` offsets."""
+    return np.maximum(np.abs(v[:, 0]), np.abs(v[:, 1]))
+
+
 @dataclass
 class Memory:
     """Per-robot memory, one row per robot."""
@@ -108,6 +122,10 @@ class CARulePolicy(BasePolicy):
         self.patience = check_int("patience", patience, minimum=0)
         self.turn_back = check_int("turn_back", turn_back, minimum=0)
         self.jam_limit = check_int("jam_limit", jam_limit, minimum=1)
+        channels = ("obstacle", "robot", "nest", "pheromone")  # the ring cells of each, by name
+        self._ring_columns = np.concatenate(
+            [np.arange(self.layout.slices[c].start, self.layout.slices[c].stop)[RING_MOORE] for c in channels]
+        )
         self.agents: list[str] = list(getattr(env, "possible_agents", []))
         self._row = {a: i for i, a in enumerate(self.agents)}
         self.memory = Memory.empty(len(self.agents))
@@ -145,9 +163,9 @@ class CARulePolicy(BasePolicy):
         bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
         flips, stuck, wall = mem.flips[rows], mem.stuck[rows], mem.wall[rows]
 
-        obstacle = get(obs, "obstacle")[:, RING_MOORE] > 0.5  # (K, 8)
-        robot = get(obs, "robot")[:, RING_MOORE] > 0.5
-        pheromone = get(obs, "pheromone")[:, RING_MOORE]
+        cells = obs[:, self._ring_columns].reshape(k, 4, 8)  # obstacle, robot, nest, pheromone
+        obstacle, robot, nest = cells[:, 0] > 0.5, cells[:, 1] > 0.5, cells[:, 2] > 0.5  # (K, 8)
+        pheromone = cells[:, 3]
         to_nest = get(obs, "to_nest").astype(np.int64)
         line = to_nest - get(obs, "to_start").astype(np.int64)  # start -> nest
         heading = get(obs, "heading").astype(np.int64)
@@ -159,7 +177,7 @@ class CARulePolicy(BasePolicy):
         greedy = RING_OF_STEP[(step[:, 0] + 1) * 3 + (step[:, 1] + 1)]  # (K,) ring, -1 at the nest
         greedy_safe = np.maximum(greedy, 0)
         greedy_blocked = obstacle[lane, greedy_safe]
-        remaining = np.abs(to_nest).max(axis=1).astype(np.float64)
+        remaining = chebyshev(to_nest).astype(np.float64)
         offset = -get(obs, "to_start")  # start -> robot
         cross = offset[:, 0] * line[:, 1] - offset[:, 1] * line[:, 0]
         on_line = np.abs(cross) < 0.5 * np.hypot(line[:, 0], line[:, 1])
@@ -179,16 +197,17 @@ class CARulePolicy(BasePolicy):
 
         # facts of the decision table
         obstacle_near = obstacle.any(axis=1)
-        forward = (RING @ step.T).T > 0  # (K, 8): moves toward the nest
-        not_back = ((RING @ heading.T).T >= 0) | (np.abs(heading).sum(axis=1) == 0)[:, None]
+        forward = FORWARD[greedy]  # (K, 8): moves toward the nest
+        not_back = NOT_BACK[RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)]]
         candidates = forward & not_back & (pheromone > 0) & ~robot & ~obstacle
         pheromone_ahead = candidates.any(axis=1)
         near_nest = remaining <= self.sync_distance
         behind = np.zeros(k, dtype=bool)  # a neighbour behind, not so close that we are in its way
         for name in ("left", "right"):
             mate = get(obs, name)
-            close = np.abs(mate).max(axis=1) <= 2
-            behind |= (get(obs, f"{name}_present")[:, 0] > 0.5) & ((mate * travel).sum(axis=1) < 0) & ~close
+            close = chebyshev(mate) <= 2
+            along = mate[:, 0] * travel[:, 0] + mate[:, 1] * travel[:, 1]
+            behind |= (get(obs, f"{name}_present")[:, 0] > 0.5) & (along < 0) & ~close
         facts = bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
         family = np.where(active, FAMILY_TABLE[facts], NONE)
         decision = np.where(active, DECISION_TABLE[facts], -1)
@@ -196,8 +215,8 @@ class CARulePolicy(BasePolicy):
         # avoidance: start a bypass where the greedy move is blocked
         starting = (decision == GREEDY_OR_BYPASS) & greedy_blocked
         slot = get(obs, "slot_offset")[:, 0]
-        plus_side = ((RING @ axis.T).T > 0) & ~obstacle  # free cells on the +axis side
-        minus_side = ((RING @ axis.T).T < 0) & ~obstacle
+        plus_side = PLUS_SIDE[vertical.astype(np.int64)] & ~obstacle  # free cells on the +axis side
+        minus_side = MINUS_SIDE[vertical.astype(np.int64)] & ~obstacle
         toward_plus = np.where(slot > 0, True, np.where(slot < 0, False, plus_side.sum(1) >= minus_side.sum(1)))
         detour = axis * np.where(toward_plus, 1, -1)[:, None]
         turn = step[:, 0] * detour[:, 1] - step[:, 1] * detour[:, 0]  # > 0: counter-clockwise
@@ -235,24 +254,24 @@ class CARulePolicy(BasePolicy):
         )
 
         # pheromone: the ACO transition rule, quantised
-        aco = decision == ACO
-        if aco.any():
-            target = np.where(aco, self._aco(candidates, pheromone, to_nest), target)
+        aco = np.flatnonzero(decision == ACO)
+        if len(aco):
+            target[aco] = self._aco(candidates[aco], pheromone[aco], to_nest[aco])
 
         # a robot in the way, or a contender earlier in reading order: stay
         has_target = target >= 0
         t_safe = np.maximum(target, 0)
         blocked_now = has_target & (robot[lane, t_safe] | obstacle[lane, t_safe])
         # a robot standing on a nest cell has arrived and will not move: it contends for nothing
-        nest = get(obs, "nest")[:, RING_MOORE] > 0.5
         seen_contender = ((robot & ~nest) & CONTENDS[t_safe]).any(axis=1)
         heard_contender = np.zeros(k, dtype=bool)  # formation neighbours out of sight
         move = RING[t_safe]
         for name in ("left", "right"):
             mate = get(obs, name).astype(np.int64)
             present = get(obs, f"{name}_present")[:, 0] > 0.5
-            out_of_sight = np.abs(mate).max(axis=1) > 1
-            near_target = (np.abs(move - mate).max(axis=1) <= 1) & (np.abs(move - mate).sum(axis=1) > 0)
+            out_of_sight = chebyshev(mate) > 1
+            gap = chebyshev(move - mate)
+            near_target = (gap <= 1) & (gap > 0)
             earlier = (mate[:, 0] < 0) | ((mate[:, 0] == 0) & (mate[:, 1] < 0))
             heard_contender |= present & out_of_sight & near_target & earlier
         # yield to a robot in sight for as long as it may move there; to one only heard of
@@ -281,16 +300,17 @@ class CARulePolicy(BasePolicy):
         self, candidates: npt.NDArray[np.bool_], pheromone: npt.NDArray[np.float32], to_nest: npt.NDArray[np.int64]
     ) -> npt.NDArray[np.int64]:
         """Ring cell chosen by Eq. 9.4 among ``candidates`` (K, 8), quantised to 1/L steps."""
-        after = to_nest[:, None, :] - RING[None, :, :]  # (K, 8, 2) offset to the nest after the move
-        eta = 1.0 / (1.0 + np.hypot(after[..., 0], after[..., 1]))
-        weight = np.where(candidates, pheromone.astype(np.float64) ** self.alpha * eta**self.beta, 0.0)
-        total = weight.sum(axis=1, keepdims=True)
-        prob = weight / np.where(total > 0, total, 1.0)
-        levels = self.layout.levels
-        quantised = np.floor(prob * levels + 0.5)
-        none = quantised.sum(axis=1) == 0
-        quantised[none] = prob[none] == prob[none].max(axis=1, keepdims=True)
+        d_row = to_nest[:, 0:1] - RING[:, 0]  # (K, 8) offset to the nest after each move
+        d_col = to_nest[:, 1:2] - RING[:, 1]
+        eta = 1.0 / (1.0 + np.sqrt(d_row * d_row + d_col * d_col))
+        tau = pheromone.astype(np.float64)
+        weight = np.where(candidates, (tau if self.alpha == 1.0 else tau**self.alpha) * eta**self.beta, 0.0)
+        prob = weight / np.maximum(weight.sum(axis=1, keepdims=True), 1e-300)
+        quantised = np.floor(prob * self.layout.levels + 0.5)
+        none = quantised.sum(axis=1) == 0  # every share rounds to 0: take the most likely cell
+        if none.any():
+            quantised[none] = prob[none] == prob[none].max(axis=1, keepdims=True)
         cumulative = np.cumsum(quantised, axis=1)
         draw = self.rng.random(len(candidates)) * cumulative[:, -1]
         choice = (cumulative <= draw[:, None]).sum(axis=1)
-        return np.where(candidates.any(axis=1), np.minimum(choice, 7), -1)
+        return np.minimum(choice, 7)

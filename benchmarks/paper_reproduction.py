@@ -1,0 +1,168 @@
+"""Reproduce the paper's 2-D CA experiments with the CA-rule policy, then go past them.
+
+Part 1, the paper: ``paper_rect``, ``paper_ellipse`` and ``paper_dynamic`` with the paper's
+parameters, 20 seeds each (the seed drives the policy's ACO sampling and the env's reset).
+For every episode: do all robots reach their nests within the 100 steps, with no collision?
+Is each subgroup's formation back in line before it arrives, and does it arrive together? Does
+the second subgroup follow the first one's trail (share of its moves onto pheromone) and make
+fewer communications (formation-control decisions)?
+
+Part 2, past the paper: every procedural family on its first ``--maps`` held-out seeds:
+success (every robot home, no collision), makespan over the lower bound, collisions,
+communications per subgroup; the failed maps are listed and one is drawn.
+
+Writes ``benchmarks/results/paper_reproduction.{json,md}``, ``heldout.{json,md}`` and
+``heldout_failure.png``; prints the Markdown tables.
+
+    python benchmarks/paper_reproduction.py                 # 20 seeds, 100 maps per family
+    python benchmarks/paper_reproduction.py --quick         # 3 seeds, 10 maps
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import cellular_ants_env as ca
+from cellular_ants_env.policies import CARulePolicy
+from cellular_ants_env.render.png import save_png
+from cellular_ants_env.rollout import EpisodeRecord, rollout
+from cellular_ants_env.scenarios import FAMILIES
+
+RESULTS = Path(__file__).resolve().parent / "results"
+PAPER_SCENARIOS = ("paper_rect", "paper_ellipse", "paper_dynamic")
+
+
+def run_one(job: tuple[str, int]) -> dict[str, Any]:
+    scenario, seed = job
+    env = ca.parallel_env(scenario)
+    record = rollout(env, CARulePolicy(env, seed=seed), seed)
+    return summarise(record)
+
+
+def summarise(record: EpisodeRecord) -> dict[str, Any]:
+    out = record.as_dict()
+    for g, group in zip(out["groups"], record.groups):
+        first = min((a for a in group.arrival_steps if a >= 0), default=-1)
+        g["formation_before_arrival"] = group.formation[first - 2] if first >= 2 else None
+        g["max_formation_error"] = max(group.formation, default=0.0)
+        g["regained"] = first >= 2 and group.formation[first - 2] == 0.0
+    return out
+
+
+def write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as handle:
+        handle.write(text)
+    os.replace(tmp, path)
+
+
+def paper_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| scenario | seeds | all home in 100 steps | collisions | makespan | in line before arrival (g0, g1) "
+        "| arrive together (g0, g1) | communications g0 / g1 (mean) | g1 moves onto pheromone |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name in PAPER_SCENARIOS:
+        eps = [r for r in rows if r["scenario"] == name]
+        if not eps:
+            continue
+        n = len(eps)
+        home = sum(e["metrics"]["success"] for e in eps)
+        collisions = sum(e["metrics"]["collisions"] for e in eps)
+        makespans = [e["metrics"]["makespan"] for e in eps]
+        regained = [sum(e["groups"][g]["regained"] for e in eps) for g in (0, 1)]
+        together = [sum(e["groups"][g]["arrived_together"] for e in eps) for g in (0, 1)]
+        comms = [statistics.mean(e["groups"][g]["communications"] for e in eps) for g in (0, 1)]
+        fewer = sum(e["groups"][1]["communications"] < e["groups"][0]["communications"] for e in eps)
+        trail = statistics.mean(e["groups"][1]["trail_share"] for e in eps)
+        lines.append(
+            f"| {name} | {n} | {home}/{n} | {collisions} | {min(makespans)}-{max(makespans)} "
+            f"| {regained[0]}/{n}, {regained[1]}/{n} | {together[0]}/{n}, {together[1]}/{n} "
+            f"| {comms[0]:.1f} / {comms[1]:.1f} (fewer in {fewer}/{n}) | {trail:.0%} |"
+        )
+    return "\n".join(lines)
+
+
+def heldout_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| family | maps | success, no collision | success rate (robots) | collisions (total) "
+        "| makespan / lower bound (median) | communications g0 / g1 (mean) | failed maps |",
+        "|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for family in FAMILIES:
+        eps = [r for r in rows if r["scenario"].startswith(family + "/")]
+        if not eps:
+            continue
+        n = len(eps)
+        clean = [e for e in eps if e["metrics"]["success"] and e["metrics"]["collisions"] == 0]
+        ratio = statistics.median(e["metrics"]["makespan"] / e["metrics"]["makespan_lower_bound"] for e in eps)
+        comms = [statistics.mean(e["groups"][g]["communications"] for e in eps) for g in (0, 1)]
+        failed = [e["scenario"].split("/")[1] for e in eps if e not in clean]
+        lines.append(
+            f"| {family} | {n} | {len(clean)}/{n} ({len(clean) / n:.0%}) "
+            f"| {statistics.mean(e['metrics']['success_rate'] for e in eps):.3f} "
+            f"| {sum(e['metrics']['collisions'] for e in eps)} | {ratio:.2f} "
+            f"| {comms[0]:.1f} / {comms[1]:.1f} | {', '.join(failed) or '-'} |"
+        )
+    return "\n".join(lines)
+
+
+def draw_failure(rows: list[dict[str, Any]], path: Path) -> str | None:
+    failed = [r for r in rows if not (r["metrics"]["success"] and r["metrics"]["collisions"] == 0)]
+    if not failed:
+        return None
+    worst = min(failed, key=lambda r: (r["metrics"]["success_rate"], r["scenario"]))
+    env = ca.parallel_env(worst["scenario"], render_mode="rgb_array")
+    policy = CARulePolicy(env, seed=worst["seed"])
+    observations, _ = env.reset(seed=worst["seed"])
+    policy.reset()
+    while env.agents:
+        observations, *_ = env.step(policy.act({a: observations[a] for a in env.agents}))
+    frame = env.render()
+    assert frame is not None and not isinstance(frame, str)
+    save_png(path, frame)
+    return str(worst["scenario"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", type=int, default=20, help="seeds per paper scenario (default 20)")
+    parser.add_argument("--maps", type=int, default=100, help="held-out maps per family (default 100)")
+    parser.add_argument("--quick", action="store_true", help="3 seeds and 10 maps")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
+    parser.add_argument("--out", type=Path, default=RESULTS, help=f"output folder (default {RESULTS})")
+    args = parser.parse_args(argv)
+    seeds, maps = (3, 10) if args.quick else (args.seeds, args.maps)
+
+    paper_jobs = [(name, seed) for name in PAPER_SCENARIOS for seed in range(seeds)]
+    heldout_jobs = [(f"{name}/{seed}", 0) for name, fam in FAMILIES.items() for seed in fam.heldout_seeds[:maps]]
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+        paper_rows = list(pool.map(run_one, paper_jobs, chunksize=4))
+        heldout_rows = list(pool.map(run_one, heldout_jobs, chunksize=8))
+
+    paper_md = paper_table(paper_rows)
+    heldout_md = heldout_table(heldout_rows)
+    failure = draw_failure(heldout_rows, args.out / "heldout_failure.png")
+    write_atomic(args.out / "paper_reproduction.json", json.dumps(paper_rows, indent=1))
+    write_atomic(args.out / "paper_reproduction.md", paper_md + "\n")
+    write_atomic(args.out / "heldout.json", json.dumps(heldout_rows, indent=1))
+    write_atomic(args.out / "heldout.md", heldout_md + "\n" + (f"\nDrawn failure: {failure}\n" if failure else ""))
+    print(paper_md)
+    print()
+    print(heldout_md)
+    if failure:
+        print(f"\nfailure drawn: {failure} -> {args.out / 'heldout_failure.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
