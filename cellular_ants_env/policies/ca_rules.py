@@ -46,6 +46,7 @@ from cellular_ants_env.policies.rules import (
     GREEDY,
     GREEDY_OR_BYPASS,
     NONE,
+    WAIT,
     RING,
     RING_MOORE,
     SCAN_TABLE,
@@ -85,16 +86,44 @@ class Memory:
     flips: npt.NDArray[np.int64]  # times the bypass has turned back
     stuck: npt.NDArray[np.int64]  # consecutive steps with a robot on the chosen cell
     wall: npt.NDArray[np.int64]  # ring direction of the wall cell being followed, -1
+    seen: npt.NDArray[np.int64]  # last step's obstacle ring pattern (bits), -1 unknown
+    last_to_nest: npt.NDArray[np.int64]  # (n, 2) last step's offset to the nest
+    waited: npt.NDArray[np.int64]  # steps waited for a moving obstacle
+    mover_near: npt.NDArray[np.int64]  # steps since obstacle motion was seen, counting down
 
     @classmethod
     def empty(cls, n: int) -> Memory:
         ints = [np.zeros(n, np.int64) for _ in range(4)]
-        return cls(np.zeros(n, bool), ints[0], np.zeros(n), ints[1], ints[2], ints[3], np.full(n, -1, np.int64))
+        return cls(
+            np.zeros(n, bool),
+            ints[0],
+            np.zeros(n),
+            ints[1],
+            ints[2],
+            ints[3],
+            np.full(n, -1, np.int64),
+            np.full(n, -1, np.int64),
+            np.zeros((n, 2), np.int64),
+            np.zeros(n, np.int64),
+            np.zeros(n, np.int64),
+        )
 
     def grow(self, n: int) -> None:
         if n > len(self.bypass):
             extra = Memory.empty(n - len(self.bypass))
-            for name in ("bypass", "side", "hit", "yields", "flips", "stuck", "wall"):
+            for name in (
+                "bypass",
+                "side",
+                "hit",
+                "yields",
+                "flips",
+                "stuck",
+                "wall",
+                "seen",
+                "last_to_nest",
+                "waited",
+                "mover_near",
+            ):
                 setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
 
 
@@ -112,8 +141,9 @@ class CARulePolicy(BasePolicy):
         beta: float = 2.0,
         sync_distance: int = 3,
         patience: int = 2,
-        turn_back: int = 2,
-        jam_limit: int = 2,
+        turn_back: int = 1,
+        jam_limit: int = 1,
+        mover_wait: int = 5,
     ) -> None:
         super().__init__(env, seed)
         self.alpha = check_float("alpha", alpha, minimum=0.0)
@@ -122,6 +152,7 @@ class CARulePolicy(BasePolicy):
         self.patience = check_int("patience", patience, minimum=0)
         self.turn_back = check_int("turn_back", turn_back, minimum=0)
         self.jam_limit = check_int("jam_limit", jam_limit, minimum=1)
+        self.mover_wait = check_int("mover_wait", mover_wait, minimum=0)
         channels = ("obstacle", "robot", "nest", "pheromone")  # the ring cells of each, by name
         self._ring_columns = np.concatenate(
             [np.arange(self.layout.slices[c].start, self.layout.slices[c].stop)[RING_MOORE] for c in channels]
@@ -162,6 +193,8 @@ class CARulePolicy(BasePolicy):
         mem = self.memory
         bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
         flips, stuck, wall = mem.flips[rows], mem.stuck[rows], mem.wall[rows]
+        seen, last_to_nest, waited = mem.seen[rows], mem.last_to_nest[rows], mem.waited[rows]
+        mover_near = mem.mover_near[rows]
 
         cells = obs[:, self._ring_columns].reshape(k, 4, 8)  # obstacle, robot, nest, pheromone
         obstacle, robot, nest = cells[:, 0] > 0.5, cells[:, 1] > 0.5, cells[:, 2] > 0.5  # (K, 8)
@@ -213,6 +246,16 @@ class CARulePolicy(BasePolicy):
         decision = np.where(active, DECISION_TABLE[facts], -1)
 
         # avoidance: start a bypass where the greedy move is blocked
+        # a blocked robot first waits a step and looks again: if the obstacles around it changed
+        # while it stood still, they are moving and it keeps waiting (up to ``mover_wait``
+        # steps) for them to pass; if not, it bypasses
+        pattern_now = (obstacle * BIT).sum(axis=1)
+        changed = self._obstacles_changed(obstacle, seen, last_to_nest - to_nest)
+        mover_near = np.where(changed, self.mover_wait, np.maximum(mover_near - 1, 0))  # recent motion
+        probe = (waited == 0) & ~was_bypassing  # a fresh hit: look once more before bypassing
+        wait_for_mover = (decision == GREEDY_OR_BYPASS) & greedy_blocked & (probe | changed)
+        wait_for_mover &= waited < self.mover_wait
+        decision = np.where(wait_for_mover, WAIT, decision)
         starting = (decision == GREEDY_OR_BYPASS) & greedy_blocked
         slot = get(obs, "slot_offset")[:, 0]
         plus_side = PLUS_SIDE[vertical.astype(np.int64)] & ~obstacle  # free cells on the +axis side
@@ -286,6 +329,10 @@ class CARulePolicy(BasePolicy):
         mem.yields[rows] = np.where(yielding, yields + 1, 0)
         mem.flips[rows] = np.minimum(flips, 16)
         mem.stuck[rows] = np.where(has_target & robot[lane, t_safe], stuck + 1, 0)
+        mem.seen[rows] = pattern_now
+        mem.last_to_nest[rows] = to_nest
+        mem.waited[rows] = np.where(wait_for_mover, waited + 1, 0)
+        mem.mover_near[rows] = mover_near
         # the cell scanned just before the chosen one (blocked, or the best guess) is the wall;
         # seen from the new cell it is a Moore neighbour again
         turn_dir = np.where(side == 0, 1, -1)
@@ -295,6 +342,23 @@ class CARulePolicy(BasePolicy):
         mem.wall[rows] = np.where(bypass & active, np.where(walled, next_wall, np.where(starting, greedy, wall)), -1)
         self.family[rows] = family
         return actions.astype(np.int64)
+
+    @staticmethod
+    def _obstacles_changed(
+        obstacle: npt.NDArray[np.bool_], seen: npt.NDArray[np.int64], moved: npt.NDArray[np.int64]
+    ) -> npt.NDArray[np.bool_]:
+        """Whether a Moore cell seen both last step and now changed between obstacle and free.
+
+        ``seen`` is last step's obstacle ring pattern (-1 unknown), ``moved`` the robot's own
+        move since then (a cell at ring offset r now was at r + moved then).
+        """
+        earlier = RING[None, :, :] + moved[:, None, :]  # (K, 8, 2) offsets in last step's frame
+        reach = np.maximum(np.abs(earlier[..., 0]), np.abs(earlier[..., 1]))
+        in_view = (reach == 1) & (seen >= 0)[:, None] & (chebyshev(moved) <= 1)[:, None]
+        clipped = np.clip(earlier, -1, 1)
+        earlier_ring = np.maximum(RING_OF_STEP[(clipped[..., 0] + 1) * 3 + (clipped[..., 1] + 1)], 0)
+        was_blocked = (np.maximum(seen, 0)[:, None] >> earlier_ring) & 1
+        return (in_view & (was_blocked.astype(bool) != obstacle)).any(axis=1)
 
     def _aco(
         self, candidates: npt.NDArray[np.bool_], pheromone: npt.NDArray[np.float32], to_nest: npt.NDArray[np.int64]
