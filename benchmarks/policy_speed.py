@@ -18,6 +18,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +31,7 @@ SOURCES = ("paper_rect", "paper_dynamic", "rects/1000001", "moving/1000002")
 
 
 def recorded_observations() -> tuple[ca.CellularAntsEnv, np.ndarray]:
-    rows = []
+    rows: list[np.ndarray] = []
     env = None
     for name in SOURCES:
         env = ca.parallel_env(name)
@@ -50,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 9
     env, pool = recorded_observations()
-    rows = []
+    rows: list[dict[str, Any]] = []
     for robots in (10, 1_000, 100_000):
         obs = pool[np.arange(robots) % len(pool)]
         policy = CARulePolicy(env, seed=0)

@@ -10,6 +10,7 @@ and the share of its moves that went onto pheromone.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -102,7 +103,7 @@ def _record_formation(env: CellularAntsEnv, groups: list[GroupRecord]) -> None:
             group.formation.append(-1.0)  # nobody of the group on the grid yet
             continue
         worst = 0.0
-        for a, b in zip(by_slot[:-1], by_slot[1:]):
+        for a, b in pairwise(by_slot):
             both_arrived = status[a] == 2 and status[b] == 2
             if status[a] != 0 and status[b] != 0 and not both_arrived:
                 worst = max(worst, float(abs(remaining[a] - remaining[b])))

@@ -29,7 +29,6 @@ The memory per robot is small: the bypass flag, side and hit distance, and the y
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -46,14 +45,13 @@ from cellular_ants_env.policies.rules import (
     GREEDY,
     GREEDY_OR_BYPASS,
     NONE,
-    WAIT,
     RING,
     RING_MOORE,
     SCAN_TABLE,
+    WAIT,
 )
 
 RING_OF_STEP = ACTION_OF_STEP - 1  # (d_row + 1) * 3 + (d_col + 1) -> ring index, -1 for (0, 0)
-BIT = 1 << np.arange(8)
 #: ``LEXI_BEFORE[k]``: ring cell k comes before the robot in reading order (north, then west).
 LEXI_BEFORE = (RING[:, 0] < 0) | ((RING[:, 0] == 0) & (RING[:, 1] < 0))
 #: ``CONTENDS[t, j]``: a robot on ring cell j, earlier in reading order, could also enter ring cell t.
@@ -70,61 +68,88 @@ PLUS_SIDE = np.stack([RING[:, 0] > 0, RING[:, 1] > 0])
 MINUS_SIDE = np.stack([RING[:, 0] < 0, RING[:, 1] < 0])
 
 
-def chebyshev(v: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:
+def _earlier_ring() -> npt.NDArray[np.int64]:
+    """``EARLIER_RING[m, k]``: ring index, one step earlier, of the cell now at ring k, for the
+    robot's own move ``m`` (as a ``(d_row + 1) * 3 + (d_col + 1)`` index); -1 out of view."""
+    table = np.full((9, 8), -1, dtype=np.int64)
+    for m in range(9):
+        move = np.array([m // 3 - 1, m % 3 - 1])
+        for k in range(8):
+            earlier = RING[k] + move
+            if np.abs(earlier).max() == 1:
+                table[m, k] = RING_OF_STEP[(earlier[0] + 1) * 3 + (earlier[1] + 1)]
+    return table
+
+
+EARLIER_RING = _earlier_ring()
+
+
+def obstacles_changed(
+    obstacle: npt.NDArray[np.bool_], seen: npt.NDArray[np.int64], moved: npt.NDArray[np.int64]
+) -> npt.NDArray[np.bool_]:
+    """Whether a Moore cell seen both last step and now changed between obstacle and free.
+
+    ``seen`` is last step's obstacle ring pattern (-1 unknown), ``moved`` the robot's own move
+    since then (``(K, 2)``; a jump of more than one cell, as after a slot swap, is unknown).
+    """
+    known = (seen >= 0) & (chebyshev(moved) <= 1)
+    step = np.clip(moved, -1, 1)
+    earlier = EARLIER_RING[(step[:, 0] + 1) * 3 + (step[:, 1] + 1)]  # (K, 8)
+    was_blocked = ((np.maximum(seen, 0)[:, None] >> np.maximum(earlier, 0)) & 1).astype(bool)
+    return ((earlier >= 0) & (was_blocked != obstacle)).any(axis=1) & known
+
+
+def bits(ring: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
+    """``(K, 8)`` ring flags as 8-bit patterns (bit k = ring cell k)."""
+    return np.packbits(ring, axis=1, bitorder="little")[:, 0].astype(np.int64)
+
+
+def chebyshev(v: npt.NDArray[Any]) -> npt.NDArray[Any]:
     """``max(|v_row|, |v_col|)`` of ``(K, 2)`` offsets."""
     return np.maximum(np.abs(v[:, 0]), np.abs(v[:, 1]))
 
 
-@dataclass
+#: Per-robot memory: name -> (dtype, initial value, trailing shape).
+MEMORY_FIELDS: dict[str, tuple[type, Any, tuple[int, ...]]] = {
+    "bypass": (bool, False, ()),  # following a wall
+    "side": (np.int64, 0, ()),  # scan side: 0 clockwise, 1 counter-clockwise
+    "hit": (np.float64, 0.0, ()),  # remaining distance where the bypass began
+    "yields": (np.int64, 0, ()),  # consecutive yields to a robot only heard of
+    "flips": (np.int64, 0, ()),  # times the bypass has turned back
+    "stuck": (np.int64, 0, ()),  # consecutive steps with a robot on the chosen cell
+    "wall": (np.int64, -1, ()),  # ring direction of the wall cell being followed
+    "seen": (np.int64, -1, ()),  # last step's obstacle ring pattern (bits), -1 unknown
+    "last_to_nest": (np.int64, 0, (2,)),  # last step's offset to the nest
+    "waited": (np.int64, 0, ()),  # steps waited at a blocked cell
+}
+
+
 class Memory:
-    """Per-robot memory, one row per robot."""
+    """Per-robot memory, one row per robot (see ``MEMORY_FIELDS``)."""
 
     bypass: npt.NDArray[np.bool_]
-    side: npt.NDArray[np.int64]  # scan side: 0 clockwise, 1 counter-clockwise
-    hit: npt.NDArray[np.float64]  # remaining distance where the bypass began
-    yields: npt.NDArray[np.int64]  # consecutive yields
-    flips: npt.NDArray[np.int64]  # times the bypass has turned back
-    stuck: npt.NDArray[np.int64]  # consecutive steps with a robot on the chosen cell
-    wall: npt.NDArray[np.int64]  # ring direction of the wall cell being followed, -1
-    seen: npt.NDArray[np.int64]  # last step's obstacle ring pattern (bits), -1 unknown
-    last_to_nest: npt.NDArray[np.int64]  # (n, 2) last step's offset to the nest
-    waited: npt.NDArray[np.int64]  # steps waited for a moving obstacle
-    mover_near: npt.NDArray[np.int64]  # steps since obstacle motion was seen, counting down
+    side: npt.NDArray[np.int64]
+    hit: npt.NDArray[np.float64]
+    yields: npt.NDArray[np.int64]
+    flips: npt.NDArray[np.int64]
+    stuck: npt.NDArray[np.int64]
+    wall: npt.NDArray[np.int64]
+    seen: npt.NDArray[np.int64]
+    last_to_nest: npt.NDArray[np.int64]
+    waited: npt.NDArray[np.int64]
 
-    @classmethod
-    def empty(cls, n: int) -> Memory:
-        ints = [np.zeros(n, np.int64) for _ in range(4)]
-        return cls(
-            np.zeros(n, bool),
-            ints[0],
-            np.zeros(n),
-            ints[1],
-            ints[2],
-            ints[3],
-            np.full(n, -1, np.int64),
-            np.full(n, -1, np.int64),
-            np.zeros((n, 2), np.int64),
-            np.zeros(n, np.int64),
-            np.zeros(n, np.int64),
-        )
+    def __init__(self, n: int) -> None:
+        self.size = n
+        for name, (dtype, fill, tail) in MEMORY_FIELDS.items():
+            setattr(self, name, np.full((n, *tail), fill, dtype=dtype))
 
     def grow(self, n: int) -> None:
-        if n > len(self.bypass):
-            extra = Memory.empty(n - len(self.bypass))
-            for name in (
-                "bypass",
-                "side",
-                "hit",
-                "yields",
-                "flips",
-                "stuck",
-                "wall",
-                "seen",
-                "last_to_nest",
-                "waited",
-                "mover_near",
-            ):
+        """Make room for ``n`` robots (new rows start fresh)."""
+        if n > self.size:
+            extra = Memory(n - self.size)
+            for name in MEMORY_FIELDS:
                 setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
+            self.size = n
 
 
 class CARulePolicy(BasePolicy):
@@ -159,13 +184,13 @@ class CARulePolicy(BasePolicy):
         )
         self.agents: list[str] = list(getattr(env, "possible_agents", []))
         self._row = {a: i for i, a in enumerate(self.agents)}
-        self.memory = Memory.empty(len(self.agents))
+        self.memory = Memory(len(self.agents))
         #: Rule family that decided each robot's last action (``FAMILY_NAMES``), by memory row.
         self.family = np.zeros(len(self.agents), dtype=np.int64)
 
     def reset(self) -> None:
         super().reset()
-        self.memory = Memory.empty(len(self.agents))
+        self.memory = Memory(len(self.agents))
         self.family = np.zeros(len(self.agents), dtype=np.int64)
 
     def act(self, observations: dict[str, ObsArray]) -> dict[str, int]:
@@ -194,9 +219,8 @@ class CARulePolicy(BasePolicy):
         bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
         flips, stuck, wall = mem.flips[rows], mem.stuck[rows], mem.wall[rows]
         seen, last_to_nest, waited = mem.seen[rows], mem.last_to_nest[rows], mem.waited[rows]
-        mover_near = mem.mover_near[rows]
 
-        cells = obs[:, self._ring_columns].reshape(k, 4, 8)  # obstacle, robot, nest, pheromone
+        cells = np.take(obs, self._ring_columns, axis=1).reshape(k, 4, 8)  # obstacle, robot, nest, pheromone
         obstacle, robot, nest = cells[:, 0] > 0.5, cells[:, 1] > 0.5, cells[:, 2] > 0.5  # (K, 8)
         pheromone = cells[:, 3]
         to_nest = get(obs, "to_nest").astype(np.int64)
@@ -249,18 +273,25 @@ class CARulePolicy(BasePolicy):
         # a blocked robot first waits a step and looks again: if the obstacles around it changed
         # while it stood still, they are moving and it keeps waiting (up to ``mover_wait``
         # steps) for them to pass; if not, it bypasses
-        pattern_now = (obstacle * BIT).sum(axis=1)
-        changed = self._obstacles_changed(obstacle, seen, last_to_nest - to_nest)
-        mover_near = np.where(changed, self.mover_wait, np.maximum(mover_near - 1, 0))  # recent motion
-        probe = (waited == 0) & ~was_bypassing  # a fresh hit: look once more before bypassing
-        wait_for_mover = (decision == GREEDY_OR_BYPASS) & greedy_blocked & (probe | changed)
-        wait_for_mover &= waited < self.mover_wait
+        pattern_now = bits(obstacle)
+        blocked_here = (decision == GREEDY_OR_BYPASS) & greedy_blocked
+        probe = blocked_here & (waited == 0) & ~was_bypassing  # a fresh hit: look once more
+        changed = np.zeros(k, dtype=bool)
+        looked = np.flatnonzero(blocked_here & (waited > 0))
+        if len(looked):
+            moved = last_to_nest[looked] - to_nest[looked]
+            changed[looked] = obstacles_changed(obstacle[looked], seen[looked], moved)
+        wait_for_mover = (probe | (blocked_here & changed)) & (waited < self.mover_wait)
         decision = np.where(wait_for_mover, WAIT, decision)
         starting = (decision == GREEDY_OR_BYPASS) & greedy_blocked
         slot = get(obs, "slot_offset")[:, 0]
-        plus_side = PLUS_SIDE[vertical.astype(np.int64)] & ~obstacle  # free cells on the +axis side
-        minus_side = MINUS_SIDE[vertical.astype(np.int64)] & ~obstacle
-        toward_plus = np.where(slot > 0, True, np.where(slot < 0, False, plus_side.sum(1) >= minus_side.sum(1)))
+        toward_plus = slot > 0
+        centre = np.flatnonzero(starting & (slot == 0))  # the centre robot: the side with more free cells
+        if len(centre):
+            up = vertical[centre].astype(np.int64)
+            free_plus = (PLUS_SIDE[up] & ~obstacle[centre]).sum(axis=1)
+            free_minus = (MINUS_SIDE[up] & ~obstacle[centre]).sum(axis=1)
+            toward_plus[centre] = free_plus >= free_minus
         detour = axis * np.where(toward_plus, 1, -1)[:, None]
         turn = step[:, 0] * detour[:, 1] - step[:, 1] * detour[:, 0]  # > 0: counter-clockwise
         fresh = starting & ~was_bypassing  # a new obstacle; a re-hit keeps its side (Bug2)
@@ -278,7 +309,7 @@ class CARulePolicy(BasePolicy):
         flips = np.where(starting | ~bypass, 0, flips + flip)
 
         jammed = stuck >= self.jam_limit  # a robot has been on the chosen cell: scan around it too
-        pattern = ((obstacle | (robot & jammed[:, None])) * BIT).sum(axis=1)
+        pattern = np.where(jammed, bits(obstacle | robot), pattern_now)
         # wall following is Moore-neighbour tracing: the scan starts at the wall cell remembered
         # from the last step (always adjacent) and turns away from it to the first free cell
         # (when that cell has come free, a moving obstacle or a corner, the scan starts 90 degrees
@@ -332,7 +363,6 @@ class CARulePolicy(BasePolicy):
         mem.seen[rows] = pattern_now
         mem.last_to_nest[rows] = to_nest
         mem.waited[rows] = np.where(wait_for_mover, waited + 1, 0)
-        mem.mover_near[rows] = mover_near
         # the cell scanned just before the chosen one (blocked, or the best guess) is the wall;
         # seen from the new cell it is a Moore neighbour again
         turn_dir = np.where(side == 0, 1, -1)
@@ -342,23 +372,6 @@ class CARulePolicy(BasePolicy):
         mem.wall[rows] = np.where(bypass & active, np.where(walled, next_wall, np.where(starting, greedy, wall)), -1)
         self.family[rows] = family
         return actions.astype(np.int64)
-
-    @staticmethod
-    def _obstacles_changed(
-        obstacle: npt.NDArray[np.bool_], seen: npt.NDArray[np.int64], moved: npt.NDArray[np.int64]
-    ) -> npt.NDArray[np.bool_]:
-        """Whether a Moore cell seen both last step and now changed between obstacle and free.
-
-        ``seen`` is last step's obstacle ring pattern (-1 unknown), ``moved`` the robot's own
-        move since then (a cell at ring offset r now was at r + moved then).
-        """
-        earlier = RING[None, :, :] + moved[:, None, :]  # (K, 8, 2) offsets in last step's frame
-        reach = np.maximum(np.abs(earlier[..., 0]), np.abs(earlier[..., 1]))
-        in_view = (reach == 1) & (seen >= 0)[:, None] & (chebyshev(moved) <= 1)[:, None]
-        clipped = np.clip(earlier, -1, 1)
-        earlier_ring = np.maximum(RING_OF_STEP[(clipped[..., 0] + 1) * 3 + (clipped[..., 1] + 1)], 0)
-        was_blocked = (np.maximum(seen, 0)[:, None] >> earlier_ring) & 1
-        return (in_view & (was_blocked.astype(bool) != obstacle)).any(axis=1)
 
     def _aco(
         self, candidates: npt.NDArray[np.bool_], pheromone: npt.NDArray[np.float32], to_nest: npt.NDArray[np.int64]

@@ -1,0 +1,214 @@
+"""The CA-rule policy: each rule family on small maps, legality, batching, the paper as oracle."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import cellular_ants_env as ca
+from cellular_ants_env.layout import ObservationLayout
+from cellular_ants_env.policies import CARulePolicy
+from cellular_ants_env.policies.rules import FAMILY_NAMES, RING, RING_MOORE
+from cellular_ants_env.rollout import rollout
+from cellular_ants_env.types import ACTION_NAMES, MOORE_OF_ACTION
+
+ACTION = {name: i for i, name in enumerate(ACTION_NAMES)}
+
+
+def make_obs(layout: ObservationLayout, **fields: Any) -> np.ndarray:
+    """One observation with the named fields set (the rest 0); Moore fields by cell names."""
+    obs = np.zeros(layout.size, dtype=np.float32)
+    for name, value in fields.items():
+        sl = layout.slices[name]
+        if name in ("obstacle", "robot", "nest", "pheromone"):
+            for direction, level in value.items():
+                obs[sl.start + MOORE_OF_ACTION[ACTION[direction]]] = level
+        else:
+            obs[sl] = value
+    return obs
+
+
+def decide(policy: CARulePolicy, obs: np.ndarray) -> tuple[str, str]:
+    action = int(policy.act_batch(obs[None], np.array([0]))[0])
+    return ACTION_NAMES[action], FAMILY_NAMES[int(policy.family[0])]
+
+
+@pytest.fixture
+def env() -> ca.CellularAntsEnv:
+    return ca.parallel_env("paper_rect")
+
+
+@pytest.mark.parametrize(
+    ("slot_offset", "blocked", "move"),
+    [
+        (1.0, {"S": 1, "SE": 1, "SW": 1}, "E"),  # right of centre bypasses right (east)
+        (-1.0, {"S": 1, "SE": 1, "SW": 1}, "W"),  # left of centre bypasses left
+        (0.0, {"S": 1, "SE": 1, "SW": 1, "W": 1, "NW": 1}, "E"),  # centre: the side with more free cells
+        (0.0, {"S": 1, "SE": 1, "SW": 1, "E": 1, "NE": 1}, "W"),
+        (0.0, {"S": 1, "SE": 1, "SW": 1}, "E"),  # centre, a tie: right
+        (1.0, {"SW": 1}, "S"),  # an obstacle beside the way: straight on
+    ],
+)
+def test_collision_avoidance_picks_the_side_from_the_slot(
+    env: ca.CellularAntsEnv, slot_offset: float, blocked: dict[str, int], move: str
+) -> None:
+    policy = CARulePolicy(env)
+    # the robot waits for a step to see whether the obstacle moves, then bypasses
+    obs = make_obs(
+        env.layout, obstacle=blocked, to_nest=(10, 0), to_start=(-5, 0), slot_offset=slot_offset, heading=(1, 0)
+    )
+    first = decide(policy, obs)
+    second = decide(policy, obs) if blocked.get("S") else first
+    assert first[1] == second[1] == "avoidance"
+    assert second[0] == move
+    if blocked.get("S"):
+        assert first[0] == "stay"
+
+
+def test_a_moving_obstacle_is_waited_for() -> None:
+    env = ca.parallel_env("paper_rect")
+    policy = CARulePolicy(env, mover_wait=3)
+    before = make_obs(env.layout, obstacle={"S": 1, "SE": 1}, to_nest=(10, 0), to_start=(-5, 0), slot_offset=1.0)
+    after = make_obs(env.layout, obstacle={"S": 1, "SW": 1}, to_nest=(10, 0), to_start=(-5, 0), slot_offset=1.0)
+    moves = [decide(policy, o)[0] for o in (before, after, before, after, after)]
+    assert moves[:3] == ["stay", "stay", "stay"]  # the obstacle keeps changing: wait (up to 3 steps)
+    assert moves[3] != "stay"  # waited long enough: bypass
+
+
+def test_wall_following_returns_to_the_line_and_arrives() -> None:
+    text = """
+    ..S..
+    .....
+    .###.
+    .###.
+    .....
+    ..N..
+    """
+    env = ca.parallel_env(ca.Scenario.from_ascii(text, n_groups=1))
+    record = rollout(env, CARulePolicy(env), seed=0)
+    assert record.metrics["success"] and record.metrics["collisions"] == 0
+    assert record.groups[0].families["avoidance"] > 0
+
+
+def test_pheromone_choice_follows_eq_9_4_quantised(env: ca.CellularAntsEnv) -> None:
+    # Fig. 9.6a: two front cells with pheromone 5 and 1, equally far from the nest: p = 5/6, 1/6,
+    # quantised to tenths: 0.8 and 0.2.
+    obs = make_obs(env.layout, pheromone={"SW": 5, "SE": 1}, to_nest=(10, 0), to_start=(-3, 0), heading=(1, 0))
+    picks = []
+    for seed in range(400):
+        policy = CARulePolicy(env, seed=seed)
+        picks.append(decide(policy, obs))
+    assert {family for _, family in picks} == {"pheromone"}
+    share = sum(move == "SW" for move, _ in picks) / len(picks)
+    assert 0.72 < share < 0.88
+    assert {move for move, _ in picks} == {"SW", "SE"}
+
+
+def test_pheromone_behind_is_not_followed(env: ca.CellularAntsEnv) -> None:
+    obs = make_obs(env.layout, pheromone={"N": 10}, to_nest=(10, 0), to_start=(-3, 0), heading=(1, 0))
+    move, family = decide(CARulePolicy(env), obs)
+    assert (move, family) == ("S", "formation")
+
+
+@pytest.mark.parametrize(
+    ("left", "right", "move"),
+    [
+        ((0, -5), (0, 5), "S"),  # Fig. 9.7a: neighbours level: move on together
+        ((-2, -5), (0, 5), "stay"),  # the left neighbour is behind: wait for it
+        ((0, -5), (-1, 1), "S"),  # a neighbour behind but right beside: do not block it
+    ],
+)
+def test_formation_control(env: ca.CellularAntsEnv, left: tuple[int, int], right: tuple[int, int], move: str) -> None:
+    obs = make_obs(
+        env.layout, to_nest=(10, 0), to_start=(-3, 0), left=left, right=right, left_present=1, right_present=1
+    )
+    assert decide(CARulePolicy(env), obs) == (move, "formation")
+
+
+def test_yields_to_a_robot_earlier_in_reading_order(env: ca.CellularAntsEnv) -> None:
+    # both could enter the cell south-west of me; the robot to the west comes first
+    obs = make_obs(env.layout, robot={"W": 1}, to_nest=(10, -1), to_start=(-3, 0))
+    assert decide(CARulePolicy(env), obs)[0] == "stay"
+    obs = make_obs(env.layout, robot={"E": 1}, to_nest=(10, -1), to_start=(-3, 0))
+    assert decide(CARulePolicy(env), obs)[0] == "SW"
+    obs = make_obs(env.layout, robot={"W": 1}, nest={"W": 1}, to_nest=(10, -1), to_start=(-3, 0))
+    assert decide(CARulePolicy(env), obs)[0] == "SW"  # a robot on a nest has arrived: no contender
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.integers(0, 3), min_size=9, max_size=9), st.integers(-8, 8), st.integers(-8, 8), st.integers(0, 5))
+def test_never_an_illegal_action(cells: list[int], d_row: int, d_col: int, steps: int) -> None:
+    env = ca.parallel_env("paper_rect")
+    policy = CARulePolicy(env, seed=steps)
+    layout = env.layout
+    obs = np.zeros(layout.size, dtype=np.float32)
+    for k, c in enumerate(cells):  # 0 free, 1 obstacle, 2 robot, 3 pheromone
+        if k == 4:
+            continue
+        obs[layout.slices["obstacle"].start + k] = c == 1
+        obs[layout.slices["robot"].start + k] = c == 2
+        obs[layout.slices["pheromone"].start + k] = 7.0 * (c == 3)
+    obs[layout.slices["robot"].start + 4] = 1
+    obs[layout.slices["to_nest"]] = (d_row, d_col)
+    obs[layout.slices["to_start"]] = (-2, 0)
+    for _ in range(steps + 1):
+        action = int(policy.act_batch(obs[None], np.array([0]))[0])
+        assert 0 <= action <= 8
+        if action:
+            k = int(MOORE_OF_ACTION[action])
+            assert cells[k] not in (1, 2), (cells, action)
+
+
+def test_a_batch_decides_like_robots_one_by_one() -> None:
+    env = ca.parallel_env("mixed/1000003")
+    batch = CARulePolicy(env, seed=0)
+    singles = CARulePolicy(env, seed=0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(40):
+        if not env.agents:
+            break
+        live = {a: obs[a] for a in env.agents}
+        together = batch.act(live)
+        rows = [env.possible_agents.index(a) for a in live]
+        apart = {a: int(singles.act_batch(live[a][None], np.array([r]))[0]) for a, r in zip(live, rows)}
+        # pheromone draws come from one generator in both, in a different order: compare the rest
+        same = [a for a in live if FAMILY_NAMES[int(batch.family[env.possible_agents.index(a)])] != "pheromone"]
+        assert {a: together[a] for a in same} == {a: apart[a] for a in same}
+        obs, *_ = env.step(together)
+
+
+def test_waiting_and_arrived_robots_stay(env: ca.CellularAntsEnv) -> None:
+    policy = CARulePolicy(env)
+    assert decide(policy, make_obs(env.layout, waiting=1, to_nest=(10, 0))) == ("stay", "none")
+    assert decide(policy, make_obs(env.layout, arrived=1)) == ("stay", "none")
+
+
+@pytest.mark.parametrize("scenario", ["paper_rect", "paper_ellipse", "paper_dynamic"])
+def test_paper_scenarios_as_a_solvability_oracle(scenario: str) -> None:
+    for seed in (0, 1):
+        env = ca.parallel_env(scenario)
+        record = rollout(env, CARulePolicy(env, seed=seed), seed)
+        assert record.metrics["success"] and record.metrics["collisions"] == 0
+        assert record.metrics["makespan"] <= 100
+        for group in record.groups:
+            assert group.arrived_together
+        assert record.groups[1].communications < record.groups[0].communications
+        assert record.groups[1].trail_share > 0.9
+
+
+def test_bad_parameters(env: ca.CellularAntsEnv) -> None:
+    with pytest.raises(ValueError, match="alpha must be >= 0.0"):
+        CARulePolicy(env, alpha=-1.0)
+    with pytest.raises(ValueError, match="sync_distance must be an integer"):
+        CARulePolicy(env, sync_distance=1.5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="needs a cellular-ants env"):
+        CARulePolicy(object())
+
+
+def test_ring_tables_are_consistent() -> None:
+    assert [tuple(v) for v in RING] == [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)]
+    assert RING_MOORE.tolist() == [1, 2, 5, 8, 7, 6, 3, 0]
