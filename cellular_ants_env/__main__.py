@@ -1,7 +1,8 @@
-"""Demo: ``python -m cellular_ants_env [--scenario NAME] [--policy greedy|random] [--seed N]``.
+"""Demo: ``python -m cellular_ants_env [--scenario NAME] [--policy NAME] [--seed N] [--json F]``.
 
-Runs one episode of the paper's rectangle scenario (by default) with a simple policy, prints
-the final grid and the episode's metrics, and optionally writes them as JSON.
+Runs one episode of the paper's rectangle scenario (by default) with the CA-rule policy, prints
+the final grid, the episode's metrics and each subgroup's arrivals and communications, and
+optionally writes them as JSON.
 """
 
 from __future__ import annotations
@@ -15,26 +16,19 @@ from pathlib import Path
 from typing import Any
 
 import cellular_ants_env
-from cellular_ants_env.policies import GreedyPolicy, RandomPolicy
+from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
+from cellular_ants_env.rollout import EpisodeRecord, rollout
 
-POLICIES = {"greedy": GreedyPolicy, "random": RandomPolicy}
+POLICIES = {"ca_rules": CARulePolicy, "greedy": GreedyPolicy, "random": RandomPolicy}
 
 
-def run_episode(scenario: str, policy_name: str, seed: int) -> tuple[dict[str, Any], str]:
-    """One episode; returns its metrics and the final text render."""
+def run_episode(scenario: str, policy_name: str, seed: int) -> tuple[EpisodeRecord, str]:
+    """One episode; returns its record and the final text render."""
     env = cellular_ants_env.parallel_env(scenario, render_mode="ansi")
-    policy = POLICIES[policy_name](env, seed=seed)
-    observations, _ = env.reset(seed=seed)
-    policy.reset()
-    episode: dict[str, Any] = {}
-    while env.agents:
-        actions = policy.act({a: observations[a] for a in env.agents})
-        observations, _, _, _, infos = env.step(actions)
-        for info in infos.values():
-            episode = info.get("episode", episode)
+    record = rollout(env, POLICIES[policy_name](env, seed=seed), seed)
     frame = env.render()
     assert isinstance(frame, str)
-    return episode, frame
+    return record, frame
 
 
 def write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
@@ -49,24 +43,30 @@ def write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cellular_ants_env", description=__doc__)
     parser.add_argument("--scenario", default="paper_rect", help="preset or '<family>/<seed>' (default paper_rect)")
-    parser.add_argument("--policy", default="greedy", choices=sorted(POLICIES), help="policy (default greedy)")
+    parser.add_argument("--policy", default="ca_rules", choices=sorted(POLICIES), help="policy (default ca_rules)")
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     parser.add_argument("--json", type=Path, default=None, help="also write the metrics to this JSON file")
     args = parser.parse_args(argv)
     try:
-        episode, frame = run_episode(args.scenario, args.policy, args.seed)
+        record, frame = run_episode(args.scenario, args.policy, args.seed)
     except ValueError as err:
         parser.error(str(err))
+    episode = record.metrics
     print(f"scenario {args.scenario}, policy {args.policy}, seed {args.seed}: final grid")
     print(frame)
     width = max(len(k) for k in episode)
     for key in cellular_ants_env.EPISODE_METRICS:
         value = episode[key]
         print(f"  {key:<{width}}  {value:.3f}" if isinstance(value, float) else f"  {key:<{width}}  {value}")
-    if args.json is not None:
-        write_json_atomic(
-            args.json, {"scenario": args.scenario, "policy": args.policy, "seed": args.seed, "episode": episode}
+    for g, group in enumerate(record.groups):
+        print(
+            f"  subgroup {g}: arrivals {group.arrival_steps}, together {group.arrived_together}, "
+            f"communications {group.communications}, moves onto pheromone {group.trail_share:.0%}"
         )
+    if args.json is not None:
+        payload = {"scenario": args.scenario, "policy": args.policy, "seed": args.seed, "episode": episode}
+        payload["groups"] = record.as_dict()["groups"]
+        write_json_atomic(args.json, payload)
         print(f"metrics written to {args.json}")
     return 0
 
