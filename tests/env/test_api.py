@@ -121,3 +121,13 @@ def test_reset_option_switches_scenario_of_the_same_size() -> None:
     assert env.scenario.name == "paper_ellipse"
     with pytest.raises(ValueError, match="make a new env"):
         env.reset(options={"scenario": ca.Scenario.from_ascii("S\nN", n_groups=1)})
+
+
+def test_the_factory_works_without_a_registry(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delattr(pettingzoo, "register")
+    from cellular_ants_env.registration import register_envs
+
+    assert register_envs() is False
+    env = ca.parallel_env("paper_rect")
+    env.reset(seed=0)
+    assert env.agents == env.possible_agents
