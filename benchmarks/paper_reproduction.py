@@ -25,12 +25,12 @@ import json
 import os
 import statistics
 import sys
-import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import cellular_ants_env as ca
+from cellular_ants_env.files import write_text
 from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.render.png import save_png
 from cellular_ants_env.rollout import EpisodeRecord, rollout
@@ -55,14 +55,6 @@ def summarise(record: EpisodeRecord) -> dict[str, Any]:
         g["max_formation_error"] = max(group.formation, default=0.0)
         g["regained"] = first >= 2 and group.formation[first - 2] == 0.0
     return out
-
-
-def write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        handle.write(text)
-    os.replace(tmp, path)
 
 
 def paper_table(rows: list[dict[str, Any]]) -> str:
@@ -152,10 +144,10 @@ def main(argv: list[str] | None = None) -> int:
     paper_md = paper_table(paper_rows)
     heldout_md = heldout_table(heldout_rows)
     failure = draw_failure(heldout_rows, args.out / "heldout_failure.png")
-    write_atomic(args.out / "paper_reproduction.json", json.dumps(paper_rows, indent=1))
-    write_atomic(args.out / "paper_reproduction.md", paper_md + "\n")
-    write_atomic(args.out / "heldout.json", json.dumps(heldout_rows, indent=1))
-    write_atomic(args.out / "heldout.md", heldout_md + "\n" + (f"\nDrawn failure: {failure}\n" if failure else ""))
+    write_text(args.out / "paper_reproduction.json", json.dumps(paper_rows, indent=1))
+    write_text(args.out / "paper_reproduction.md", paper_md + "\n")
+    write_text(args.out / "heldout.json", json.dumps(heldout_rows, indent=1))
+    write_text(args.out / "heldout.md", heldout_md + "\n" + (f"\nDrawn failure: {failure}\n" if failure else ""))
     print(paper_md)
     print()
     print(heldout_md)

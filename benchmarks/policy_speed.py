@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -23,6 +21,7 @@ from typing import Any
 import numpy as np
 
 import cellular_ants_env as ca
+from cellular_ants_env.files import write_text
 from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.policies.rules import FAMILY_NAMES
 
@@ -74,11 +73,7 @@ def main(argv: list[str] | None = None) -> int:
                 "families": dict(zip(FAMILY_NAMES, fired.tolist())),
             }
         )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=args.out.parent, prefix=f".{args.out.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        json.dump({"repeats": repeats, "observation_pool": len(pool), "results": rows}, handle, indent=2)
-    os.replace(tmp, args.out)
+    write_text(args.out, json.dumps({"repeats": repeats, "observation_pool": len(pool), "results": rows}, indent=2))
     print("| robots per call | time per call | decisions/s |")
     print("|---:|---:|---:|")
     for r in rows:

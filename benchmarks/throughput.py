@@ -18,7 +18,6 @@ import os
 import platform
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,7 @@ import numpy as np
 
 import cellular_ants_env as ca
 from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.files import write_text
 from cellular_ants_env.sim import Simulation
 
 API_CASES = ("paper_rect", "open_70x70_r10", "open_256x256_r100", "open_256x256_r1000")
@@ -72,14 +72,6 @@ def median_time(fn: Any, scenario: str, steps: int, repeats: int) -> float:
 
 def steps_for(n_robots: int, budget: int) -> int:
     return max(50, budget // max(n_robots, 100))
-
-
-def write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        json.dump(payload, handle, indent=2)
-    os.replace(tmp, path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -128,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         "throughput": rows,
         "scaling": scaling,
     }
-    write_json_atomic(args.out, payload)
+    write_text(args.out, json.dumps(payload, indent=2))
     print("| scenario | robots | API env-steps/s | API agent-steps/s | raw env-steps/s | raw agent-steps/s |")
     print("|---|---:|---:|---:|---:|---:|")
     for r in rows:

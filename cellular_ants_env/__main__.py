@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
-from typing import Any
 
 import cellular_ants_env
+from cellular_ants_env.files import write_text
 from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.rollout import EpisodeRecord, rollout
 
@@ -29,15 +27,6 @@ def run_episode(scenario: str, policy_name: str, seed: int) -> tuple[EpisodeReco
     frame = env.render()
     assert isinstance(frame, str)
     return record, frame
-
-
-def write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
-    """Write ``payload`` to ``path`` through a temporary file, so no half file is ever left."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        json.dump(payload, handle, indent=2, sort_keys=True)
-    os.replace(tmp, path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json is not None:
         payload = {"scenario": args.scenario, "policy": args.policy, "seed": args.seed, "episode": episode}
         payload["groups"] = record.as_dict()["groups"]
-        write_json_atomic(args.json, payload)
+        write_text(args.json, json.dumps(payload, indent=2, sort_keys=True))
         print(f"metrics written to {args.json}")
     return 0
 

@@ -20,7 +20,7 @@ from cellular_ants_env.sim import Simulation
 from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, paper_cell_codes
 
 BACKENDS = ("grid",)
-RENDER_MODES = ("rgb_array", "ansi")
+RENDER_MODES = ("rgb_array", "ansi", "human")
 SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
 CONFIG_OVERRIDES = ("radio_range", "rewards", "progress", "slot_swaps")
 ActionDict = dict[str, Any]
@@ -103,6 +103,7 @@ class CellularAntsEnv(ParallelEnv):
         )
         self.backend = backend
         self.render_mode = render_mode
+        self._window: Any = None
         self._family: Family | None = None
         if isinstance(scenario, str) and scenario in FAMILIES:
             self._family = FAMILIES[scenario]
@@ -173,6 +174,8 @@ class CellularAntsEnv(ParallelEnv):
         self._agent_set = set(self.agents)
         self._live = np.arange(len(self.agents))
         infos = self._infos(self.agents, self._live, np.zeros(len(self.agents), dtype=bool))
+        if self.render_mode == "human":
+            self.render()
         return dict(zip(self.agents, obs[0])), infos
 
     def _check_same_shape(self, scenario: Scenario) -> None:
@@ -216,6 +219,8 @@ class CellularAntsEnv(ParallelEnv):
             self._live = live[keep]
             self.agents = [a for a, k in zip(agents, keep.tolist()) if k]
             self._agent_set = set(self.agents)
+        if self.render_mode == "human":
+            self.render()
         return obs, rewards, terminations, truncations, infos
 
     def _actions_array(self, actions: ActionDict, agents: list[str]) -> npt.NDArray[np.int64]:
@@ -317,7 +322,18 @@ class CellularAntsEnv(ParallelEnv):
             raise RuntimeError("render() called before reset(); call env.reset() first")
         if self.render_mode == "ansi":
             return render_text(self._sim.world, 0)
-        return render_rgb(self._sim.world, 0)
+        frame = render_rgb(self._sim.world, 0)
+        if self.render_mode == "human":
+            if self._window is None:
+                from cellular_ants_env.render.window import Window
+
+                self._window = Window(f"cellular ants: {self.scenario.name}", self.metadata["render_fps"])
+            self._window.show(frame)
+            return None
+        return frame
 
     def close(self) -> None:
-        """Nothing to release for the grid backend (no window)."""
+        """Close the window of ``render_mode="human"``, if one is open."""
+        if self._window is not None:
+            self._window.close()
+            self._window = None

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import os
 import struct
-import tempfile
 import zlib
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+
+from cellular_ants_env.files import write_bytes
 
 
 def png_bytes(frame: npt.NDArray[np.uint8]) -> bytes:
@@ -33,11 +33,4 @@ def png_bytes(frame: npt.NDArray[np.uint8]) -> bytes:
 
 def save_png(path: str | Path, frame: npt.NDArray[np.uint8]) -> Path:
     """Write ``frame`` to ``path`` atomically (through a temporary file in the same folder)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = png_bytes(frame)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "wb") as handle:
-        handle.write(data)
-    os.replace(tmp, path)
-    return path
+    return write_bytes(path, png_bytes(frame))

@@ -35,13 +35,26 @@ def test_max_cycles() -> None:
     max_cycles_test(ca)
 
 
-def test_render_modes() -> None:
-    # "human" (a window) is not a render mode of this version; render_test builds the env
-    # with render_mode="human" once before looping over metadata["render_modes"].
+def test_render_modes(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # a window without a display
+
     def make(render_mode: str | None = None) -> object:
-        return ca.env("paper_rect", render_mode=None if render_mode == "human" else render_mode)
+        return ca.env("paper_rect", render_mode=render_mode)
 
     render_test(make)
+
+
+def test_human_window_opens_and_closes_headless(monkeypatch: pytest.MonkeyPatch) -> None:
+    pygame = pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    env = ca.parallel_env("paper_rect", render_mode="human")
+    env.reset(seed=0)
+    assert env.render() is None and pygame.display.get_init()
+    surface = pygame.display.get_surface()
+    assert surface.get_size() == (25 * 16, 21 * 16)
+    env.close()
+    assert not pygame.display.get_init()
 
 
 def test_registry_builds_both_forms() -> None:

@@ -84,7 +84,7 @@ def test_step_before_reset_and_after_the_end() -> None:
     ("kwargs", "message"),
     [
         ({"backend": "webots"}, "backend must be one of 'grid'"),
-        ({"render_mode": "human"}, "render_mode must be one of 'rgb_array', 'ansi'"),
+        ({"render_mode": "window"}, "render_mode must be one of 'rgb_array', 'ansi', 'human'"),
         ({"max_cycles": 0}, "max_cycles must be >= 1, got 0"),
         ({"max_cycles": 2.5}, "max_cycles must be an integer"),
         ({"radio_range": -2}, "radio_range must be >= 1"),

@@ -56,3 +56,46 @@ def test_render_without_mode_returns_none() -> None:
     env = ca.parallel_env("paper_rect")
     env.reset(seed=0)
     assert env.render() is None
+
+
+def test_record_video_parallel_works_with_the_env(tmp_path: object) -> None:
+    import pytest
+
+    pytest.importorskip("moviepy")
+    from pathlib import Path
+
+    from pettingzoo.utils.wrappers import RecordVideoParallel
+
+    folder = Path(str(tmp_path)) / "videos"
+    env = RecordVideoParallel(
+        ca.parallel_env("paper_rect", render_mode="rgb_array", max_cycles=12),
+        str(folder),
+        episode_trigger=lambda e: True,
+    )
+    env.reset(seed=0)
+    while env.agents:
+        env.step(dict.fromkeys(env.agents, 5))
+    env.close()
+    videos = list(folder.glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 0
+
+
+def test_png_and_gif_files_decode_to_the_frames(tmp_path: object) -> None:
+    from pathlib import Path
+
+    from PIL import Image
+
+    from cellular_ants_env.render.png import save_png
+    from cellular_ants_env.render.video import save_animation
+
+    env = ca.parallel_env("paper_rect", render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    act(env, robot_0="S")
+    second = env.render()
+    assert isinstance(first, np.ndarray) and isinstance(second, np.ndarray)
+    png = save_png(Path(str(tmp_path)) / "f.png", first)
+    assert np.array_equal(np.asarray(Image.open(png).convert("RGB")), first)
+    gif = save_animation(Path(str(tmp_path)) / "a.gif", [first, second], fps=5)
+    with Image.open(gif) as image:
+        assert image.n_frames == 2 and image.size == (first.shape[1], first.shape[0])

@@ -1,0 +1,231 @@
+"""The ``cellular-ants`` command line: ``demo``, ``evaluate``, ``leaderboard``, ``bench``, ``render``.
+
+Run ``cellular-ants COMMAND --help`` for each command's options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import cellular_ants_env
+from cellular_ants_env.evaluation.protocol import get_suite, suite_names
+from cellular_ants_env.evaluation.runner import POLICIES, evaluate, policy_factory
+
+
+def record_frames(scenario: str, policy: str, seed: int) -> tuple[list[np.ndarray], dict[str, Any], Any]:
+    """Play one episode, keeping a frame per step; returns frames, metrics and the rollout record."""
+    from cellular_ants_env.rollout import rollout
+
+    env = cellular_ants_env.parallel_env(scenario, render_mode="rgb_array")
+    frames: list[np.ndarray] = []
+    original_step = env.step
+
+    def step_and_draw(actions: dict[str, int]) -> Any:
+        out = original_step(actions)
+        frame = env.render()
+        assert isinstance(frame, np.ndarray)
+        frames.append(frame)
+        return out
+
+    env.step = step_and_draw  # type: ignore[method-assign]
+    record = rollout(env, policy_factory(policy)(env, seed=seed), seed)
+    env.reset(seed=seed)
+    first = env.render()
+    assert isinstance(first, np.ndarray)
+    return [first, *frames], record.metrics, record
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    frames, metrics, record = record_frames(args.scenario, args.policy, args.seed)
+    print(f"{args.scenario} with {args.policy}, seed {args.seed}")
+    print_metrics(metrics)
+    for g, group in enumerate(record.groups):
+        print(
+            f"  subgroup {g}: arrivals {group.arrival_steps}, together {group.arrived_together}, "
+            f"communications {group.communications}"
+        )
+    if not args.no_gif:
+        from cellular_ants_env.render.video import save_animation
+
+        path = save_animation(args.gif, frames, fps=args.fps)
+        print(f"animation: {path} ({len(frames)} frames)")
+    return 0
+
+
+def print_metrics(metrics: dict[str, Any]) -> None:
+    width = max(len(k) for k in metrics)
+    print(f"  {'metric':<{width}}  value")
+    for key in cellular_ants_env.EPISODE_METRICS:
+        value = metrics[key]
+        shown = f"{value:.3f}" if isinstance(value, float) else str(value)
+        print(f"  {key:<{width}}  {shown}")
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    if args.scenario:
+        episodes = [(args.scenario, seed) for seed in range(args.seed, args.seed + args.episodes)]
+        suite = None
+    else:
+        chosen = get_suite(args.suite, quick=args.quick)
+        episodes, suite = list(chosen.episodes), chosen.name
+    on_record = None
+    log = None
+    if args.out is not None:
+        from cellular_ants_env.evaluation.log import EpisodeLog
+
+        log = EpisodeLog(args.out)
+        on_record = log.append
+    records = evaluate(
+        args.policy,
+        [],
+        episodes=episodes,
+        workers=args.workers,
+        suite=suite,
+        progress=not args.no_progress,
+        on_record=on_record,
+    )
+    success = np.mean([r["metrics"]["success"] for r in records])
+    collisions = sum(r["metrics"]["collisions"] for r in records)
+    ratio = np.median([r["metrics"]["makespan_ratio"] for r in records])
+    print(
+        f"{args.policy}: {len(records)} episodes, success {success:.3f}, collisions {collisions}, "
+        f"median makespan / lower bound {ratio:.2f}"
+    )
+    if log is not None:
+        print(f"records appended to {args.out}")
+    return 0
+
+
+def cmd_leaderboard(args: argparse.Namespace) -> int:
+    from cellular_ants_env.evaluation.leaderboard import run_leaderboard
+
+    start = time.perf_counter()
+    run_leaderboard(
+        args.out,
+        tuple(args.policies),
+        tuple(args.checkpoint),
+        quick=args.quick,
+        workers=args.workers,
+        progress=not args.no_progress,
+        plots=not args.no_plots,
+    )
+    print((Path(args.out) / "LEADERBOARD.md").read_text())
+    print(f"written to {args.out} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    env = cellular_ants_env.parallel_env(args.scenario)
+    env.reset(seed=args.seed)
+    rng = np.random.default_rng(args.seed)
+    pool = [
+        dict(zip(env.possible_agents, row)) for row in rng.integers(0, 9, size=(64, len(env.possible_agents))).tolist()
+    ]
+    start = time.perf_counter()
+    for k in range(args.steps):
+        if not env.agents:
+            env.reset()
+        row = pool[k % 64]
+        env.step(row if len(env.agents) == len(row) else {a: row[a] for a in env.agents})
+    seconds = time.perf_counter() - start
+    robots = len(env.possible_agents)
+    print(
+        f"{args.scenario}: {args.steps / seconds:,.0f} env-steps/s, {robots * args.steps / seconds:,.0f} "
+        f"agent-steps/s ({robots} robots, random actions, ParallelEnv API); "
+        "the full table: python benchmarks/throughput.py"
+    )
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from cellular_ants_env.render.video import save_animation
+
+    scenario, policy, seed = args.scenario, args.policy, args.seed
+    if args.episode is not None:
+        lines = [json.loads(x) for x in Path(args.episode).read_text().splitlines() if x.strip()]
+        if not 0 <= args.index < len(lines):
+            raise ValueError(f"--index must be in 0..{len(lines) - 1} for {args.episode}, got {args.index}")
+        chosen = lines[args.index]
+        scenario, policy, seed = chosen["scenario"], chosen["policy"], int(chosen["seed"])
+    frames, metrics, _ = record_frames(scenario, policy, seed)
+    path = save_animation(args.out, frames, fps=args.fps)
+    print(f"{scenario} with {policy}, seed {seed}: {len(frames)} frames -> {path} (success {metrics['success']})")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cellular-ants", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    policies = f"{', '.join(POLICIES)} or 'package.module:factory'"
+
+    demo = sub.add_parser(
+        "demo", help="run the paper's rectangle scenario with the CA rules, print metrics, write a GIF"
+    )
+    demo.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
+    demo.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
+    demo.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    demo.add_argument("--gif", type=Path, default=Path("cellular_ants_demo.gif"), help="animation path (.gif or .mp4)")
+    demo.add_argument("--fps", type=int, default=5, help="frames per second (default 5)")
+    demo.add_argument("--no-gif", action="store_true", help="do not write the animation")
+    demo.set_defaults(func=cmd_demo)
+
+    ev = sub.add_parser("evaluate", help="evaluate a policy on a protocol suite or a scenario")
+    ev.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
+    target = ev.add_mutually_exclusive_group()
+    target.add_argument("--suite", default="paper", help=f"protocol suite: {', '.join(suite_names())} (default paper)")
+    target.add_argument("--scenario", help="a scenario instead of a suite")
+    ev.add_argument("--seed", type=int, default=0, help="first seed with --scenario (default 0)")
+    ev.add_argument("--episodes", type=int, default=10, help="episodes with --scenario (default 10)")
+    ev.add_argument("--quick", action="store_true", help="the quick version of the suite")
+    ev.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    ev.add_argument("--out", type=Path, help="append the records to this JSON-lines file")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ev.set_defaults(func=cmd_evaluate)
+
+    lb = sub.add_parser("leaderboard", help="evaluate policies on the protocol and write the leaderboard")
+    lb.add_argument("--policies", nargs="+", default=["random", "greedy", "ca_rules"], help=f"policies: {policies}")
+    lb.add_argument("--checkpoint", nargs="*", default=[], help="checkpoint files to rank as well")
+    lb.add_argument("--quick", action="store_true", help="quick protocol (under two minutes)")
+    lb.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    lb.add_argument("--out", type=Path, default=Path("benchmarks/results"), help="output folder")
+    lb.add_argument("--no-progress", action="store_true", help="no progress bar")
+    lb.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    lb.set_defaults(func=cmd_leaderboard)
+
+    bench = sub.add_parser("bench", help="throughput of the ParallelEnv API with random actions")
+    bench.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
+    bench.add_argument("--steps", type=int, default=20_000, help="env steps (default 20000)")
+    bench.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    bench.set_defaults(func=cmd_bench)
+
+    render = sub.add_parser("render", help="render a scenario's episode (or a logged one) to GIF or MP4")
+    render.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
+    render.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
+    render.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    render.add_argument("--episode", type=Path, help="a JSON-lines log: render its record number --index")
+    render.add_argument("--index", type=int, default=0, help="record number in --episode (default 0)")
+    render.add_argument("--out", type=Path, default=Path("episode.gif"), help="output (.gif or .mp4)")
+    render.add_argument("--fps", type=int, default=5, help="frames per second (default 5)")
+    render.set_defaults(func=cmd_render)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result: int = args.func(args)
+    except (ValueError, ImportError, FileNotFoundError) as err:
+        parser.error(f"{args.command}: {err}")
+    return result
+
+
+if __name__ == "__main__":
+    sys.exit(main())

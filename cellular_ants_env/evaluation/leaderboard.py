@@ -1,0 +1,130 @@
+"""The leaderboard: evaluate policies on the protocol, log every episode, write the tables.
+
+``run_leaderboard`` appends the episodes it has not logged yet to ``episodes.jsonl`` (so a
+killed run resumes where it stopped), then writes ``LEADERBOARD.md`` and ``LEADERBOARD.csv``
+(per policy and suite: IQM and mean with 95% stratified bootstrap intervals, and success
+normalised to the CA rules) and the plots, all from the log.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Any
+
+from cellular_ants_env.evaluation.log import EpisodeLog, record_key
+from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, suites
+from cellular_ants_env.evaluation.runner import evaluate, file_hash, policy_factory
+from cellular_ants_env.evaluation.stats import aggregate, label, normalise
+from cellular_ants_env.files import write_text
+
+DEFAULT_POLICIES = ("random", "greedy", "ca_rules")
+REFERENCE = "ca_rules"
+
+
+def run_leaderboard(
+    out: str | Path,
+    policies: tuple[str, ...] = DEFAULT_POLICIES,
+    checkpoints: tuple[str, ...] = (),
+    quick: bool = False,
+    workers: int = 1,
+    progress: bool = True,
+    plots: bool = True,
+) -> list[dict[str, Any]]:
+    """Evaluate ``policies`` (and checkpoints, each loaded by ``load_checkpoint``) on the protocol.
+
+    Returns the aggregated rows. Episodes already in ``out/episodes.jsonl`` are not run again.
+    """
+    out = Path(out)
+    for spec in policies:
+        policy_factory(spec)
+    log = EpisodeLog(out / "episodes.jsonl")
+    entries: list[tuple[str, str | None]] = [(p, None) for p in policies]
+    for path in checkpoints:
+        if not Path(path).is_file():
+            raise ValueError(f"checkpoint {path!r} is not a file")
+        entries.append((f"checkpoint:{path}", file_hash(path)))
+    wanted: set[tuple[Any, ...]] = set()
+    for policy, checkpoint in entries:
+        if checkpoint is not None:
+            raise ValueError(
+                "learned checkpoints are loaded by the training extra, which this version does not have yet; "
+                "name a policy factory instead ('package.module:factory')"
+            )
+        for suite in suites(quick):
+            keys = {
+                (PROTOCOL_VERSION, policy, checkpoint, suite.name, sc, seed, "grid"): (sc, seed)
+                for sc, seed in suite.episodes
+            }
+            wanted.update(keys)
+            todo = [pair for key, pair in keys.items() if key not in log]
+            if todo:
+                evaluate(
+                    policy,
+                    [],
+                    episodes=todo,
+                    workers=workers,
+                    suite=suite.name,
+                    checkpoint=checkpoint,
+                    progress=progress,
+                    on_record=log.append,
+                )
+    records = [r for r in log.records if record_key(r) in wanted]
+    rows = aggregate(records)
+    write_text(out / "LEADERBOARD.md", markdown_table(rows))
+    write_text(out / "LEADERBOARD.csv", csv_table(rows))
+    if plots:
+        from cellular_ants_env.evaluation.plots import write_plots
+
+        write_plots(rows, records, out)
+    return rows
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """Per policy and suite: IQM [95% CI] of the headline metrics, success vs the CA rules."""
+    ratio = normalise(rows, REFERENCE, "success")
+    head = " | ".join(f"{m} IQM [95% CI]" for m in HEADLINE)
+    lines = [
+        f"Protocol {PROTOCOL_VERSION}. IQM and 95% stratified bootstrap intervals over episodes; "
+        "'success / CA' is the success IQM over the CA rules' (higher is better). "
+        "Per-episode records: episodes.jsonl.",
+        "",
+        f"| policy | suite | episodes | {head} | success mean | success / CA |",
+        "|---|---|---:|" + "---:|" * (len(HEADLINE) + 2),
+    ]
+    for r in rows:
+        cells = [f"{r[m]['iqm'].value:.3f} [{r[m]['iqm'].low:.3f}, {r[m]['iqm'].high:.3f}]" for m in HEADLINE]
+        norm = ratio.get((r["policy"], r["suite"]))
+        lines.append(
+            f"| {r['policy']} | {r['suite']} | {r['episodes']} | {' | '.join(cells)} "
+            f"| {r['success']['mean'].value:.3f} | {'-' if norm is None else f'{norm:.2f}'} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def csv_table(rows: list[dict[str, Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    header = ["policy", "suite", "episodes"]
+    for m in HEADLINE:
+        header += [f"{m}_iqm", f"{m}_iqm_low", f"{m}_iqm_high", f"{m}_mean", f"{m}_mean_low", f"{m}_mean_high"]
+    ratio = normalise(rows, REFERENCE, "success")
+    writer.writerow([*header, "success_over_ca"])
+    for r in rows:
+        values: list[Any] = [r["policy"], r["suite"], r["episodes"]]
+        for m in HEADLINE:
+            values += [
+                r[m]["iqm"].value,
+                r[m]["iqm"].low,
+                r[m]["iqm"].high,
+                r[m]["mean"].value,
+                r[m]["mean"].low,
+                r[m]["mean"].high,
+            ]
+        norm = ratio.get((r["policy"], r["suite"]))
+        writer.writerow([*values, "" if norm is None else norm])
+    return buffer.getvalue()
+
+
+__all__ = ["DEFAULT_POLICIES", "csv_table", "label", "markdown_table", "run_leaderboard"]

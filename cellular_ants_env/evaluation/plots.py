@@ -1,0 +1,71 @@
+"""Leaderboard plots (matplotlib, imported here only): success and makespan per suite with
+95% intervals, and a performance profile."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cellular_ants_env.files import atomic_path
+
+
+def _matplotlib() -> Any:
+    try:
+        import matplotlib
+    except ImportError:
+        raise ImportError("the leaderboard plots need matplotlib: pip install 'cellular-ants-env[bench]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+
+
+def write_plots(rows: list[dict[str, Any]], records: list[dict[str, Any]], out: Path) -> list[Path]:
+    """``success.png``, ``makespan.png`` and ``profile.png`` in ``out``."""
+    plt = _matplotlib()
+    policies = sorted({r["policy"] for r in rows})
+    suites = list(dict.fromkeys(r["suite"] for r in rows))
+    written = []
+    for metric, title, name in (
+        ("success", "success (IQM, 95% CI)", "success.png"),
+        ("makespan_ratio", "makespan / lower bound (IQM, 95% CI)", "makespan.png"),
+    ):
+        fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(suites), 3.2))
+        width = 0.8 / max(len(policies), 1)
+        for k, policy in enumerate(policies):
+            est = [
+                next((r[metric]["iqm"] for r in rows if r["policy"] == policy and r["suite"] == s), None)
+                for s in suites
+            ]
+            x = np.arange(len(suites)) + (k - (len(policies) - 1) / 2) * width
+            values = np.array([e.value if e else np.nan for e in est])
+            err = np.array([[e.value - e.low, e.high - e.value] if e else [0, 0] for e in est]).T
+            ax.bar(x, values, width, yerr=err, capsize=3, label=policy)
+        ax.set_xticks(np.arange(len(suites)), suites)
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+        _save(fig, out / name)
+        plt.close(fig)
+        written.append(out / name)
+    # performance profile: share of episodes whose robot success rate is at least tau
+    fig, ax = plt.subplots(figsize=(4.5, 3.2))
+    taus = np.linspace(0, 1, 101)
+    for policy in policies:
+        scores = np.array([r["metrics"]["success_rate"] for r in records if r["policy"] == policy])
+        if len(scores):
+            ax.plot(taus, [(scores >= t).mean() for t in taus], label=policy)
+    ax.set_xlabel("robots home, at least (share)")
+    ax.set_ylabel("share of episodes")
+    ax.set_title("performance profile (all suites)")
+    ax.legend(fontsize=8)
+    _save(fig, out / "profile.png")
+    plt.close(fig)
+    written.append(out / "profile.png")
+    return written

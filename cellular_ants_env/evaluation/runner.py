@@ -1,0 +1,219 @@
+"""``evaluate``: run a policy on episodes, in parallel worker processes, to per-episode records.
+
+An episode is a pure function of (policy, scenario, seed): records are identical whatever the
+number of workers, and come back in the order of the episodes asked for.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import platform
+import subprocess
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from functools import lru_cache
+from itertools import product
+from pathlib import Path
+from typing import Any
+
+from cellular_ants_env.errors import check_choice, check_int
+from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION
+from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
+from cellular_ants_env.policies.base import BasePolicy
+
+#: Policies known by name; a spec ``"package.module:factory"`` names any other (``factory(env,
+#: seed=...)`` returns a policy of the project's protocol).
+POLICIES: dict[str, Callable[..., BasePolicy]] = {
+    "random": RandomPolicy,
+    "greedy": GreedyPolicy,
+    "ca_rules": CARulePolicy,
+}
+BACKENDS = ("grid",)
+
+
+def policy_factory(spec: str) -> Callable[..., BasePolicy]:
+    """The factory a policy spec names (a name of ``POLICIES`` or ``"module:attr"``)."""
+    if spec in POLICIES:
+        return POLICIES[spec]
+    module, sep, attr = spec.partition(":")
+    if not sep:
+        raise ValueError(f"unknown policy {spec!r}; allowed: {', '.join(POLICIES)} or 'package.module:factory'")
+    try:
+        factory = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"policy {spec!r} cannot be loaded: {err}") from None
+    if not callable(factory):
+        raise ValueError(f"policy {spec!r} is not callable")
+    return factory
+
+
+def file_hash(path: str | Path) -> str:
+    """SHA-256 of a checkpoint file (its identity in the records)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+@lru_cache(maxsize=1)
+def provenance() -> dict[str, Any]:
+    """Package and library versions and the git commit (None outside a checkout)."""
+    import gymnasium
+    import numpy
+    import pettingzoo
+
+    import cellular_ants_env
+
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=5,
+            cwd=Path(__file__).resolve().parent,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    return {
+        "versions": {
+            "cellular_ants_env": cellular_ants_env.__version__,
+            "numpy": numpy.__version__,
+            "pettingzoo": pettingzoo.__version__,
+            "gymnasium": gymnasium.__version__,
+            "python": platform.python_version(),
+        },
+        "commit": commit,
+    }
+
+
+def run_episode(
+    policy: str,
+    scenario: str,
+    seed: int,
+    backend: str = "grid",
+    suite: str | None = None,
+    checkpoint: str | None = None,
+) -> dict[str, Any]:
+    """One episode as a record (see the module docstring of ``cellular_ants_env.evaluation``)."""
+    import cellular_ants_env
+    from cellular_ants_env.rollout import rollout
+
+    env = cellular_ants_env.parallel_env(scenario, backend=backend)
+    record = rollout(env, policy_factory(policy)(env, seed=seed), seed)
+    s = env.scenario
+    metrics = dict(record.metrics)
+    metrics["makespan_ratio"] = metrics["makespan"] / max(metrics["makespan_lower_bound"], 1)
+    metrics["communications"] = sum(g.communications for g in record.groups)
+    return {
+        "protocol": PROTOCOL_VERSION,
+        "policy": policy,
+        "checkpoint": checkpoint,
+        "suite": suite,
+        "scenario": scenario,
+        "seed": seed,
+        "backend": backend,
+        "params": {
+            "height": s.height,
+            "width": s.width,
+            "n_robots": s.n_robots,
+            "n_groups": s.n_groups,
+            "levels": s.levels,
+            "evaporation_period": s.evaporation_period,
+            "release_interval": s.release_interval,
+            "max_steps": s.max_steps,
+        },
+        "metrics": metrics,
+        "groups": [
+            {
+                "arrival_steps": g.arrival_steps,
+                "communications": g.communications,
+                "arrived_together": g.arrived_together,
+            }
+            for g in record.groups
+        ],
+        **provenance(),
+    }
+
+
+def _run_job(job: tuple[str, str, int, str, str | None, str | None]) -> dict[str, Any]:
+    return run_episode(*job)
+
+
+def evaluate(
+    policy: str,
+    scenarios: Sequence[str],
+    seeds: Iterable[int] = (0,),
+    backend: str = "grid",
+    workers: int = 1,
+    *,
+    suite: str | None = None,
+    checkpoint: str | None = None,
+    progress: bool = False,
+    episodes: Sequence[tuple[str, int]] | None = None,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Per-episode records of ``policy`` on every (scenario, seed) pair.
+
+    Args:
+        policy: a name of ``POLICIES`` or ``"package.module:factory"``.
+        scenarios, seeds: the episodes are their product (ignored when ``episodes`` is given).
+        backend: ``"grid"``.
+        workers: worker processes (1 runs in this process).
+        suite: suite name stored in the records.
+        checkpoint: checkpoint hash stored in the records.
+        progress: draw a progress bar on stderr.
+        episodes: explicit ``(scenario, seed)`` pairs.
+        on_record: called with each record as it completes, in order (e.g. to append it to a log).
+    """
+    check_choice("backend", backend, BACKENDS)
+    workers = check_int("workers", workers, minimum=1)
+    policy_factory(policy)  # fail early on a bad name
+    pairs = list(episodes) if episodes is not None else list(product(scenarios, seeds))
+    jobs = [(policy, scenario, int(seed), backend, suite, checkpoint) for scenario, seed in pairs]
+    bar = ProgressBar(len(jobs), f"{policy}" + (f" / {suite}" if suite else "")) if progress else None
+    records: list[dict[str, Any]] = []
+
+    def take(record: dict[str, Any]) -> None:
+        records.append(record)
+        if on_record is not None:
+            on_record(record)
+        if bar is not None:
+            bar.advance()
+
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            take(_run_job(job))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for record in pool.map(_run_job, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
+                take(record)
+    if bar is not None:
+        bar.close()
+    return records
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr."""
+
+    def __init__(self, total: int, label: str, width: int = 30) -> None:
+        self.total, self.label, self.width, self.done = total, label, width, 0
+        self._draw()
+
+    def advance(self) -> None:
+        self.done += 1
+        self._draw()
+
+    def _draw(self) -> None:
+        if not sys.stderr.isatty() and self.done < self.total:
+            return  # not a terminal: only the final line
+        filled = int(self.width * self.done / max(self.total, 1))
+        sys.stderr.write(f"\r{self.label}: [{'#' * filled}{'.' * (self.width - filled)}] {self.done}/{self.total}")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        sys.stderr.write("\n")
+        sys.stderr.flush()

@@ -1,0 +1,204 @@
+"""evaluate, the episode log, the statistics, the leaderboard and the command line."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from cellular_ants_env.cli import main as cli
+from cellular_ants_env.evaluation import EpisodeLog, evaluate, get_suite, suites
+from cellular_ants_env.evaluation.log import record_key
+from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION
+from cellular_ants_env.evaluation.stats import aggregate, bootstrap, iqm
+
+EPISODES = [("paper_rect", 0), ("paper_dynamic", 1), ("rects/1000000", 0), ("moving/1000001", 0)]
+
+
+def strip(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{k: v for k, v in r.items() if k not in ("versions", "commit")} for r in records]
+
+
+def test_evaluate_gives_identical_records_with_one_and_two_workers() -> None:
+    one = evaluate("ca_rules", [], episodes=EPISODES, workers=1)
+    two = evaluate("ca_rules", [], episodes=EPISODES, workers=2)
+    assert strip(one) == strip(two)
+    assert [(r["scenario"], r["seed"]) for r in one] == EPISODES
+    record = one[0]
+    assert record["protocol"] == PROTOCOL_VERSION and record["backend"] == "grid"
+    assert record["metrics"]["success"] and record["metrics"]["communications"] > 0
+    assert set(record["versions"]) >= {"cellular_ants_env", "numpy", "pettingzoo"}
+    assert record["params"]["n_robots"] == 10
+
+
+def test_evaluate_product_of_scenarios_and_seeds() -> None:
+    records = evaluate("greedy", ["paper_rect"], seeds=[0, 1, 2])
+    assert [r["seed"] for r in records] == [0, 1, 2]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"policy": "clever"}, "unknown policy 'clever'; allowed: random, greedy, ca_rules"),
+        ({"policy": "nowhere.module:thing"}, "cannot be loaded"),
+        ({"backend": "physics"}, "backend must be one of 'grid'"),
+        ({"workers": 0}, "workers must be >= 1"),
+    ],
+)
+def test_evaluate_rejects_bad_input(kwargs: dict[str, Any], message: str) -> None:
+    args: dict[str, Any] = {"policy": "ca_rules", "scenarios": ["paper_rect"], **kwargs}
+    with pytest.raises(ValueError, match=message):
+        evaluate(**args)
+
+
+def test_protocol_suites() -> None:
+    full = {s.name: s for s in suites()}
+    assert len(full["paper"].episodes) == 60 and len(full["mixed"].episodes) == 100
+    assert full["rects"].episodes[0] == ("rects/1000000", 0)
+    assert len(get_suite("paper", quick=True).episodes) == 9
+    with pytest.raises(ValueError, match="suite must be one of 'paper', 'rects'"):
+        get_suite("everything")
+
+
+def test_log_cuts_a_torn_line_and_never_duplicates(tmp_path: Path) -> None:
+    path = tmp_path / "episodes.jsonl"
+    log = EpisodeLog(path)
+    records = evaluate("greedy", ["paper_rect"], seeds=[0, 1])
+    for r in records:
+        log.append(r)
+    log.append(records[0])  # a duplicate is skipped
+    with open(path, "ab") as handle:
+        handle.write(b'{"policy": "greedy", "scen')  # killed during a write
+    again = EpisodeLog(path)
+    assert len(again.records) == 2
+    assert path.read_bytes().endswith(b"\n")
+    again.append(evaluate("greedy", ["paper_rect"], seeds=[2])[0])
+    lines = path.read_text().splitlines()
+    assert len(lines) == 3 and all(json.loads(x) for x in lines)
+
+
+def test_log_refuses_a_corrupt_middle_line(tmp_path: Path) -> None:
+    path = tmp_path / "episodes.jsonl"
+    path.write_text('{"a": 1}\nnot json\n{"b": 2}\n')
+    with pytest.raises(ValueError, match="line 2 is not a JSON record"):
+        EpisodeLog(path)
+
+
+def test_killed_leaderboard_resumes_with_one_record_per_episode(tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    cmd = [
+        sys.executable,
+        "-m",
+        "cellular_ants_env.cli",
+        "leaderboard",
+        "--quick",
+        "--workers",
+        "1",
+        "--policies",
+        "random",
+        "greedy",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--no-plots",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = out / "episodes.jsonl"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not log.exists() or len(log.read_bytes().splitlines()) < 15):
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = len(log.read_bytes().splitlines())
+    expected = 2 * sum(len(s.episodes) for s in suites(quick=True))
+    assert 0 < partial < expected  # killed mid-way
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    records = EpisodeLog(log).records
+    keys = [record_key(r) for r in records]
+    assert len(keys) == len(set(keys)) == expected
+    assert (out / "LEADERBOARD.md").exists() and (out / "LEADERBOARD.csv").exists()
+
+
+def test_iqm_and_intervals_on_known_data() -> None:
+    assert iqm(np.arange(1, 9)) == pytest.approx(4.5)  # mean of 3, 4, 5, 6
+    assert iqm(np.array([0, 0, 0, 1, 1, 1, 1, 100.0])) == pytest.approx(0.75)
+    flat = bootstrap([np.full(10, 0.5)], "iqm")
+    assert (flat.value, flat.low, flat.high) == (0.5, 0.5, 0.5)
+    rng = np.random.default_rng(0)
+    data = rng.normal(2.0, 1.0, size=400)
+    est = bootstrap([data], "mean")
+    half = 1.96 * data.std(ddof=1) / np.sqrt(len(data))
+    assert est.low == pytest.approx(data.mean() - half, abs=0.03)
+    assert est.high == pytest.approx(data.mean() + half, abs=0.03)
+    strat = bootstrap([np.zeros(5), np.ones(5)], "mean")  # each stratum constant: no variance
+    assert (strat.value, strat.low, strat.high) == (0.5, 0.5, 0.5)
+    again = bootstrap([data], "mean")
+    assert (again.low, again.high) == (est.low, est.high)  # seeded
+
+
+def fixture_record(policy: str, suite: str, scenario: str, success: float) -> dict[str, Any]:
+    metrics = {
+        "success": success,
+        "makespan_ratio": 1.0,
+        "collisions": 0,
+        "path_efficiency": 1.0,
+        "formation_error": 0.0,
+    }
+    return {"policy": policy, "suite": suite, "scenario": scenario, "metrics": metrics}
+
+
+def test_aggregate_fixture_records() -> None:
+    records = [fixture_record("a", "s", f"map/{i}", float(i % 2)) for i in range(8)]
+    records += [fixture_record("b", "s", "x", 1.0) for _ in range(4)]
+    rows = {r["policy"]: r for r in aggregate(records)}
+    assert rows["a"]["episodes"] == 8
+    assert rows["a"]["success"]["mean"].value == pytest.approx(0.5)
+    assert rows["a"]["success"]["iqm"].value == pytest.approx(0.5)
+    assert 0.0 <= rows["a"]["success"]["mean"].low < 0.5 < rows["a"]["success"]["mean"].high <= 1.0
+    assert rows["b"]["success"]["iqm"].value == 1.0
+
+
+def test_cli_commands_on_tiny_settings(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    gif = tmp_path / "demo.gif"
+    assert cli(["demo", "--gif", str(gif)]) == 0
+    assert gif.stat().st_size > 0 and "success_rate" in capsys.readouterr().out
+    log = tmp_path / "eval.jsonl"
+    assert cli(["evaluate", "--scenario", "paper_rect", "--episodes", "2", "--out", str(log), "--no-progress"]) == 0
+    assert len(log.read_text().splitlines()) == 2
+    assert cli(["bench", "--steps", "200"]) == 0
+    assert "env-steps/s" in capsys.readouterr().out
+    mp4 = tmp_path / "episode.mp4"
+    assert cli(["render", "--episode", str(log), "--index", "1", "--out", str(mp4)]) == 0
+    assert mp4.stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["demo", "--scenario", "paper_triangle"], "unknown scenario 'paper_triangle'; allowed: paper_rect"),
+        (["evaluate", "--policy", "genius"], "unknown policy 'genius'; allowed: random, greedy, ca_rules"),
+        (["evaluate", "--suite", "all"], "suite must be one of 'paper', 'rects'"),
+        (["render", "--out", "film.avi"], "must end in one of .gif, .mp4"),
+    ],
+)
+def test_cli_errors_list_the_valid_names(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        cli(argv)
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_cli_help_everywhere(capsys: pytest.CaptureFixture[str]) -> None:
+    for command in ([], ["demo"], ["evaluate"], ["leaderboard"], ["bench"], ["render"]):
+        with pytest.raises(SystemExit) as exit_info:
+            cli([*command, "--help"])
+        assert exit_info.value.code == 0
+        assert "usage: cellular-ants" in capsys.readouterr().out
