@@ -33,15 +33,15 @@ def write_plots(rows: list[dict[str, Any]], records: list[dict[str, Any]], out: 
     policies = sorted({r["policy"] for r in rows})
     suites = list(dict.fromkeys(r["suite"] for r in rows))
     written = []
-    for metric, title, name in (
-        ("success", "success (IQM, 95% CI)", "success.png"),
-        ("makespan_ratio", "makespan / lower bound (IQM, 95% CI)", "makespan.png"),
+    for metric, statistic, title, name in (
+        ("success", "mean", "episodes with every robot home (mean, 95% CI)", "success.png"),
+        ("makespan_ratio", "iqm", "makespan / lower bound (IQM, 95% CI)", "makespan.png"),
     ):
         fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(suites), 3.2))
         width = 0.8 / max(len(policies), 1)
         for k, policy in enumerate(policies):
             est = [
-                next((r[metric]["iqm"] for r in rows if r["policy"] == policy and r["suite"] == s), None)
+                next((r[metric][statistic] for r in rows if r["policy"] == policy and r["suite"] == s), None)
                 for s in suites
             ]
             x = np.arange(len(suites)) + (k - (len(policies) - 1) / 2) * width
