@@ -83,22 +83,29 @@ def run_leaderboard(
 
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     """Per policy and suite: IQM [95% CI] of the headline metrics, success vs the CA rules."""
-    ratio = normalise(rows, REFERENCE, "success")
+    success = normalise(rows, REFERENCE, "success", "mean")
+    makespan = normalise(rows, REFERENCE, "makespan_ratio")
     head = " | ".join(f"{m} IQM [95% CI]" for m in HEADLINE)
     lines = [
-        f"Protocol {PROTOCOL_VERSION}. IQM and 95% stratified bootstrap intervals over episodes; "
-        "'success / CA' is the success IQM over the CA rules' (higher is better). "
-        "Per-episode records: episodes.jsonl.",
+        f"Protocol {PROTOCOL_VERSION}. IQM and 95% stratified bootstrap intervals over episodes. Normalised to the "
+        "CA rules: 'success / CA' is the success mean over theirs (higher is better), 'makespan / CA' the "
+        "makespan-ratio IQM over theirs (lower is better). Per-episode records: episodes.jsonl.",
         "",
-        f"| policy | suite | episodes | {head} | success mean | success / CA |",
-        "|---|---|---:|" + "---:|" * (len(HEADLINE) + 2),
+        f"| policy | suite | episodes | {head} | success mean [95% CI] | success / CA | makespan / CA |",
+        "|---|---|---:|" + "---:|" * (len(HEADLINE) + 3),
     ]
+
+    def shown(value: float | None) -> str:
+        return "-" if value is None else f"{value:.2f}"
+
     for r in rows:
         cells = [f"{r[m]['iqm'].value:.3f} [{r[m]['iqm'].low:.3f}, {r[m]['iqm'].high:.3f}]" for m in HEADLINE]
-        norm = ratio.get((r["policy"], r["suite"]))
+        key = (r["policy"], r["suite"])
+        mean = r["success"]["mean"]
+        normalised = f"{shown(success.get(key))} | {shown(makespan.get(key))}"
         lines.append(
             f"| {r['policy']} | {r['suite']} | {r['episodes']} | {' | '.join(cells)} "
-            f"| {r['success']['mean'].value:.3f} | {'-' if norm is None else f'{norm:.2f}'} |"
+            f"| {mean.value:.3f} [{mean.low:.3f}, {mean.high:.3f}] | {normalised} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -109,8 +116,9 @@ def csv_table(rows: list[dict[str, Any]]) -> str:
     header = ["policy", "suite", "episodes"]
     for m in HEADLINE:
         header += [f"{m}_iqm", f"{m}_iqm_low", f"{m}_iqm_high", f"{m}_mean", f"{m}_mean_low", f"{m}_mean_high"]
-    ratio = normalise(rows, REFERENCE, "success")
-    writer.writerow([*header, "success_over_ca"])
+    success = normalise(rows, REFERENCE, "success", "mean")
+    makespan = normalise(rows, REFERENCE, "makespan_ratio")
+    writer.writerow([*header, "success_mean_over_ca", "makespan_ratio_iqm_over_ca"])
     for r in rows:
         values: list[Any] = [r["policy"], r["suite"], r["episodes"]]
         for m in HEADLINE:
@@ -122,8 +130,9 @@ def csv_table(rows: list[dict[str, Any]]) -> str:
                 r[m]["mean"].low,
                 r[m]["mean"].high,
             ]
-        norm = ratio.get((r["policy"], r["suite"]))
-        writer.writerow([*values, "" if norm is None else norm])
+        key = (r["policy"], r["suite"])
+        extra = [success.get(key), makespan.get(key)]
+        writer.writerow([*values, *("" if v is None else v for v in extra)])
     return buffer.getvalue()
 
 

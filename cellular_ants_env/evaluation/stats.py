@@ -87,11 +87,13 @@ def label(record: dict[str, Any]) -> str:
     return f"{record['policy']}@{checkpoint[:8]}" if checkpoint else str(record["policy"])
 
 
-def normalise(rows: list[dict[str, Any]], reference: str, metric: str) -> dict[tuple[str, str], float | None]:
-    """IQM of ``metric`` of each (policy, suite) over the reference policy's IQM (None if 0)."""
-    ref = {r["suite"]: r[metric]["iqm"].value for r in rows if r["policy"] == reference}
+def normalise(
+    rows: list[dict[str, Any]], reference: str, metric: str, statistic: str = "iqm"
+) -> dict[tuple[str, str], float | None]:
+    """``statistic`` of ``metric`` of each (policy, suite) over the reference policy's (None if 0)."""
+    ref = {r["suite"]: r[metric][statistic].value for r in rows if r["policy"] == reference}
     out: dict[tuple[str, str], float | None] = {}
     for r in rows:
         base = ref.get(r["suite"])
-        out[(r["policy"], r["suite"])] = r[metric]["iqm"].value / base if base else None
+        out[(r["policy"], r["suite"])] = r[metric][statistic].value / base if base else None
     return out
