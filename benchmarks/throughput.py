@@ -35,9 +35,9 @@ ROBOT_CASES = ("open_256x256_r10", "open_256x256_r100", "open_256x256_r1000", "o
 RESULTS = Path(__file__).resolve().parent / "results" / "throughput.json"
 
 
-def time_api(scenario: str, steps: int, seed: int) -> float:
+def time_api(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
     """Seconds per env step through the ParallelEnv API (random actions, resets included)."""
-    env = ca.parallel_env(scenario)
+    env = ca.parallel_env(scenario, slot_swaps=swaps)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     pool = rng.integers(0, 9, size=(64, len(env.possible_agents))).tolist()
@@ -52,10 +52,10 @@ def time_api(scenario: str, steps: int, seed: int) -> float:
     return (time.perf_counter() - start) / steps
 
 
-def time_raw(scenario: str, steps: int, seed: int) -> float:
-    """Seconds per step of the raw simulation on integer arrays (B = 1)."""
+def time_raw(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
+    """Seconds per step of the raw simulation on integer arrays (B = 1, no resets)."""
     s = ca.get_scenario(scenario)
-    sim = Simulation([s], EnvConfig(max_cycles=10**9))
+    sim = Simulation([s], EnvConfig(max_cycles=10**9, slot_swaps=swaps))
     sim.reset([s])
     rng = np.random.default_rng(seed)
     pool = rng.integers(0, 9, size=(64, 1, s.n_robots))
@@ -65,9 +65,9 @@ def time_raw(scenario: str, steps: int, seed: int) -> float:
     return (time.perf_counter() - start) / steps
 
 
-def median_time(fn: Any, scenario: str, steps: int, repeats: int) -> float:
-    fn(scenario, max(10, steps // 10), 0)  # warm-up
-    return statistics.median(fn(scenario, steps, r) for r in range(repeats))
+def median_time(fn: Any, scenario: str, steps: int, repeats: int, swaps: bool = True) -> float:
+    fn(scenario, max(10, steps // 10), 0, swaps)  # warm-up
+    return statistics.median(fn(scenario, steps, r, swaps) for r in range(repeats))
 
 
 def steps_for(n_robots: int, budget: int) -> int:
@@ -87,23 +87,19 @@ def main(argv: list[str] | None = None) -> int:
     for name in API_CASES:
         n = ca.get_scenario(name).n_robots
         steps = steps_for(n, budget)
-        api = median_time(time_api, name, steps, repeats)
-        raw = median_time(time_raw, name, steps, repeats)
-        rows.append(
-            {
-                "scenario": name,
-                "robots": n,
-                "api_env_steps_per_s": 1 / api,
-                "api_agent_steps_per_s": n / api,
-                "raw_env_steps_per_s": 1 / raw,
-                "raw_agent_steps_per_s": n / raw,
-                "steps": steps,
-            }
-        )
+        row: dict[str, Any] = {"scenario": name, "robots": n, "steps": steps}
+        for swaps, suffix in ((True, ""), (False, "_no_swaps")):
+            api = median_time(time_api, name, steps, repeats, swaps)
+            raw = median_time(time_raw, name, steps, repeats, swaps)
+            row[f"api_env_steps_per_s{suffix}"] = 1 / api
+            row[f"api_agent_steps_per_s{suffix}"] = n / api
+            row[f"raw_env_steps_per_s{suffix}"] = 1 / raw
+            row[f"raw_agent_steps_per_s{suffix}"] = n / raw
+        rows.append(row)
     scaling = []
     for name in dict.fromkeys(AREA_CASES + ROBOT_CASES):
         s = ca.get_scenario(name)
-        raw = median_time(time_raw, name, steps_for(s.n_robots, budget // 4), repeats)
+        raw = median_time(time_raw, name, steps_for(s.n_robots, budget // 4), repeats, swaps=False)
         scaling.append(
             {"scenario": name, "cells": s.height * s.width, "robots": s.n_robots, "raw_us_per_step": raw * 1e6}
         )
@@ -121,15 +117,19 @@ def main(argv: list[str] | None = None) -> int:
         "scaling": scaling,
     }
     write_text(args.out, json.dumps(payload, indent=2))
-    print("| scenario | robots | API env-steps/s | API agent-steps/s | raw env-steps/s | raw agent-steps/s |")
-    print("|---|---:|---:|---:|---:|---:|")
-    for r in rows:
-        print(
-            f"| {r['scenario']} | {r['robots']} | {r['api_env_steps_per_s']:,.0f} | {r['api_agent_steps_per_s']:,.0f} "
-            f"| {r['raw_env_steps_per_s']:,.0f} | {r['raw_agent_steps_per_s']:,.0f} |"
-        )
+    for suffix, title in (("", "default (slot swaps on)"), ("_no_swaps", "slot_swaps=False")):
+        print(f"{title}:")
+        print("| scenario | robots | API env-steps/s | API agent-steps/s | raw env-steps/s | raw agent-steps/s |")
+        print("|---|---:|---:|---:|---:|---:|")
+        for r in rows:
+            print(
+                f"| {r['scenario']} | {r['robots']} | {r['api_env_steps_per_s' + suffix]:,.0f} "
+                f"| {r['api_agent_steps_per_s' + suffix]:,.0f} | {r['raw_env_steps_per_s' + suffix]:,.0f} "
+                f"| {r['raw_agent_steps_per_s' + suffix]:,.0f} |"
+            )
+        print()
     print()
-    print("| scenario | cells | robots | raw step (us) |")
+    print("| scenario (no swaps) | cells | robots | raw step (us) |")
     print("|---|---:|---:|---:|")
     for r in scaling:
         print(f"| {r['scenario']} | {r['cells']:,} | {r['robots']:,} | {r['raw_us_per_step']:,.1f} |")

@@ -111,12 +111,13 @@ class Simulation:
         self._no_env = np.zeros(b, dtype=bool)
         self._no_env.setflags(write=False)
         self._events = world.events
+        self._link_events = world.link_events
 
     # ------------------------------------------------------------------ step
     def step(self, actions: npt.NDArray[np.int64]) -> StepResult:
         """Advance all environments by one step with validated ``(B, N)`` actions in 0..8."""
         world = self.world
-        if world.events != self._events:
+        if world.events != self._events or world.link_events != self._link_events:
             self._refresh()
         was_active = self._active  # (B, N) float, before the step
         outcome = world.step(actions)

@@ -41,6 +41,7 @@ class Observer:
         self.points = slice(sl["to_nest"].start, sl["right"].stop)  # to_nest, to_start, left, right
         self.pheromone_lut = world.pheromone_lut.astype(np.float32)
         self._events = -1
+        self._link_events = -1
 
     def _refresh(self, world: World) -> None:
         """Rebuild the event-driven fields (presence, slot, flags) and the point indices."""
@@ -49,7 +50,22 @@ class Observer:
         b_idx = np.arange(b)[:, None]
         waiting = status == WAITING
         robot = b_idx * n + np.arange(n)  # (B, N) global robot index
-        template = np.zeros((b, n, self.layout.size), dtype=np.float32)
+        self.template = np.zeros((b, n, self.layout.size), dtype=np.float32)
+        self.template[..., sl["waiting"]] = waiting[..., None]
+        self.template[..., sl["arrived"]] = (status == ARRIVED)[..., None]
+        pair = np.arange(2)
+        self.self_idx = np.tile(robot[..., None] * 2 + pair, (1, 1, 4))  # the robot's own (row, col)
+        self.waiting = waiting if waiting.any() else None
+        self._refresh_links(world)
+        self._events = world.events
+
+    def _refresh_links(self, world: World) -> None:
+        """The fields that depend on the formation neighbours and slots (after a slot swap)."""
+        b, n, sl = world.batch, world.n_robots, self.layout.slices
+        status = world.status
+        b_idx = np.arange(b)[:, None]
+        waiting = status == WAITING
+        robot = b_idx * n + np.arange(n)
         point_idx = np.empty((b, n, 4), dtype=np.int64)  # (row, col) pairs of points.reshape(-1, 2)
         point_idx[..., 0] = b * n + robot  # nest
         point_idx[..., 1] = 2 * b * n + robot  # start
@@ -57,22 +73,18 @@ class Observer:
             mate = world.neighbour[..., side]
             safe = np.maximum(mate, 0)
             present = (mate >= 0) & (status[b_idx, safe] != WAITING) & ~waiting
-            template[..., sl[f"{name}_present"]] = present[..., None]
+            self.template[..., sl[f"{name}_present"]] = present[..., None]
             point_idx[..., 2 + side] = np.where(present, b_idx * n + safe, robot)  # self: offset 0
-        template[..., sl["slot_offset"]] = (world.slot - (world.group_size - 1) / 2.0)[..., None]
-        template[..., sl["waiting"]] = waiting[..., None]
-        template[..., sl["arrived"]] = (status == ARRIVED)[..., None]
-        self.template = template
-        pair = np.arange(2)
-        self.point_idx = (point_idx[..., None] * 2 + pair).reshape(b, n, 8)  # into points.reshape(-1)
-        self.self_idx = np.tile(robot[..., None] * 2 + pair, (1, 1, 4))  # the robot's own (row, col)
-        self.waiting = waiting if waiting.any() else None
-        self._events = world.events
+        self.template[..., sl["slot_offset"]] = (world.slot - (world.group_size - 1) / 2.0)[..., None]
+        self.point_idx = (point_idx[..., None] * 2 + np.arange(2)).reshape(b, n, 8)  # into points.reshape(-1)
+        self._link_events = world.link_events
 
     def observe(self, world: World) -> npt.NDArray[np.float32]:
         """``(B, N, D)`` observations of all robots of ``world`` now."""
         if world.events != self._events:
             self._refresh(world)
+        elif world.link_events != self._link_events:
+            self._refresh_links(world)
         b, n = world.batch, world.n_robots
         out = self.template.copy()
         patch = world.position[..., None] + self.moore  # (B, N, 9) flat cells

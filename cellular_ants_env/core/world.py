@@ -104,7 +104,9 @@ class World:
         self.pheromone_lut = pheromone_table(self.levels, self.period)
         self.moves = move_offsets(self.padded_width)
         self.grid_base = np.arange(self.batch, dtype=np.int64) * self.cells_per_grid  # (B,)
-        self.events = 0
+        self.events = 0  # status changes (release, arrival) and resets
+        self.link_events = 0  # slot swaps
+        self.swapped = NO_ROBOTS  # global indices of the robots of the latest swap
         self.geodesic = geodesic
         self.slot_swaps = slot_swaps
         #: the (read-only) "nobody arrived" mask a step returns when nobody arrived
@@ -168,12 +170,13 @@ class World:
         """``neighbour[b, i] = (left, right)``: robot indices of slot - 1 and slot + 1 of
         robot i's group, -1 where the slot has no neighbour on that side."""
         size = self.group_size
-        b_idx = np.arange(self.batch)[:, None]
-        slot_robot = np.empty((self.batch, self.n_robots // size, size), dtype=np.int64)
-        slot_robot[b_idx, self.group, self.slot] = np.arange(self.n_robots)
-        padded = np.pad(slot_robot, ((0, 0), (0, 0), (1, 1)), constant_values=-1)  # (B, G, S + 2)
-        left = padded[b_idx, self.group, self.slot]  # slot - 1, in padded numbering
-        right = padded[b_idx, self.group, self.slot + 2]
+        # robot of every (group, slot) as a flat index b * N + group * S + slot
+        slot_robot = np.empty(self.batch * self.n_robots, dtype=np.int64)
+        base = np.arange(self.batch)[:, None] * self.n_robots
+        slot_robot[(base + self.group * size + self.slot).reshape(-1)] = np.tile(np.arange(self.n_robots), self.batch)
+        cell = base + self.group * size + self.slot  # (B, N) this robot's (group, slot) cell
+        left = np.where(self.slot > 0, slot_robot[np.maximum(cell - 1, 0)], -1)
+        right = np.where(self.slot < size - 1, slot_robot[np.minimum(cell + 1, slot_robot.size - 1)], -1)
         self.neighbour = np.stack([left, right], axis=-1)  # (B, N, 2)
 
     def to_flat(self, cells: npt.ArrayLike) -> IntArr:
@@ -260,19 +263,20 @@ class World:
         names never change. A robot takes part in at most one swap per step. Returns the global
         indices of the robots that swapped.
         """
-        b_idx = np.arange(self.batch)[:, None]
-        proj = (self.points[0] * self.axis[:, None, :]).sum(axis=-1)  # (B, N)
-        right = self.neighbour[..., 1]
-        safe = np.maximum(right, 0)
-        active = self.status == ACTIVE
-        crossed = (right >= 0) & active & active[b_idx, safe] & (proj > proj[b_idx, safe])
+        if self.events != self._cached_events:  # a robot arrived this step: it swaps no more
+            self._cache_masks()
+        pair_left, pair_right = self._pairs  # global indices of active neighbour pairs (left, right)
+        if not len(pair_left):
+            return NO_ROBOTS
+        proj = (self.points[0] * self.axis[:, None, :]).sum(axis=-1).reshape(-1)  # (B * N,)
+        crossed = proj[pair_left] > proj[pair_right]
         if not crossed.any():
             return NO_ROBOTS
-        bb, left = np.nonzero(crossed)
-        partner = safe[bb, left]
-        keep = ~np.isin(bb * self.n_robots + left, bb * self.n_robots + partner)  # no chains
-        bb, left, partner = bb[keep], left[keep], partner[keep]
-        a, c = bb * self.n_robots + left, bb * self.n_robots + partner  # global robot indices
+        lefts, rights = pair_left[crossed], pair_right[crossed]
+        taken = set(rights.tolist())  # a robot takes part in one swap: drop chained pairs
+        keep = np.array([x not in taken for x in lefts.tolist()], dtype=bool)
+        a, c = lefts[keep], rights[keep]
+        bb = a // self.n_robots
         for arr in (self.slot, self.nest, self.nest_id, self.start):
             flat = arr.reshape(-1)
             flat[a], flat[c] = flat[c], flat[a].copy()
@@ -281,12 +285,19 @@ class World:
             pts[a], pts[c] = pts[c], pts[a].copy()
         self._link_neighbours()
         self.swap_count += np.bincount(bb, minlength=self.batch)
-        self.events += 1
-        return np.concatenate([a, c])
+        self.swapped = np.concatenate([a, c])
+        self.link_events += 1  # observers update the neighbour-dependent fields only
+        self._cache_masks()
+        return self.swapped
 
     def _cache_masks(self) -> None:
         """Event-driven masks used on every step."""
         self._active_flat = (self.status == ACTIVE).reshape(-1)
+        right = self.neighbour[..., 1].reshape(-1)
+        base = np.repeat(np.arange(self.batch) * self.n_robots, self.n_robots)
+        partner = base + np.maximum(right, 0)
+        ok = (right >= 0) & self._active_flat & self._active_flat[partner]
+        self._pairs = (np.flatnonzero(ok), partner[ok])
         self._cached_events = self.events
 
     def _arrive(self, robots: IntArr) -> BoolArr:

@@ -129,6 +129,7 @@ class CellularAntsEnv(ParallelEnv):
         self.state_space = spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
         self._live = np.zeros(0, dtype=np.int64)
         self._info_events = -1
+        self._info_link_events = -1
         self._info_fixed: list[dict[str, Any]] = []
         pw = self.scenario.width + 2
         #: (row, col) of every local flat cell of the padded grid
@@ -281,6 +282,8 @@ class CellularAntsEnv(ParallelEnv):
         world = self._sim.world
         if world.events != self._info_events or len(live) != len(self._info_fixed):
             self._cache_info_fields(world, live)
+        elif world.link_events != self._info_link_events:
+            self._update_swapped_infos(world, live)
         cells: list[Any] = list(map(self._cell_of.__getitem__, world.position[0, live].tolist()))
         if self._any_waiting:
             waiting = (world.status[0, live] == WAITING).tolist()
@@ -305,6 +308,18 @@ class CellularAntsEnv(ParallelEnv):
         ]
         self._any_waiting = bool((world.status[0, live] == WAITING).any())
         self._info_events = world.events
+        self._info_link_events = world.link_events
+
+    def _update_swapped_infos(self, world: Any, live: npt.NDArray[np.int64]) -> None:
+        """After a slot swap: the new slot and nest of the robots that swapped."""
+        position = {int(r): k for k, r in enumerate(live.tolist())}
+        for robot in world.swapped.tolist():
+            k = position.get(robot)
+            if k is not None:
+                fixed = self._info_fixed[k] = dict(self._info_fixed[k])
+                fixed["slot"] = int(world.slot[0, robot])
+                fixed["nest"] = tuple(world.points[1, 0, robot].tolist())
+        self._info_link_events = world.link_events
 
     def state(self) -> npt.NDArray[np.int16]:
         if not self._reset_done:
