@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any, ClassVar, NoReturn
 
 import numpy as np
@@ -10,19 +9,16 @@ import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from cellular_ants_env.config import EnvConfig, RewardWeights
 from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.env.setup import ScenarioSource, parse_options
 from cellular_ants_env.errors import check_choice
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.render import render_rgb, render_text
-from cellular_ants_env.scenarios import FAMILIES, Family, get_scenario
 from cellular_ants_env.sim import Simulation
 from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, paper_cell_codes
 
 BACKENDS = ("grid",)
 RENDER_MODES = ("rgb_array", "ansi", "human")
-SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
-CONFIG_OVERRIDES = ("radio_range", "rewards", "progress", "slot_swaps")
 ActionDict = dict[str, Any]
 
 
@@ -87,32 +83,12 @@ class CellularAntsEnv(ParallelEnv):
         check_choice("backend", backend, BACKENDS)
         if render_mode is not None:
             check_choice("render_mode", render_mode, RENDER_MODES)
-        unknown = sorted(set(overrides) - set(SCENARIO_OVERRIDES) - set(CONFIG_OVERRIDES))
-        if unknown:
-            raise ValueError(
-                f"unknown option(s) {', '.join(unknown)}; allowed: {', '.join(SCENARIO_OVERRIDES + CONFIG_OVERRIDES)}"
-            )
-        self._scenario_overrides = {k: overrides[k] for k in SCENARIO_OVERRIDES if k in overrides}
-        rewards = overrides.get("rewards", RewardWeights())
-        self.config = EnvConfig(
-            max_cycles=max_cycles,
-            radio_range=overrides.get("radio_range"),
-            rewards=rewards,
-            progress=overrides.get("progress", "auto"),
-            slot_swaps=overrides.get("slot_swaps", True),
-        )
+        self.config, scenario_overrides = parse_options(max_cycles, overrides)
         self.backend = backend
         self.render_mode = render_mode
         self._window: Any = None
-        self._family: Family | None = None
-        if isinstance(scenario, str) and scenario in FAMILIES:
-            self._family = FAMILIES[scenario]
-            base = self._family.make(self._family.train_seeds.start)
-        elif isinstance(scenario, Scenario):
-            base = scenario
-        else:
-            base = get_scenario(scenario)
-        self.scenario = self._override(base)
+        self._source = ScenarioSource.of(scenario, scenario_overrides)
+        self.scenario = self._source.base
         self._sim = Simulation([self.scenario], self.config)
         self._reset_done = False
         self._rng = np.random.default_rng()
@@ -134,12 +110,6 @@ class CellularAntsEnv(ParallelEnv):
         pw = self.scenario.width + 2
         #: (row, col) of every local flat cell of the padded grid
         self._cell_of = [(k // pw - 1, k % pw - 1) for k in range((self.scenario.height + 2) * pw)]
-
-    # ------------------------------------------------------------------ scenario
-    def _override(self, scenario: Scenario) -> Scenario:
-        if not self._scenario_overrides:
-            return scenario
-        return dataclasses.replace(scenario, **self._scenario_overrides)
 
     @property
     def world(self) -> Any:
@@ -163,11 +133,9 @@ class CellularAntsEnv(ParallelEnv):
             self._rng = np.random.default_rng(seed)
         options = dict(options or {})  # other keys are ignored (PettingZoo's checks send some)
         if "scenario" in options:
-            chosen = options["scenario"]
-            self.scenario = self._override(chosen if isinstance(chosen, Scenario) else get_scenario(chosen))
-        elif self._family is not None:
-            seeds = self._family.train_seeds
-            self.scenario = self._override(self._family.make(int(self._rng.integers(seeds.start, seeds.stop))))
+            self.scenario = self._source.named(options["scenario"])
+        elif self._source.family is not None:
+            self.scenario = self._source.draw(self._rng)
         self._check_same_shape(self.scenario)
         obs = self._sim.reset([self.scenario])
         self._reset_done = True
