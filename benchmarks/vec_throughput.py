@@ -1,0 +1,62 @@
+"""Agent-steps/s of the batched SB3 vector env with random actions (``[train]`` extra).
+
+64 and 256 environments of ``paper_rect`` (10 robots each, one slot per robot), with the
+default slot swaps and with ``slot_swaps=False``; batch resets included. Medians over repeats;
+writes ``benchmarks/results/vec_throughput.json`` and prints a table.
+
+    python benchmarks/vec_throughput.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cellular_ants_env.files import write_text
+from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+
+RESULTS = Path(__file__).resolve().parent / "results" / "vec_throughput.json"
+
+
+def agent_steps_per_s(n_envs: int, swaps: bool, steps: int, seed: int) -> float:
+    env = CellularAntsVecEnv("paper_rect", n_envs=n_envs, seed=seed, slot_swaps=swaps)
+    env.reset()
+    pool = np.random.default_rng(seed).integers(0, 9, size=(16, env.num_envs))
+    for k in range(5):
+        env.step(pool[k])
+    start = time.perf_counter()
+    for k in range(steps):
+        env.step(pool[k % 16])
+    return steps * env.num_envs / (time.perf_counter() - start)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="fewer steps and repeats")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args(argv)
+    repeats, steps = (3, 100) if args.quick else (7, 300)
+    rows: list[dict[str, Any]] = []
+    for n_envs in (64, 256):
+        for swaps in (True, False):
+            rate = statistics.median(agent_steps_per_s(n_envs, swaps, steps, r) for r in range(repeats))
+            rows.append({"n_envs": n_envs, "slots": n_envs * 10, "slot_swaps": swaps, "agent_steps_per_s": rate})
+    write_text(args.out, json.dumps({"repeats": repeats, "steps": steps, "results": rows}, indent=2))
+    print("| environments | slots | slot swaps | agent-steps/s |")
+    print("|---:|---:|---|---:|")
+    for r in rows:
+        shown = "on" if r["slot_swaps"] else "off"
+        print(f"| {r['n_envs']} | {r['slots']:,} | {shown} | {r['agent_steps_per_s']:,.0f} |")
+    print(f"\nwritten to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,148 @@
+"""A stable-baselines3 ``VecEnv`` of cellular ants: every robot of every environment is a slot.
+
+``n_envs`` environments are stepped together by the batched simulation (one vectorised step,
+no Python loop over environments); slot ``b * N + i`` is robot ``i`` of environment ``b``, for
+the whole run. One shared policy acts for all slots.
+
+Episodes of the batch share one clock: every environment starts together and the batch ends
+when every environment has ended (all robots home, or ``max_cycles``). Until then a robot that
+has not been released yet, or has arrived, or whose environment has already finished, keeps
+its slot in an absorbing state: its observation says so (``waiting`` / ``arrived``), its reward
+is 0 and its action is ignored. At the end every slot is done once; its ``info`` holds
+``terminal_observation`` and ``TimeLimit.truncated`` (True unless its environment ended with
+every robot home, so SB3 bootstraps truncated episodes), and the first slot of each environment
+holds the environment's metrics as ``cellular_ants``. Then all environments reset together.
+No slot ever sees another robot's or another episode's observation or reward.
+
+Importing this module needs stable-baselines3 (``pip install 'cellular-ants-env[train]'``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+
+from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.env.setup import ScenarioSource, parse_options
+from cellular_ants_env.errors import check_int
+from cellular_ants_env.render.frames import render_rgb
+from cellular_ants_env.sim import Simulation
+from cellular_ants_env.types import ACTIVE, MOORE_OF_ACTION, N_ACTIONS
+
+
+class CellularAntsVecEnv(VecEnv):
+    """``n_envs`` batched environments of ``scenario``, one slot per robot (see module doc)."""
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "paper_rect",
+        n_envs: int = 64,
+        max_cycles: int | None = None,
+        seed: int | None = None,
+        **overrides: Any,
+    ) -> None:
+        self.n_envs = check_int("n_envs", n_envs, minimum=1)
+        config, scenario_overrides = parse_options(max_cycles, overrides)
+        self.source = ScenarioSource.of(scenario, scenario_overrides)
+        self._rng = np.random.default_rng(seed)
+        self.scenarios = [self.source.draw(self._rng) for _ in range(self.n_envs)]
+        self.sim = Simulation(self.scenarios, config)
+        self.n_robots = self.sim.n_robots
+        self.layout = self.sim.layout
+        low, high = self.layout.bounds()
+        self.render_mode = "rgb_array"
+        super().__init__(
+            self.n_envs * self.n_robots, spaces.Box(low, high, dtype=np.float32), spaces.Discrete(N_ACTIONS)
+        )
+        self._actions = np.zeros((self.n_envs, self.n_robots), dtype=np.int64)
+        self._obs: npt.NDArray[np.float32] | None = None
+
+    # ------------------------------------------------------------------ VecEnv API
+    def reset(self) -> npt.NDArray[np.float32]:
+        seed = self._seeds[0]  # PPO(seed=...) seeds the vector env through VecEnv.seed
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._reset_seeds()
+        self.scenarios = [self.source.draw(self._rng) for _ in range(self.n_envs)]
+        obs = self.sim.reset(self.scenarios)
+        self._finished = np.zeros(self.n_envs, dtype=bool)
+        self._obs = obs.reshape(self.num_envs, -1)
+        return self._obs.copy()
+
+    def step_async(self, actions: npt.ArrayLike) -> None:
+        array = np.asarray(actions)
+        if array.size != self.num_envs or (array.dtype.kind not in "iu" and not np.all(np.mod(array, 1) == 0)):
+            raise ValueError(
+                f"actions must hold {self.num_envs} integers in 0..{N_ACTIONS - 1} (one per slot), "
+                f"got shape {array.shape} and dtype {array.dtype}"
+            )
+        array = array.astype(np.int64).reshape(self.n_envs, self.n_robots)
+        if array.min() < 0 or array.max() >= N_ACTIONS:
+            raise ValueError(f"actions must be integers in 0..{N_ACTIONS - 1}, got values {array.min()}..{array.max()}")
+        self._actions = array
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._obs is None:
+            raise RuntimeError("step() called before reset(); call reset() first")
+        frozen = self._finished.copy()  # environments that ended earlier stay as they are
+        actions = np.where(frozen[:, None], 0, self._actions)
+        result = self.sim.step(actions)
+        rewards = np.where(frozen[:, None], 0.0, result.rewards).astype(np.float32).reshape(-1)
+        obs = result.observations.reshape(self.num_envs, -1)
+        self._finished |= result.done
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if not self._finished.all():
+            self._obs = obs
+            return obs.copy(), rewards, np.zeros(self.num_envs, dtype=bool), infos
+        metrics = [self.sim.episode_metrics(b) for b in range(self.n_envs)]
+        for slot, info in enumerate(infos):
+            b = slot // self.n_robots
+            info["terminal_observation"] = obs[slot].copy()
+            info["TimeLimit.truncated"] = not metrics[b]["success"]
+            if slot % self.n_robots == 0:
+                info["cellular_ants"] = metrics[b]
+        first = self.reset()
+        return first, rewards, np.ones(self.num_envs, dtype=bool), infos
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+    def render(self, mode: str | None = None) -> npt.NDArray[np.uint8] | None:
+        """Environment 0 as an RGB frame."""
+        return render_rgb(self.sim.world, 0)
+
+    def get_images(self) -> Sequence[npt.NDArray[np.uint8] | None]:
+        frames = [render_rgb(self.sim.world, b) for b in range(self.n_envs)]
+        return [frames[slot // self.n_robots] for slot in range(self.num_envs)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(f"the slots of CellularAntsVecEnv share one simulation; cannot set {attr_name!r} per slot")
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+    ) -> list[Any]:
+        raise AttributeError(f"the slots of CellularAntsVecEnv are not separate envs; no method {method_name!r}")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    # ------------------------------------------------------------------ helpers
+    def action_masks(self) -> npt.NDArray[np.bool_]:
+        """``(num_envs, 9)`` legal actions for sb3-contrib's MaskablePPO: stay, and moves into
+        Moore cells that hold neither an obstacle nor a robot (robots not on the grid: stay)."""
+        if self._obs is None:
+            raise RuntimeError("action_masks() called before reset()")
+        blocked = (self.layout.get(self._obs, "obstacle") > 0.5) | (self.layout.get(self._obs, "robot") > 0.5)
+        masks = ~blocked[:, MOORE_OF_ACTION]  # (slots, 9); stay maps to the own cell: fix below
+        masks[:, 0] = True
+        active = (self.sim.world.status == ACTIVE).reshape(-1) & ~np.repeat(self._finished, self.n_robots)
+        masks[~active, 1:] = False
+        return masks

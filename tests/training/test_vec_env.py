@@ -1,0 +1,112 @@
+"""The SB3 vector env: slot bookkeeping, equality with ParallelEnvs, PPO determinism."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import cellular_ants_env as ca
+from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+
+MAP = """
+S.S
+...
+...
+N.N
+"""
+
+
+def test_slots_across_release_arrival_and_reset() -> None:
+    scenario = ca.Scenario.from_ascii(MAP, n_groups=2, release_interval=2, max_steps=20)
+    env = CellularAntsVecEnv(scenario, n_envs=2, seed=0)
+    layout = env.layout
+    obs = env.reset()
+    assert obs.shape == (2 * 4, layout.size)
+    waiting = layout.get(obs, "waiting")[:, 0]
+    assert waiting.tolist() == [0, 0, 1, 1] * 2  # robots 2, 3 (group 1) wait off-grid
+    south = np.full(8, 5)
+    obs, rewards, dones, _ = env.step(south)
+    assert rewards[[2, 3, 6, 7]].tolist() == [0, 0, 0, 0] and not dones.any()
+    assert (rewards[[0, 1, 4, 5]] > 0).all()  # progress toward the nest
+    obs, rewards, dones, _ = env.step(south)  # group 1 is released at step 2
+    assert layout.get(obs, "waiting")[:, 0].tolist() == [0] * 8
+    obs, rewards, dones, _ = env.step(south)  # group 0 arrives (nests in row 3)
+    assert layout.get(obs, "arrived")[[0, 1], 0].tolist() == [1, 1] and rewards[0] > 1.0
+    obs, rewards, dones, infos = env.step(south)  # group 1 arrives (its nests in row 2): the end
+    assert rewards[[0, 1]].tolist() == [0.0, 0.0]  # arrived earlier: absorbing, no reward
+    assert rewards[2] > 1.0
+    assert dones.all()
+    for info in infos:
+        assert info["TimeLimit.truncated"] is False  # every robot home
+        assert layout.get(info["terminal_observation"], "arrived")[0] == 1
+    assert infos[0]["cellular_ants"]["success"] and "cellular_ants" not in infos[1]
+    assert layout.get(obs, "waiting")[:, 0].tolist() == [0, 0, 1, 1] * 2  # reset together
+
+
+def test_equal_to_parallel_envs_stepped_one_by_one() -> None:
+    names = "paper_dynamic"
+    vec = CellularAntsVecEnv(names, n_envs=3, seed=0)
+    envs = [ca.parallel_env(names) for _ in range(3)]
+    obs_vec = vec.reset()
+    obs_par = [e.reset(seed=s)[0] for s, e in enumerate(envs)]
+    rng = np.random.default_rng(0)
+    n = vec.n_robots
+    for _ in range(60):
+        actions = rng.integers(0, 9, size=vec.num_envs)
+        for b, (env, obs) in enumerate(zip(envs, obs_par)):
+            for i, agent in enumerate(env.possible_agents):
+                if agent in obs:
+                    assert np.array_equal(obs_vec[b * n + i], obs[agent]), (b, agent)
+        if any(not e.agents for e in envs):
+            break
+        obs_vec, rewards, dones, _ = vec.step(actions)
+        assert not dones.any()
+        for b, env in enumerate(envs):
+            out = env.step({a: int(actions[b * n + int(a.split("_")[1])]) for a in env.agents})
+            obs_par[b] = out[0]
+            for agent, reward in out[1].items():
+                assert rewards[b * n + int(agent.split("_")[1])] == pytest.approx(reward, abs=1e-5)
+
+
+def test_action_masks_allow_only_free_moves() -> None:
+    vec = CellularAntsVecEnv("paper_rect", n_envs=2, seed=0)
+    vec.reset()
+    masks = vec.action_masks()
+    assert masks.shape == (20, 9) and masks[:, 0].all()
+    assert not masks[0, 1]  # robot 0 is in the first row: north is the frame
+    assert not masks[5:10, 1:].any()  # group 1 waits: only "stay"
+
+
+def test_bad_actions_are_rejected() -> None:
+    vec = CellularAntsVecEnv("paper_rect", n_envs=2, seed=0)
+    vec.reset()
+    with pytest.raises(ValueError, match="must hold 20 integers"):
+        vec.step(np.zeros(3, dtype=np.int64))
+    with pytest.raises(ValueError, match=r"integers in 0..8"):
+        vec.step(np.full(20, 9))
+
+
+def test_ppo_is_deterministic_and_its_checkpoint_reloads(tmp_path: Path) -> None:
+    torch = pytest.importorskip("torch")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    def train(seed: int) -> PPO:
+        env = VecMonitor(CellularAntsVecEnv("paper_rect", n_envs=2, seed=seed))
+        model = PPO("MlpPolicy", env, seed=seed, n_steps=64, batch_size=320, n_epochs=2, device="cpu")
+        model.learn(total_timesteps=2 * 10 * 64 * 2)  # 128 steps: one 100-step episode ends
+        return model
+
+    first, second = train(7), train(7)
+    flat = [torch.cat([p.detach().flatten() for p in m.policy.parameters()]) for m in (first, second)]
+    assert torch.equal(flat[0], flat[1]) and torch.isfinite(flat[0]).all()
+    assert len(first.ep_info_buffer) > 0  # VecMonitor saw whole episodes
+    path = tmp_path / "ppo.zip"
+    first.save(path)
+    loaded = PPO.load(path, device="cpu")
+    obs = CellularAntsVecEnv("paper_rect", n_envs=1, seed=3).reset()
+    assert np.array_equal(first.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
