@@ -16,7 +16,7 @@ import numpy as np
 
 import cellular_ants_env
 from cellular_ants_env.evaluation.protocol import get_suite, suite_names
-from cellular_ants_env.evaluation.runner import POLICIES, evaluate, policy_factory
+from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, POLICIES, evaluate, policy_factory
 
 
 def record_frames(scenario: str, policy: str, seed: int) -> tuple[list[np.ndarray], dict[str, Any], Any]:
@@ -190,7 +190,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.set_defaults(func=cmd_evaluate)
 
     lb = sub.add_parser("leaderboard", help="evaluate policies on the protocol and write the leaderboard")
-    lb.add_argument("--policies", nargs="+", default=["random", "greedy", "ca_rules"], help=f"policies: {policies}")
+    lb.add_argument(
+        "--policies",
+        nargs="+",
+        default=list(DEFAULT_POLICIES),
+        help=f"policies: {policies} (default: {' '.join(DEFAULT_POLICIES)})",
+    )
     lb.add_argument("--checkpoint", nargs="*", default=[], help="checkpoint files to rank as well")
     lb.add_argument("--quick", action="store_true", help="quick protocol (under two minutes)")
     lb.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")

@@ -56,3 +56,10 @@ def test_policies_import_no_simulation() -> None:
     loaded = modules_after_import("cellular_ants_env.policies")
     bad = sorted(m for m in loaded if any(m == f or m.startswith(f + ".") for f in FORBIDDEN_IN_POLICIES))
     assert not bad
+
+
+def test_the_command_line_needs_no_optional_library() -> None:
+    code = "import json, sys, cellular_ants_env.cli; print(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = {m.split(".")[0] for m in json.loads(out.stdout)}
+    assert not loaded & {"scipy", "matplotlib", "torch", "stable_baselines3", "pygame", "moviepy", "imageio"}

@@ -15,11 +15,10 @@ from typing import Any
 
 from cellular_ants_env.evaluation.log import EpisodeLog, record_key
 from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, suites
-from cellular_ants_env.evaluation.runner import evaluate, file_hash, policy_factory
+from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate, file_hash, policy_factory
 from cellular_ants_env.evaluation.stats import aggregate, label, normalise
 from cellular_ants_env.files import write_text
 
-DEFAULT_POLICIES = ("random", "greedy", "ca_rules")
 REFERENCE = "ca_rules"
 
 

@@ -23,14 +23,37 @@ from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION
 from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.policies.base import BasePolicy
 
+
 #: Policies known by name; a spec ``"package.module:factory"`` names any other (``factory(env,
 #: seed=...)`` returns a policy of the project's protocol).
+def _ppo(env: Any, seed: int | None = None) -> BasePolicy:
+    """The shipped PPO checkpoint (needs the ``[train]`` extra)."""
+    from cellular_ants_env.training.policy import ppo_policy
+
+    return ppo_policy(env, seed=seed)
+
+
 POLICIES: dict[str, Callable[..., BasePolicy]] = {
     "random": RandomPolicy,
     "greedy": GreedyPolicy,
     "ca_rules": CARulePolicy,
+    "ppo": _ppo,
 }
 BACKENDS = ("grid",)
+
+
+def _default_policies() -> tuple[str, ...]:
+    """random, greedy, the CA rules, and the shipped PPO checkpoint when ``[train]`` is installed."""
+    import importlib.util
+
+    from cellular_ants_env.training.policy import SHIPPED
+
+    base = ("random", "greedy", "ca_rules")
+    return (*base, "ppo") if SHIPPED.is_file() and importlib.util.find_spec("stable_baselines3") else base
+
+
+#: The policies the leaderboard ranks by default.
+DEFAULT_POLICIES = _default_policies()
 
 
 def policy_factory(spec: str) -> Callable[..., BasePolicy]:

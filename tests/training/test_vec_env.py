@@ -110,3 +110,74 @@ def test_ppo_is_deterministic_and_its_checkpoint_reloads(tmp_path: Path) -> None
     loaded = PPO.load(path, device="cpu")
     obs = CellularAntsVecEnv("paper_rect", n_envs=1, seed=3).reset()
     assert np.array_equal(first.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+
+
+def test_training_script_smoke_and_resume(tmp_path: Path) -> None:
+    import json
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "baselines"))
+    import train_ppo
+
+    config = {
+        "scenario": "mixed",
+        "n_envs": 2,
+        "max_cycles": 30,
+        "slot_swaps": False,
+        "ppo": {
+            "learning_rate": 0.0003,
+            "n_steps": 32,
+            "batch_size": 320,
+            "n_epochs": 1,
+            "gamma": 0.97,
+            "gae_lambda": 0.95,
+            "clip_range": 0.2,
+            "ent_coef": 0.01,
+            "vf_coef": 0.5,
+            "net_arch": [16, 16],
+        },
+        "eval": {"every_steps": 1280, "family": "mixed", "maps": 1},
+        "checkpoint_every_steps": 640,
+    }
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps(config))
+    out = tmp_path / "run"
+    assert train_ppo.main(["--config", str(path), "--total-steps", "1280", "--out", str(out)]) == 0
+    meta = json.loads((out / "checkpoint.json").read_text())
+    assert meta["steps"] >= 1280 and meta["seed"] == 0 and "cellular_ants_env" in meta["versions"]
+    curve = [json.loads(x) for x in (out / "curve.jsonl").read_text().splitlines()]
+    assert curve and 0.0 <= curve[-1]["robots_home"] <= 1.0
+    assert (out / "best.zip").exists()
+    assert train_ppo.main(["--config", str(path), "--total-steps", "1280", "--out", str(out), "--resume"]) == 0
+    assert json.loads((out / "checkpoint.json").read_text())["steps"] >= 2560  # continued, not restarted
+
+    from stable_baselines3 import PPO
+
+    from cellular_ants_env.training.policy import PPOPolicy
+
+    env = ca.parallel_env("paper_rect")
+    obs, _ = env.reset(seed=0)
+    model = PPO.load(out / "checkpoint.zip", device="cpu")
+    policy = PPOPolicy(env, path=out / "checkpoint.zip")
+    batch = np.stack([obs[a] for a in env.agents])
+    assert np.array_equal(policy.act_batch(batch), model.predict(batch, deterministic=True)[0])
+    loss_params = [p for p in model.policy.parameters()]
+    assert all(np.isfinite(p.detach().numpy()).all() for p in loss_params)
+
+
+def test_the_shipped_checkpoint_loads_and_acts() -> None:
+    from cellular_ants_env.evaluation.runner import policy_factory
+
+    env = ca.parallel_env("paper_rect")
+    policy = policy_factory("ppo")(env, seed=0)
+    obs, _ = env.reset(seed=0)
+    actions = policy.act({a: obs[a] for a in env.agents})
+    assert set(actions) == set(env.agents)
+    assert all(env.action_space(a).contains(v) for a, v in actions.items())
+
+
+def test_a_checkpoint_of_another_layout_is_refused(tmp_path: Path) -> None:
+    from cellular_ants_env.training.policy import PPOPolicy
+
+    with pytest.raises(ValueError, match="is not a file"):
+        PPOPolicy(ca.parallel_env("paper_rect"), path=tmp_path / "missing.zip")

@@ -1,0 +1,158 @@
+"""Train PPO with one policy shared by every robot on the batched vector env.
+
+    python baselines/train_ppo.py --config baselines/ppo_config.json --seed 0 \\
+        --total-steps 5000000 --out baselines/runs/ppo_seed0 [--resume]
+
+Trains on the training seeds of a procedural family (a new map per environment and episode).
+Every ``checkpoint_every_steps`` it writes ``checkpoint.zip`` (atomically, with ``meta.json``
+beside it: the config, seed, steps, package and library versions); every ``eval.every_steps``
+it evaluates the deterministic policy on held-out maps, appends the result to ``curve.jsonl``
+and keeps the best as ``best.zip`` (chosen on held-out maps, so report the final checkpoint on
+them, not this one). ``--resume`` continues from ``checkpoint.zip`` without
+losing it. Needs the ``[train]`` extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecMonitor
+
+from cellular_ants_env.evaluation.runner import provenance
+from cellular_ants_env.files import atomic_path, write_text
+from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+
+
+def save_model(model: PPO, path: Path, meta: dict[str, Any]) -> None:
+    """The model and its ``.json`` metadata, each replaced atomically."""
+    with atomic_path(path) as tmp:  # ends in .zip, so SB3 saves to it as it is
+        model.save(tmp)
+    write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True))
+
+
+def evaluate_maps(model: PPO, family: str, maps: int) -> dict[str, float]:
+    """Deterministic policy on the first ``maps`` held-out maps: success and robots home."""
+    import cellular_ants_env
+    from cellular_ants_env.rollout import rollout
+    from cellular_ants_env.scenarios import FAMILIES
+    from cellular_ants_env.training.policy import PPOPolicy
+
+    metrics = []
+    for seed in FAMILIES[family].heldout_seeds[:maps]:
+        env = cellular_ants_env.parallel_env(f"{family}/{seed}")
+        metrics.append(rollout(env, PPOPolicy(env, model=model), 0).metrics)
+    return {
+        "success": float(np.mean([m["success"] for m in metrics])),
+        "robots_home": float(np.mean([m["success_rate"] for m in metrics])),
+        "collisions": float(np.mean([m["collisions"] for m in metrics])),
+    }
+
+
+class Progress(BaseCallback):  # type: ignore[misc]
+    """Progress line, periodic evaluation and checkpoints."""
+
+    def __init__(self, out: Path, config: dict[str, Any], seed: int, total: int) -> None:
+        super().__init__()
+        self.out, self.config, self.seed, self.total = out, config, seed, total
+        self.next_eval = self.next_ckpt = 0
+        self.best: tuple[float, float, float] = (-1.0, -1.0, float("-inf"))
+        self.started = time.time()
+        self.shown = -1
+        self.deadline: float | None = None
+
+    def meta(self) -> dict[str, Any]:
+        return {"config": self.config, "seed": self.seed, "steps": int(self.num_timesteps), **provenance()}
+
+    def _on_training_start(self) -> None:
+        self.next_eval = (self.num_timesteps // self.config["eval"]["every_steps"] + 1) * self.config["eval"][
+            "every_steps"
+        ]
+        self.next_ckpt = (self.num_timesteps // self.config["checkpoint_every_steps"] + 1) * self.config[
+            "checkpoint_every_steps"
+        ]
+        best_meta = self.out / "best.json"
+        if best_meta.exists():
+            found = json.loads(best_meta.read_text()).get("eval", {})
+            self.best = (found.get("robots_home", -1.0), found.get("success", -1.0), -found.get("collisions", 0.0))
+
+    def _on_step(self) -> bool:
+        done = self.num_timesteps
+        percent = int(100 * done / self.total)
+        if percent != self.shown:  # the progress bar moves by whole percents
+            self.shown = percent
+            rate = done / max(time.time() - self.started, 1e-9)
+            bar = "#" * (percent // 4)
+            sys.stderr.write(f"\r[{bar:<25}] {done:,}/{self.total:,} steps, {rate:,.0f} steps/s")
+            sys.stderr.flush()
+        if self.deadline is not None and time.time() > self.deadline:
+            sys.stderr.write("\n  time budget reached\n")
+            return False
+        if done >= self.next_ckpt:
+            save_model(self.model, self.out / "checkpoint.zip", self.meta())
+            self.next_ckpt += self.config["checkpoint_every_steps"]
+        if done >= self.next_eval:
+            result = evaluate_maps(self.model, self.config["eval"]["family"], self.config["eval"]["maps"])
+            entry = {"steps": done, "seconds": time.time() - self.started, **result}
+            with open(self.out / "curve.jsonl", "a") as handle:
+                handle.write(json.dumps(entry) + "\n")
+            sys.stderr.write(f"\n  eval at {done:,}: {result}\n")
+            score = (result["robots_home"], result["success"], -result["collisions"])
+            if score > self.best:
+                self.best = score
+                save_model(self.model, self.out / "best.zip", {**self.meta(), "eval": result})
+            self.next_eval += self.config["eval"]["every_steps"]
+        return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", type=Path, default=Path(__file__).with_name("ppo_config.json"))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--total-steps", type=int, default=5_000_000, help="agent-steps (default 5M)")
+    parser.add_argument("--out", type=Path, default=Path("baselines/runs/ppo"))
+    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.zip")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--max-minutes", type=float, default=None, help="stop (and save) after this wall time")
+    args = parser.parse_args(argv)
+    config = json.loads(args.config.read_text())
+    torch.set_num_threads(args.threads)
+    args.out.mkdir(parents=True, exist_ok=True)
+    env = VecMonitor(
+        CellularAntsVecEnv(
+            config["scenario"],
+            n_envs=config["n_envs"],
+            max_cycles=config["max_cycles"],
+            seed=args.seed,
+            slot_swaps=config["slot_swaps"],
+        )
+    )
+    ppo = dict(config["ppo"])
+    net_arch = ppo.pop("net_arch")
+    checkpoint = args.out / "checkpoint.zip"
+    if args.resume:
+        if not checkpoint.exists():
+            parser.error(f"--resume: no checkpoint at {checkpoint}")
+        model = PPO.load(checkpoint, env=env, device="cpu")
+    else:
+        model = PPO("MlpPolicy", env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": net_arch}, **ppo)
+    callback = Progress(args.out, config, args.seed, args.total_steps)
+    if args.max_minutes is not None:
+        callback.deadline = time.time() + 60 * args.max_minutes
+    model.learn(total_timesteps=args.total_steps, callback=callback, reset_num_timesteps=not args.resume)
+    save_model(model, checkpoint, callback.meta())
+    sys.stderr.write("\n")
+    print(f"done: {model.num_timesteps:,} steps; checkpoint {checkpoint}, best {args.out / 'best.zip'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
