@@ -14,7 +14,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
+
+try:
+    from scipy import stats
+except ImportError:  # pragma: no cover - depends on the installed extras
+    raise ImportError("the leaderboard statistics need scipy: pip install 'cellular-ants-env[bench]'") from None
 
 from cellular_ants_env.evaluation.protocol import HEADLINE
 
