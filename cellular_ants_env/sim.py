@@ -74,6 +74,16 @@ class Simulation:
         self._start_metrics()
         return self.observer.observe(self.world)
 
+    def reset_envs(self, envs: list[int], scenarios: list[Scenario]) -> npt.NDArray[np.float32]:
+        """Start new episodes in batch entries ``envs`` only; returns all observations ``(B, N, D)``."""
+        self.world.reset_envs(envs, scenarios)
+        for array in (self.collisions, self.path_length):
+            array[envs] = 0
+        self.formation_sum[envs] = 0.0
+        self.formation_steps[envs] = 0
+        self._remaining[envs] = self._distance_to_nest(None)[envs]
+        return self.observer.observe(self.world)
+
     def _start_metrics(self) -> None:
         b, n = self.world.batch, self.world.n_robots
         self.collisions = np.zeros((b, n), dtype=np.int64)

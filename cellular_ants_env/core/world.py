@@ -166,6 +166,55 @@ class World:
         self._release()
         self.events += 1
 
+    def reset_envs(self, envs: list[int], scenarios: list[Scenario]) -> None:
+        """Lay out ``scenarios`` in batch entries ``envs`` at step 0; the others go on as they are."""
+        if len(envs) != len(scenarios) or not envs:
+            raise ValueError(
+                f"reset_envs needs one scenario per env, got {len(envs)} envs and {len(scenarios)} scenarios"
+            )
+        fresh = World(scenarios, geodesic=self.geodesic, slot_swaps=self.slot_swaps)
+        self._check_same_kind(fresh)
+        cells, n = self.cells_per_grid, self.n_robots
+        for j, b in enumerate(envs):
+            self.scenarios[b] = scenarios[j]
+            grid, new = slice(b * cells, (b + 1) * cells), slice(j * cells, (j + 1) * cells)
+            self.code[grid] = fresh.code[new]
+            self.deposit[grid] = fresh.deposit[new]
+            shift = (b - j) * cells  # the fresh world's global cell indices -> this one's
+            for name in ("nest", "start", "position"):
+                getattr(self, name)[b] = getattr(fresh, name)[j] + shift
+            for name in ("nest_id", "release_step", "slot", "group", "status", "heading", "arrival_step", "axis"):
+                getattr(self, name)[b] = getattr(fresh, name)[j]
+            self.points[:, b] = fresh.points[:, j]
+            self.t[b] = 0
+            self.n_arrived[b] = fresh.n_arrived[j]
+            self.swap_count[b] = 0
+            if self.geodesic:
+                self.nest_distance[b * n * cells : (b + 1) * n * cells] = fresh.nest_distance[
+                    j * n * cells : (j + 1) * n * cells
+                ]
+        old, kept = self.movers, np.setdiff1d(np.arange(self.batch), envs)
+        self.movers = self._build_movers(self.scenarios)  # phase 0 for the new ones
+        m = min(old.phase.shape[1], self.movers.phase.shape[1])
+        self.movers.phase[kept, :m] = old.phase[kept, :m]
+        self.movers.wait[kept, :m] = old.wait[kept, :m]
+        self._link_neighbours()
+        waiting = self.status == WAITING
+        self.next_release = int(self.release_step[waiting].min()) if waiting.any() else np.iinfo(np.int64).max
+        self.t_max = int(self.t.max())
+        self.events += 1
+
+    def _check_same_kind(self, other: World) -> None:
+        if (other.height, other.width, other.n_robots, other.group_size, other.levels, other.period) != (
+            self.height,
+            self.width,
+            self.n_robots,
+            self.group_size,
+            self.levels,
+            self.period,
+        ):
+            raise ValueError("reset_envs: the scenarios must match the batch's size, team, levels and evaporation")
+
     def _link_neighbours(self) -> None:
         """``neighbour[b, i] = (left, right)``: robot indices of slot - 1 and slot + 1 of
         robot i's group, -1 where the slot has no neighbour on that side."""

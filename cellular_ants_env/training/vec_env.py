@@ -4,15 +4,14 @@
 no Python loop over environments); slot ``b * N + i`` is robot ``i`` of environment ``b``, for
 the whole run. One shared policy acts for all slots.
 
-Episodes of the batch share one clock: every environment starts together and the batch ends
-when every environment has ended (all robots home, or ``max_cycles``). Until then a robot that
-has not been released yet, or has arrived, or whose environment has already finished, keeps
-its slot in an absorbing state: its observation says so (``waiting`` / ``arrived``), its reward
-is 0 and its action is ignored. At the end every slot is done once; its ``info`` holds
-``terminal_observation`` and ``TimeLimit.truncated`` (True unless its environment ended with
-every robot home, so SB3 bootstraps truncated episodes), and the first slot of each environment
-holds the environment's metrics as ``cellular_ants``. Then all environments reset together.
-No slot ever sees another robot's or another episode's observation or reward.
+An environment's episode ends when all its robots are home or at ``max_cycles``. Until then a
+robot that has not been released yet, or has arrived, keeps its slot in an absorbing state: its
+observation says so (``waiting`` / ``arrived``), its reward is 0 and its action is ignored. At
+the end every slot of that environment is done once; its ``info`` holds
+``terminal_observation`` and ``TimeLimit.truncated`` (True unless every robot got home, so SB3
+bootstraps truncated episodes), and the environment's first slot holds its metrics as
+``cellular_ants``. That environment alone is then reset (a new map for a family), as SB3's
+vector envs do. No slot ever sees another robot's or another episode's observation or reward.
 
 Importing this module needs stable-baselines3 (``pip install 'cellular-ants-env[train]'``).
 """
@@ -70,7 +69,6 @@ class CellularAntsVecEnv(VecEnv):
         self._reset_seeds()
         self.scenarios = [self.source.draw(self._rng) for _ in range(self.n_envs)]
         obs = self.sim.reset(self.scenarios)
-        self._finished = np.zeros(self.n_envs, dtype=bool)
         self._obs = obs.reshape(self.num_envs, -1)
         return self._obs.copy()
 
@@ -89,25 +87,27 @@ class CellularAntsVecEnv(VecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         if self._obs is None:
             raise RuntimeError("step() called before reset(); call reset() first")
-        frozen = self._finished.copy()  # environments that ended earlier stay as they are
-        actions = np.where(frozen[:, None], 0, self._actions)
-        result = self.sim.step(actions)
-        rewards = np.where(frozen[:, None], 0.0, result.rewards).astype(np.float32).reshape(-1)
+        result = self.sim.step(self._actions)
+        rewards = result.rewards.astype(np.float32).reshape(-1)
         obs = result.observations.reshape(self.num_envs, -1)
-        self._finished |= result.done
+        dones = np.zeros(self.num_envs, dtype=bool)
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if not self._finished.all():
-            self._obs = obs
-            return obs.copy(), rewards, np.zeros(self.num_envs, dtype=bool), infos
-        metrics = [self.sim.episode_metrics(b) for b in range(self.n_envs)]
-        for slot, info in enumerate(infos):
-            b = slot // self.n_robots
-            info["terminal_observation"] = obs[slot].copy()
-            info["TimeLimit.truncated"] = not metrics[b]["success"]
-            if slot % self.n_robots == 0:
-                info["cellular_ants"] = metrics[b]
-        first = self.reset()
-        return first, rewards, np.ones(self.num_envs, dtype=bool), infos
+        ended = np.flatnonzero(result.done).tolist()
+        if ended:
+            n = self.n_robots
+            for b in ended:
+                metrics = self.sim.episode_metrics(b)
+                dones[b * n : (b + 1) * n] = True
+                for slot in range(b * n, (b + 1) * n):
+                    infos[slot]["terminal_observation"] = obs[slot].copy()
+                    infos[slot]["TimeLimit.truncated"] = not metrics["success"]
+                infos[b * n]["cellular_ants"] = metrics
+            fresh = [self.source.draw(self._rng) for _ in ended]
+            for b, scenario in zip(ended, fresh):
+                self.scenarios[b] = scenario
+            obs = self.sim.reset_envs(ended, fresh).reshape(self.num_envs, -1)
+        self._obs = obs
+        return obs.copy(), rewards, dones, infos
 
     def close(self) -> None:
         """Nothing to release."""
@@ -143,6 +143,6 @@ class CellularAntsVecEnv(VecEnv):
         blocked = (self.layout.get(self._obs, "obstacle") > 0.5) | (self.layout.get(self._obs, "robot") > 0.5)
         masks = ~blocked[:, MOORE_OF_ACTION]  # (slots, 9); stay maps to the own cell: fix below
         masks[:, 0] = True
-        active = (self.sim.world.status == ACTIVE).reshape(-1) & ~np.repeat(self._finished, self.n_robots)
+        active = (self.sim.world.status == ACTIVE).reshape(-1)
         masks[~active, 1:] = False
         return masks

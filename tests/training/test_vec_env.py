@@ -181,3 +181,33 @@ def test_a_checkpoint_of_another_layout_is_refused(tmp_path: Path) -> None:
 
     with pytest.raises(ValueError, match="is not a file"):
         PPOPolicy(ca.parallel_env("paper_rect"), path=tmp_path / "missing.zip")
+
+
+def test_environments_reset_on_their_own_like_parallel_envs() -> None:
+    # one robot per env on a small map: random walks reach the nest at different times
+    scenario = ca.Scenario.from_ascii("S..\n...\n..N", n_groups=1, max_steps=15)
+    vec = CellularAntsVecEnv(scenario, n_envs=4, seed=0)
+    envs = [ca.parallel_env(scenario) for _ in range(4)]
+    obs_vec = vec.reset()
+    obs_par = [e.reset(seed=0)[0]["robot_0"] for e in envs]
+    rng = np.random.default_rng(5)
+    ends = [0, 0, 0, 0]
+    staggered = False  # some env ended while others went on
+    for _ in range(120):
+        for b in range(4):
+            assert np.array_equal(obs_vec[b], obs_par[b])
+        actions = rng.integers(0, 9, size=4)
+        obs_vec, rewards, dones, infos = vec.step(actions)
+        staggered |= bool(dones.any() and not dones.all())
+        for b, env in enumerate(envs):
+            obs, reward, term, trunc, _ = env.step({"robot_0": int(actions[b])})
+            assert rewards[b] == pytest.approx(reward["robot_0"], abs=1e-5)
+            assert dones[b] == (term["robot_0"] or trunc["robot_0"])
+            if dones[b]:
+                ends[b] += 1
+                assert np.array_equal(infos[b]["terminal_observation"], obs["robot_0"])
+                assert infos[b]["TimeLimit.truncated"] == trunc["robot_0"]
+                obs_par[b] = env.reset(seed=0)[0]["robot_0"]
+            else:
+                obs_par[b] = obs["robot_0"]
+    assert staggered and min(ends) >= 2
