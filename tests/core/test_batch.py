@@ -40,3 +40,25 @@ def test_a_batch_needs_scenarios_of_one_size() -> None:
 
     with pytest.raises(ValueError, match="must share height, width"):
         Simulation([ca.get_scenario("paper_rect"), ca.get_scenario("open_70x70_r10")], EnvConfig())
+
+
+def test_resetting_one_environment_of_a_batch() -> None:
+    names = ["paper_dynamic", "moving/1000004", "mixed/1000002"]
+    scenarios = [ca.get_scenario(n) for n in names]
+    batch = Simulation(scenarios, EnvConfig(max_cycles=80))
+    batch.reset(scenarios)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        batch.step(rng.integers(0, 9, size=(3, 10)))
+    before = [batch.state(0).copy(), batch.state(2).copy()]
+    new = ca.get_scenario("moving/7")
+    obs = batch.reset_envs([1], [new])
+    assert np.array_equal(batch.state(0), before[0]) and np.array_equal(batch.state(2), before[1])  # untouched
+    alone = Simulation([new], EnvConfig(max_cycles=80))
+    assert np.array_equal(obs[1], alone.reset([new])[0])
+    for _ in range(40):
+        actions = rng.integers(0, 9, size=(3, 10))
+        together, single = batch.step(actions), alone.step(actions[1:2])
+        assert np.array_equal(together.observations[1], single.observations[0])
+        assert np.allclose(together.rewards[1], single.rewards[0])
+    assert batch.episode_metrics(1) == alone.episode_metrics(0)
