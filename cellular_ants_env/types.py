@@ -15,10 +15,6 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-IntArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
-FloatArray = npt.NDArray[np.float32]
-
 #: Names of the nine actions, in action-index order.
 ACTION_NAMES: Final[tuple[str, ...]] = ("stay", "N", "NE", "E", "SE", "S", "SW", "W", "NW")
 
@@ -40,7 +36,6 @@ MOVE_LENGTHS.setflags(write=False)
 #: robot's own cell. ``MOORE[k] = (d_row, d_col)``.
 MOORE: Final[npt.NDArray[np.int64]] = np.array([(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)], dtype=np.int64)
 MOORE.setflags(write=False)
-MOORE_CENTRE: Final[int] = 4
 
 #: ``MOORE_OF_ACTION[a]`` is the index in the Moore patch of the cell action ``a`` moves to.
 MOORE_OF_ACTION: Final[npt.NDArray[np.int64]] = np.array(

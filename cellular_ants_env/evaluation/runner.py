@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from cellular_ants_env.errors import check_choice, check_int
-from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION
+from cellular_ants_env.evaluation.protocol import METRICS, PROTOCOL_VERSION
 from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.policies.base import BasePolicy
 
@@ -131,6 +131,9 @@ def run_episode(
     metrics = dict(record.metrics)
     metrics["makespan_ratio"] = metrics["makespan"] / max(metrics["makespan_lower_bound"], 1)
     metrics["communications"] = sum(g.communications for g in record.groups)
+    missing = set(METRICS) - set(metrics)
+    if missing:  # the protocol's metrics are a contract of the records
+        raise RuntimeError(f"episode metrics lack {sorted(missing)}")
     return {
         "protocol": PROTOCOL_VERSION,
         "policy": policy,
