@@ -25,9 +25,8 @@ from typing import Any
 import numpy as np
 
 import cellular_ants_env as ca
-from cellular_ants_env.config import EnvConfig
 from cellular_ants_env.files import write_text
-from cellular_ants_env.sim import Simulation
+from cellular_ants_env.speed import api_seconds_per_step, raw_seconds_per_step
 
 API_CASES = ("paper_rect", "open_70x70_r10", "open_256x256_r100", "open_256x256_r1000")
 AREA_CASES = ("open_32x32_r100", "open_64x64_r100", "open_128x128_r100", "open_256x256_r100", "open_512x512_r100")
@@ -35,34 +34,7 @@ ROBOT_CASES = ("open_256x256_r10", "open_256x256_r100", "open_256x256_r1000", "o
 RESULTS = Path(__file__).resolve().parent / "results" / "throughput.json"
 
 
-def time_api(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
-    """Seconds per env step through the ParallelEnv API (random actions, resets included)."""
-    env = ca.parallel_env(scenario, slot_swaps=swaps)
-    env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    pool = rng.integers(0, 9, size=(64, len(env.possible_agents))).tolist()
-    full = [dict(zip(env.possible_agents, row)) for row in pool]
-    start = time.perf_counter()
-    for k in range(steps):
-        if not env.agents:
-            env.reset()
-        row = full[k % 64]
-        actions = row if len(env.agents) == len(row) else {a: row[a] for a in env.agents}
-        env.step(actions)
-    return (time.perf_counter() - start) / steps
-
-
-def time_raw(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
-    """Seconds per step of the raw simulation on integer arrays (B = 1, no resets)."""
-    s = ca.get_scenario(scenario)
-    sim = Simulation([s], EnvConfig(max_cycles=10**9, slot_swaps=swaps))
-    sim.reset([s])
-    rng = np.random.default_rng(seed)
-    pool = rng.integers(0, 9, size=(64, 1, s.n_robots))
-    start = time.perf_counter()
-    for k in range(steps):
-        sim.step(pool[k % 64])
-    return (time.perf_counter() - start) / steps
+time_api, time_raw = api_seconds_per_step, raw_seconds_per_step
 
 
 def median_time(fn: Any, scenario: str, steps: int, repeats: int, swaps: bool = True) -> float:

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import cellular_ants_env
+from cellular_ants_env.cli import print_record
 from cellular_ants_env.files import write_text
 from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.rollout import EpisodeRecord, rollout
@@ -40,20 +41,11 @@ def main(argv: list[str] | None = None) -> int:
         record, frame = run_episode(args.scenario, args.policy, args.seed)
     except ValueError as err:
         parser.error(str(err))
-    episode = record.metrics
     print(f"scenario {args.scenario}, policy {args.policy}, seed {args.seed}: final grid")
     print(frame)
-    width = max(len(k) for k in episode)
-    for key in cellular_ants_env.EPISODE_METRICS:
-        value = episode[key]
-        print(f"  {key:<{width}}  {value:.3f}" if isinstance(value, float) else f"  {key:<{width}}  {value}")
-    for g, group in enumerate(record.groups):
-        print(
-            f"  subgroup {g}: arrivals {group.arrival_steps}, together {group.arrived_together}, "
-            f"communications {group.communications}, moves onto pheromone {group.trail_share:.0%}"
-        )
+    print_record(record)
     if args.json is not None:
-        payload = {"scenario": args.scenario, "policy": args.policy, "seed": args.seed, "episode": episode}
+        payload = {"scenario": args.scenario, "policy": args.policy, "seed": args.seed, "episode": record.metrics}
         payload["groups"] = record.as_dict()["groups"]
         write_text(args.json, json.dumps(payload, indent=2, sort_keys=True))
         print(f"metrics written to {args.json}")

@@ -19,38 +19,26 @@ from cellular_ants_env.evaluation.protocol import get_suite, suite_names
 from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, POLICIES, evaluate, policy_factory
 
 
-def record_frames(scenario: str, policy: str, seed: int) -> tuple[list[np.ndarray], dict[str, Any], Any]:
-    """Play one episode, keeping a frame per step; returns frames, metrics and the rollout record."""
+def record_frames(scenario: str, policy: str, seed: int) -> tuple[list[np.ndarray], Any]:
+    """Play one episode, keeping a frame per step; returns the frames and the rollout record."""
     from cellular_ants_env.rollout import rollout
 
     env = cellular_ants_env.parallel_env(scenario, render_mode="rgb_array")
     frames: list[np.ndarray] = []
-    original_step = env.step
 
-    def step_and_draw(actions: dict[str, int]) -> Any:
-        out = original_step(actions)
+    def draw(env: Any) -> None:
         frame = env.render()
         assert isinstance(frame, np.ndarray)
         frames.append(frame)
-        return out
 
-    env.step = step_and_draw  # type: ignore[method-assign]
-    record = rollout(env, policy_factory(policy)(env, seed=seed), seed)
-    env.reset(seed=seed)
-    first = env.render()
-    assert isinstance(first, np.ndarray)
-    return [first, *frames], record.metrics, record
+    record = rollout(env, policy_factory(policy)(env, seed=seed), seed, on_step=draw)
+    return frames, record
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    frames, metrics, record = record_frames(args.scenario, args.policy, args.seed)
+    frames, record = record_frames(args.scenario, args.policy, args.seed)
     print(f"{args.scenario} with {args.policy}, seed {args.seed}")
-    print_metrics(metrics)
-    for g, group in enumerate(record.groups):
-        print(
-            f"  subgroup {g}: arrivals {group.arrival_steps}, together {group.arrived_together}, "
-            f"communications {group.communications}"
-        )
+    print_record(record)
     if not args.no_gif:
         from cellular_ants_env.render.video import save_animation
 
@@ -59,13 +47,20 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def print_metrics(metrics: dict[str, Any]) -> None:
+def print_record(record: Any) -> None:
+    """An episode's metrics table and each subgroup's arrivals and communications."""
+    metrics = record.metrics
     width = max(len(k) for k in metrics)
     print(f"  {'metric':<{width}}  value")
     for key in cellular_ants_env.EPISODE_METRICS:
         value = metrics[key]
         shown = f"{value:.3f}" if isinstance(value, float) else str(value)
         print(f"  {key:<{width}}  {shown}")
+    for g, group in enumerate(record.groups):
+        print(
+            f"  subgroup {g}: arrivals {group.arrival_steps}, together {group.arrived_together}, "
+            f"communications {group.communications}, moves onto pheromone {group.trail_share:.0%}"
+        )
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -122,22 +117,12 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    env = cellular_ants_env.parallel_env(args.scenario)
-    env.reset(seed=args.seed)
-    rng = np.random.default_rng(args.seed)
-    pool = [
-        dict(zip(env.possible_agents, row)) for row in rng.integers(0, 9, size=(64, len(env.possible_agents))).tolist()
-    ]
-    start = time.perf_counter()
-    for k in range(args.steps):
-        if not env.agents:
-            env.reset()
-        row = pool[k % 64]
-        env.step(row if len(env.agents) == len(row) else {a: row[a] for a in env.agents})
-    seconds = time.perf_counter() - start
-    robots = len(env.possible_agents)
+    from cellular_ants_env.speed import api_seconds_per_step
+
+    per_step = api_seconds_per_step(args.scenario, args.steps, args.seed)
+    robots = cellular_ants_env.get_scenario(args.scenario).n_robots
     print(
-        f"{args.scenario}: {args.steps / seconds:,.0f} env-steps/s, {robots * args.steps / seconds:,.0f} "
+        f"{args.scenario}: {1 / per_step:,.0f} env-steps/s, {robots / per_step:,.0f} "
         f"agent-steps/s ({robots} robots, random actions, ParallelEnv API); "
         "the full table: python benchmarks/throughput.py"
     )
@@ -154,9 +139,10 @@ def cmd_render(args: argparse.Namespace) -> int:
             raise ValueError(f"--index must be in 0..{len(lines) - 1} for {args.episode}, got {args.index}")
         chosen = lines[args.index]
         scenario, policy, seed = chosen["scenario"], chosen["policy"], int(chosen["seed"])
-    frames, metrics, _ = record_frames(scenario, policy, seed)
+    frames, record = record_frames(scenario, policy, seed)
     path = save_animation(args.out, frames, fps=args.fps)
-    print(f"{scenario} with {policy}, seed {seed}: {len(frames)} frames -> {path} (success {metrics['success']})")
+    success = record.metrics["success"]
+    print(f"{scenario} with {policy}, seed {seed}: {len(frames)} frames -> {path} (success {success})")
     return 0
 
 

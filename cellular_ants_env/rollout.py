@@ -9,6 +9,7 @@ and the share of its moves that went onto pheromone.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from itertools import pairwise
 from typing import Any
@@ -56,8 +57,14 @@ class EpisodeRecord:
         return out
 
 
-def rollout(env: CellularAntsEnv, policy: BasePolicy, seed: int) -> EpisodeRecord:
-    """Play one episode from ``env.reset(seed=seed)`` with ``policy`` (reset first)."""
+def rollout(
+    env: CellularAntsEnv,
+    policy: BasePolicy,
+    seed: int,
+    on_step: Callable[[CellularAntsEnv], None] | None = None,
+) -> EpisodeRecord:
+    """Play one episode from ``env.reset(seed=seed)`` with ``policy`` (reset first);
+    ``on_step(env)`` is called after the reset and after every step (e.g. to draw frames)."""
     observations, infos = env.reset(seed=seed)
     policy.reset()
     scenario = env.scenario
@@ -65,6 +72,8 @@ def rollout(env: CellularAntsEnv, policy: BasePolicy, seed: int) -> EpisodeRecor
     groups = [GroupRecord([-1] * size, 0, dict.fromkeys(FAMILY_NAMES, 0), []) for _ in range(n_groups)]
     pheromone = env.layout.slices["pheromone"]
     family = getattr(policy, "family", None)
+    if on_step is not None:
+        on_step(env)
     while env.agents:
         live = {a: observations[a] for a in env.agents}
         actions = policy.act(live)
@@ -81,6 +90,8 @@ def rollout(env: CellularAntsEnv, policy: BasePolicy, seed: int) -> EpisodeRecor
         observations, _, _, _, step_infos = env.step(actions)
         infos.update(step_infos)
         _record_formation(env, groups)
+        if on_step is not None:
+            on_step(env)
     metrics = env.episode_metrics()
     arrivals = env.world.arrival_step[0]
     for g, group in enumerate(groups):

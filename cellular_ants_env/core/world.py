@@ -151,7 +151,6 @@ class World:
         self.status = np.full((b, n), WAITING, dtype=np.int8)
         self.heading = np.zeros((b, n), dtype=np.int64)
         self.arrival_step = np.full((b, n), -1, dtype=np.int64)
-        self.next_release = int(self.release_step.min())
         self.n_arrived = np.zeros(b, dtype=np.int64)
         self.swap_count = np.zeros(b, dtype=np.int64)
         # formation axis: unit step along the dominant axis from slot 0's start to the last slot's
@@ -199,9 +198,8 @@ class World:
         self.movers.phase[kept, :m] = old.phase[kept, :m]
         self.movers.wait[kept, :m] = old.wait[kept, :m]
         self._link_neighbours()
-        waiting = self.status == WAITING
-        self.next_release = int(self.release_step[waiting].min()) if waiting.any() else np.iinfo(np.int64).max
         self.t_max = int(self.t.max())
+        self._schedule_release()
         self.events += 1
 
     def _check_same_kind(self, other: World) -> None:
@@ -392,6 +390,10 @@ class World:
                 self.points[0].reshape(-1, 2)[cand] = self.points[2].reshape(-1, 2)[cand]
                 self.code[start] |= ROBOT
                 self.events += 1
+        self._schedule_release()
+
+    def _schedule_release(self) -> None:
+        """The next step at which a waiting robot may be released (``next_release``)."""
         still = self.status == WAITING
         self.next_release = int(self.release_step[still].min()) if still.any() else np.iinfo(np.int64).max
         if still.any() and self.next_release <= self.t_max:

@@ -1,0 +1,40 @@
+"""Timing of env steps with random actions (the ``bench`` command and benchmarks/throughput.py)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import cellular_ants_env as ca
+from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.sim import Simulation
+
+
+def api_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
+    """Seconds per env step through the ParallelEnv API (random actions, resets included)."""
+    env = ca.parallel_env(scenario, slot_swaps=swaps)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    pool = [
+        dict(zip(env.possible_agents, row)) for row in rng.integers(0, 9, size=(64, len(env.possible_agents))).tolist()
+    ]
+    start = time.perf_counter()
+    for k in range(steps):
+        if not env.agents:
+            env.reset()
+        row = pool[k % 64]
+        env.step(row if len(env.agents) == len(row) else {a: row[a] for a in env.agents})
+    return (time.perf_counter() - start) / steps
+
+
+def raw_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
+    """Seconds per step of the raw simulation on integer arrays (B = 1, no resets)."""
+    s = ca.get_scenario(scenario)
+    sim = Simulation([s], EnvConfig(max_cycles=10**9, slot_swaps=swaps))
+    sim.reset([s])
+    pool = np.random.default_rng(seed).integers(0, 9, size=(64, 1, s.n_robots))
+    start = time.perf_counter()
+    for k in range(steps):
+        sim.step(pool[k % 64])
+    return (time.perf_counter() - start) / steps
