@@ -16,14 +16,14 @@ import numpy as np
 
 import cellular_ants_env
 from cellular_ants_env.evaluation.protocol import get_suite, suite_names
-from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, POLICIES, evaluate, policy_factory
+from cellular_ants_env.evaluation.runner import BACKENDS, DEFAULT_POLICIES, POLICIES, evaluate, policy_factory
 
 
-def record_frames(scenario: str, policy: str, seed: int) -> tuple[list[np.ndarray], Any]:
+def record_frames(scenario: str, policy: str, seed: int, backend: str = "grid") -> tuple[list[np.ndarray], Any]:
     """Play one episode, keeping a frame per step; returns the frames and the rollout record."""
     from cellular_ants_env.rollout import rollout
 
-    env = cellular_ants_env.parallel_env(scenario, render_mode="rgb_array")
+    env = cellular_ants_env.parallel_env(scenario, backend=backend, render_mode="rgb_array")
     frames: list[np.ndarray] = []
 
     def draw(env: Any) -> None:
@@ -36,8 +36,8 @@ def record_frames(scenario: str, policy: str, seed: int) -> tuple[list[np.ndarra
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    frames, record = record_frames(args.scenario, args.policy, args.seed)
-    print(f"{args.scenario} with {args.policy}, seed {args.seed}")
+    frames, record = record_frames(args.scenario, args.policy, args.seed, args.backend)
+    print(f"{args.scenario} with {args.policy}, seed {args.seed}, {args.backend} backend")
     print_record(record)
     if not args.no_gif:
         from cellular_ants_env.render.video import save_animation
@@ -52,7 +52,10 @@ def print_record(record: Any) -> None:
     metrics = record.metrics
     width = max(len(k) for k in metrics)
     print(f"  {'metric':<{width}}  value")
-    for key in cellular_ants_env.EPISODE_METRICS:
+    for key in [
+        *cellular_ants_env.EPISODE_METRICS,
+        *(k for k in metrics if k not in cellular_ants_env.EPISODE_METRICS),
+    ]:
         value = metrics[key]
         shown = f"{value:.3f}" if isinstance(value, float) else str(value)
         print(f"  {key:<{width}}  {shown}")
@@ -66,10 +69,10 @@ def print_record(record: Any) -> None:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.scenario:
         episodes = [(args.scenario, seed) for seed in range(args.seed, args.seed + args.episodes)]
-        suite = None
+        suite, backend = None, args.backend
     else:
         chosen = get_suite(args.suite, quick=args.quick)
-        episodes, suite = list(chosen.episodes), chosen.name
+        episodes, suite, backend = list(chosen.episodes), chosen.name, chosen.backend
     on_record = None
     log = None
     if args.out is not None:
@@ -81,6 +84,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         args.policy,
         [],
         episodes=episodes,
+        backend=backend,
         workers=args.workers,
         suite=suite,
         progress=not args.no_progress,
@@ -139,7 +143,10 @@ def cmd_render(args: argparse.Namespace) -> int:
             raise ValueError(f"--index must be in 0..{len(lines) - 1} for {args.episode}, got {args.index}")
         chosen = lines[args.index]
         scenario, policy, seed = chosen["scenario"], chosen["policy"], int(chosen["seed"])
-    frames, record = record_frames(scenario, policy, seed)
+        backend = chosen.get("backend", "grid")
+    else:
+        backend = args.backend
+    frames, record = record_frames(scenario, policy, seed, backend)
     path = save_animation(args.out, frames, fps=args.fps)
     success = record.metrics["success"]
     print(f"{scenario} with {policy}, seed {seed}: {len(frames)} frames -> {path} (success {success})")
@@ -157,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
     demo.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
     demo.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    demo.add_argument("--backend", choices=BACKENDS, default="grid", help="backend (default grid)")
     demo.add_argument("--gif", type=Path, default=Path("cellular_ants_demo.gif"), help="animation path (.gif or .mp4)")
     demo.add_argument("--fps", type=int, default=5, help="frames per second (default 5)")
     demo.add_argument("--no-gif", action="store_true", help="do not write the animation")
@@ -168,6 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     target.add_argument("--suite", default="paper", help=f"protocol suite: {', '.join(suite_names())} (default paper)")
     target.add_argument("--scenario", help="a scenario instead of a suite")
     ev.add_argument("--seed", type=int, default=0, help="first seed with --scenario (default 0)")
+    ev.add_argument("--backend", choices=BACKENDS, default="grid", help="backend with --scenario (default grid)")
     ev.add_argument("--episodes", type=int, default=10, help="episodes with --scenario (default 10)")
     ev.add_argument("--quick", action="store_true", help="the quick version of the suite")
     ev.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
@@ -200,6 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
     render.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
     render.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    render.add_argument("--backend", choices=BACKENDS, default="grid", help="backend (default grid)")
     render.add_argument("--episode", type=Path, help="a JSON-lines log: render its record number --index")
     render.add_argument("--index", type=int, default=0, help="record number in --episode (default 0)")
     render.add_argument("--out", type=Path, default=Path("episode.gif"), help="output (.gif or .mp4)")

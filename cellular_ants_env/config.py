@@ -44,6 +44,7 @@ class EnvConfig:
             static obstacles), ``"chebyshev"`` (steps on an empty grid), or ``"auto"``:
             geodesic while ``robots x cells`` fits ``GEODESIC_CELL_BUDGET`` (2**22), else
             Chebyshev (per-nest fields for 1000 robots on 256 x 256 would take 260 MB).
+        physics: options of the physics backend (``PhysicsConfig``, or a dict of its fields).
         slot_swaps: when a robot has crossed its formation neighbour (strictly beyond it along
             the formation axis), the two exchange slots, nests and slot starts, as in the paper's
             formation control; ``False`` keeps every robot's slot and nest fixed.
@@ -54,8 +55,13 @@ class EnvConfig:
     rewards: RewardWeights = field(default_factory=RewardWeights)
     progress: Literal["auto", "geodesic", "chebyshev"] = "auto"
     slot_swaps: bool = True
+    physics: PhysicsConfig = field(default_factory=lambda: PhysicsConfig())
 
     def __post_init__(self) -> None:
+        if isinstance(self.physics, dict):
+            object.__setattr__(self, "physics", PhysicsConfig(**self.physics))
+        if not isinstance(self.physics, PhysicsConfig):
+            raise ValueError(f"physics must be a PhysicsConfig or a dict of its fields, got {self.physics!r}")
         if self.max_cycles is not None:
             check_int("max_cycles", self.max_cycles, minimum=1)
         if self.radio_range is not None:
@@ -66,3 +72,60 @@ class EnvConfig:
             object.__setattr__(self, "rewards", RewardWeights(**self.rewards))
         if not isinstance(self.rewards, RewardWeights):
             raise ValueError(f"rewards must be a RewardWeights or a dict of its fields, got {self.rewards!r}")
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """Options of the physics backend (e-puck bodies in pymunk; lengths in mm, times in s).
+
+    Attributes:
+        cell_mm: cell length; ``None`` picks 20 mm (the paper's Webots lattice) unless the
+            scenario's starts or nests are too close for bodies of 74 mm, then the smallest
+            length that keeps ``body_gap_mm`` between them (e.g. 78 mm for the 2-D presets,
+            whose two subgroups' nests lie one row apart).
+        dt: physics substep.
+        step_seconds: simulated time of one CA step (the move's timeout): a robot that has
+            not reached its target by then takes the cell under its centre.
+        ir_noise: Gaussian noise on the IR readings with the e-puck table's relative std.
+        ground_noise: the same for the ground sensors.
+        ir_threshold_mm: a Moore cell is an obstacle when the kernel-weighted IR value
+            exceeds the reading of a flat surface this far from the body, or when the body
+            moved one cell toward it, this far, would touch what a ray saw; ``None`` is
+            ``min(cell length, 50 mm)``.
+        robot_threshold_mm: the same for other robots (two cell lengths by default, since
+            both robots may move a cell in one step); ``None`` is ``min(2 * cell, 50 mm)``.
+        body_gap_mm: clearance that moving obstacles and releases keep from bodies.
+        sensor_truth: compute the true Moore states (a swept-body test per direction) every
+            step for ``infos`` and the sensor error rate.
+        render_rays: draw the IR rays in ``rgb_array`` frames.
+    """
+
+    cell_mm: float | None = None
+    dt: float = 0.01
+    step_seconds: float = 1.0
+    ir_noise: bool = True
+    ground_noise: bool = True
+    ir_threshold_mm: float | None = None
+    robot_threshold_mm: float | None = None
+    body_gap_mm: float = 4.0
+    sensor_truth: bool = True
+    render_rays: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("cell_mm", "ir_threshold_mm", "robot_threshold_mm"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, check_float(f"physics.{name}", value, minimum=1.0))
+        object.__setattr__(self, "dt", check_float("physics.dt", self.dt, minimum=1e-4))
+        if self.dt > 0.05:
+            raise ValueError(f"physics.dt must be <= 0.05 s for a stable drive, got {self.dt}")
+        seconds = check_float("physics.step_seconds", self.step_seconds, minimum=self.dt)
+        object.__setattr__(self, "step_seconds", seconds)
+        object.__setattr__(self, "body_gap_mm", check_float("physics.body_gap_mm", self.body_gap_mm, minimum=0.0))
+        for name in ("ir_noise", "ground_noise", "sensor_truth", "render_rays"):
+            check_choice(f"physics.{name}", getattr(self, name), (True, False))
+
+    @property
+    def substeps(self) -> int:
+        """Physics substeps per CA step."""
+        return max(1, round(self.step_seconds / self.dt))

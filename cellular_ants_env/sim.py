@@ -15,7 +15,7 @@ import numpy.typing as npt
 from cellular_ants_env.config import EnvConfig
 from cellular_ants_env.core.observe import Observer
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.core.world import MOVER, NEST, WALL, World
+from cellular_ants_env.core.world import MOVER, NEST, WALL, StepOutcome, World
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.types import ACTIVE, ARRIVED, WAITING, paper_cell_codes
 
@@ -133,7 +133,13 @@ class Simulation:
         outcome = world.step(actions)
         self.collisions += outcome.collided
         self.path_length.reshape(-1)[outcome.moved] += outcome.moved_length
-        obs = self.observer.observe(world)
+        return self._score(outcome, was_active, self.observer.observe(world))
+
+    def _score(
+        self, outcome: StepOutcome, was_active: npt.NDArray[np.float64], obs: npt.NDArray[np.float32]
+    ) -> StepResult:
+        """Rewards, terminations and formation metrics of a step whose ``outcome`` is known."""
+        world = self.world
 
         chebyshev = np.abs(obs[..., self._to_nest]).max(axis=-1)  # (B, N) float32
         remaining = self._distance_to_nest(chebyshev)

@@ -27,7 +27,7 @@ import numpy.typing as npt
 
 from cellular_ants_env.core.kernels import NO_CLAIM, first_claims, move_offsets, pheromone_table, resolve_moves
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, MOVES, WAITING
+from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, WAITING
 
 #: ``deposit`` of a cell that was never marked.
 NEVER: Final[int] = -(2**30)
@@ -269,20 +269,34 @@ class World:
         target = position + self.moves[flat_actions]
         moving = self._active_flat & (flat_actions != 0)
         moved, collided = resolve_moves(target, moving, (code[target] & CLOSED) == 0, self._claims)
+        arrived_now, swapped = self.commit_moves(moved, target[moved], flat_actions[moved])
+        self.finish_step()
+        return StepOutcome(
+            moved, MOVE_LENGTHS[flat_actions[moved]], collided.reshape(actions.shape), arrived_now, swapped
+        )
+
+    def commit_moves(self, moved: IntArr, entered: IntArr, headings: IntArr) -> tuple[BoolArr, IntArr]:
+        """Advance the clock and move robots ``moved`` (global indices) to the free global
+        cells ``entered``; ``headings`` are the actions (1..8) recorded as their last move.
+        Marks the cells left with pheromone, lets robots on their nests arrive and swaps
+        crossed neighbours. Returns the ``(B, N)`` arrivals and the robots that swapped."""
+        code, position = self.code, self.position.reshape(-1)
         swapped = NO_ROBOTS
         now = self.t + 1
         self.t = now
         self.t_max += 1
         arrived_now = self.no_arrival
         if len(moved):
-            left, entered = position[moved], target[moved]
+            left = position[moved]
             code[left] -= ROBOT
             code[entered] += ROBOT
             self.deposit[left] = now[moved // self.n_robots] if self.batch > 1 else self.t_max
             position[moved] = entered
-            moved_actions = flat_actions[moved]
-            self.points[0].reshape(-1, 2)[moved] += np.take(MOVES, moved_actions, axis=0)
-            self.heading.reshape(-1)[moved] = moved_actions
+            local = entered - self.grid_base[moved // self.n_robots]
+            self.points[0].reshape(-1, 2)[moved] = (
+                np.stack([local // self.padded_width, local % self.padded_width], 1) - 1
+            )
+            self.heading.reshape(-1)[moved] = headings
             reached = entered == self.nest.reshape(-1)[moved]
             if reached.any():
                 arrived_now = self._arrive(moved[reached])
@@ -293,13 +307,16 @@ class World:
                     if on_nest.any():
                         now_arrived = self._arrive(swapped[on_nest])
                         arrived_now = now_arrived if arrived_now is self.no_arrival else arrived_now | now_arrived
-        if self.movers.track_len.size:
+        return arrived_now, swapped
+
+    def finish_step(self, release_blocked: BoolArr | None = None, movers: bool = True) -> None:
+        """The end of a step: moving obstacles advance (unless ``movers`` is False), due
+        robots are released (``release_blocked``: ``(B, N)`` robots whose start is blocked
+        beyond the cell codes, e.g. by a robot's body)."""
+        if movers and self.movers.track_len.size:
             self._advance_movers()
         if self.next_release <= self.t_max:
-            self._release()
-        return StepOutcome(
-            moved, MOVE_LENGTHS[flat_actions[moved]], collided.reshape(actions.shape), arrived_now, swapped
-        )
+            self._release(release_blocked)
 
     def _swap_crossed(self) -> IntArr:
         """Swap the slots (and nests and slot starts) of formation neighbours that crossed.
@@ -358,25 +375,41 @@ class World:
         return arrived_now.reshape(self.batch, self.n_robots)
 
     def _advance_movers(self) -> None:
+        go, nxt = self.plan_movers()
+        if go.any():
+            self.apply_movers(go, nxt)
+
+    def plan_movers(self, blocked: BoolArr | None = None) -> tuple[BoolArr, IntArr]:
+        """Count a step for every moving obstacle and decide which advance: ``(B, M)`` mask
+        and next track positions. An obstacle waits while its next footprint would cover a
+        robot's cell or a ``blocked`` cell (``(C,)``, e.g. under robot bodies)."""
         ms = self.movers
         ms.wait += 1
         due = (ms.wait >= ms.period) & (ms.track_len > 1)
-        if not due.any():
-            return
         nxt = np.where(due, (ms.phase + 1) % np.maximum(ms.track_len, 1), ms.phase)
-        clear = (self.code[self._mover_cells(nxt)] & ROBOT == 0).all(axis=-1)  # (B, M)
-        go = due & clear
-        if not go.any():
-            return
+        if not due.any():
+            return due, nxt
+        cells = self._mover_cells(nxt)
+        clear = (self.code[cells] & ROBOT == 0).all(axis=-1)  # (B, M)
+        if blocked is not None:
+            clear &= ~blocked[cells].any(axis=-1)
+        return due & clear, nxt
+
+    def apply_movers(self, go: BoolArr, nxt: IntArr) -> None:
+        """Move the obstacles ``go`` to track positions ``nxt``."""
+        ms = self.movers
         self.code[self._mover_cells(ms.phase)[go]] &= ~np.uint8(MOVER)
         ms.phase = np.where(go, nxt, ms.phase)
         ms.wait = np.where(go, 0, ms.wait)
         self._paint_movers()  # repaint all: obstacles may overlap
 
-    def _release(self) -> None:
-        """Put due waiting robots on their start cells when free; lower index first."""
+    def _release(self, blocked: BoolArr | None = None) -> None:
+        """Put due waiting robots on their start cells when free (and not ``blocked``,
+        ``(B, N)``); lower index first."""
         waiting = self.status == WAITING
         due = waiting & (self.release_step <= self.t[:, None])
+        if blocked is not None:
+            due &= ~blocked
         if due.any():
             cand = np.flatnonzero(due)
             start = self.start.reshape(-1)[cand]

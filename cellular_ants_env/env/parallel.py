@@ -17,7 +17,7 @@ from cellular_ants_env.render import render_rgb, render_text
 from cellular_ants_env.sim import Simulation
 from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, paper_cell_codes
 
-BACKENDS = ("grid",)
+BACKENDS = ("grid", "physics")
 RENDER_MODES = ("rgb_array", "ansi", "human")
 ActionDict = dict[str, Any]
 
@@ -89,7 +89,7 @@ class CellularAntsEnv(ParallelEnv):
         self._window: Any = None
         self._source = ScenarioSource.of(scenario, scenario_overrides)
         self.scenario = self._source.base
-        self._sim = Simulation([self.scenario], self.config)
+        self._sim = self._make_sim()
         self._reset_done = False
         self._rng = np.random.default_rng()
 
@@ -110,6 +110,15 @@ class CellularAntsEnv(ParallelEnv):
         pw = self.scenario.width + 2
         #: (row, col) of every local flat cell of the padded grid
         self._cell_of = [(k // pw - 1, k % pw - 1) for k in range((self.scenario.height + 2) * pw)]
+
+    def _make_sim(self) -> Simulation:
+        if self.backend == "physics":
+            try:
+                from cellular_ants_env.sim_physics import PhysicsSimulation
+            except ImportError as err:  # pragma: no cover - pymunk is a dependency
+                raise ImportError(f"backend='physics' needs pymunk >= 7: pip install pymunk ({err})") from None
+            return PhysicsSimulation([self.scenario], self.config)
+        return Simulation([self.scenario], self.config)
 
     @property
     def world(self) -> Any:
@@ -137,6 +146,8 @@ class CellularAntsEnv(ParallelEnv):
         elif self._source.family is not None:
             self.scenario = self._source.draw(self._rng)
         self._check_same_shape(self.scenario)
+        if self.backend == "physics":
+            self._sim.reseed(np.random.default_rng(self._rng.integers(2**63)))  # type: ignore[attr-defined]
         obs = self._sim.reset([self.scenario])
         self._reset_done = True
         self.agents = self.possible_agents[:]
@@ -305,7 +316,7 @@ class CellularAntsEnv(ParallelEnv):
             raise RuntimeError("render() called before reset(); call env.reset() first")
         if self.render_mode == "ansi":
             return render_text(self._sim.world, 0)
-        frame = render_rgb(self._sim.world, 0)
+        frame = self._sim.render_rgb() if self.backend == "physics" else render_rgb(self._sim.world, 0)  # type: ignore[attr-defined]
         if self.render_mode == "human":
             if self._window is None:
                 from cellular_ants_env.render.window import Window

@@ -9,12 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from cellular_ants_env.config import EnvConfig, RewardWeights
+from cellular_ants_env.config import EnvConfig, PhysicsConfig, RewardWeights
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.scenarios import FAMILIES, Family, get_scenario
 
 SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
-CONFIG_OVERRIDES = ("radio_range", "rewards", "progress", "slot_swaps")
+CONFIG_OVERRIDES = ("radio_range", "rewards", "progress", "slot_swaps", "physics")
 
 
 def parse_options(max_cycles: int | None, overrides: dict[str, Any]) -> tuple[EnvConfig, dict[str, Any]]:
@@ -30,6 +30,7 @@ def parse_options(max_cycles: int | None, overrides: dict[str, Any]) -> tuple[En
         rewards=overrides.get("rewards", RewardWeights()),
         progress=overrides.get("progress", "auto"),
         slot_swaps=overrides.get("slot_swaps", True),
+        physics=overrides.get("physics", PhysicsConfig()),
     )
     return config, {k: overrides[k] for k in SCENARIO_OVERRIDES if k in overrides}
 

@@ -53,7 +53,7 @@ def run_leaderboard(
             )
         for suite in suites(quick):
             keys = {
-                (PROTOCOL_VERSION, policy, checkpoint, suite.name, sc, seed, "grid"): (sc, seed)
+                (PROTOCOL_VERSION, policy, checkpoint, suite.name, sc, seed, suite.backend): (sc, seed)
                 for sc, seed in suite.episodes
             }
             wanted.update(keys)
@@ -63,6 +63,7 @@ def run_leaderboard(
                     policy,
                     [],
                     episodes=todo,
+                    backend=suite.backend,
                     workers=workers,
                     suite=suite.name,
                     checkpoint=checkpoint,

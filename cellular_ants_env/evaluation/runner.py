@@ -39,7 +39,7 @@ POLICIES: dict[str, Callable[..., BasePolicy]] = {
     "ca_rules": CARulePolicy,
     "ppo": _ppo,
 }
-BACKENDS = ("grid",)
+BACKENDS = ("grid", "physics")
 
 
 def _default_policies() -> tuple[str, ...]:
@@ -187,7 +187,7 @@ def evaluate(
     Args:
         policy: a name of ``POLICIES`` or ``"package.module:factory"``.
         scenarios, seeds: the episodes are their product (ignored when ``episodes`` is given).
-        backend: ``"grid"``.
+        backend: ``"grid"`` or ``"physics"``.
         workers: worker processes (1 runs in this process).
         suite: suite name stored in the records.
         checkpoint: checkpoint hash stored in the records.

@@ -14,15 +14,10 @@ import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.layout import ObservationLayout
-from cellular_ants_env.types import MOVES, N_ACTIONS
+from cellular_ants_env.types import ACTION_OF_STEP, N_ACTIONS
 
 ObsArray = npt.NDArray[np.float32]
 ActArray = npt.NDArray[np.int64]
-
-#: ``ACTION_OF_STEP[(d_row + 1) * 3 + (d_col + 1)]`` is the action moving by ``(d_row, d_col)``.
-ACTION_OF_STEP = np.zeros(9, dtype=np.int64)
-ACTION_OF_STEP[(MOVES[:, 0] + 1) * 3 + (MOVES[:, 1] + 1)] = np.arange(N_ACTIONS)
-ACTION_OF_STEP.setflags(write=False)
 
 
 @runtime_checkable

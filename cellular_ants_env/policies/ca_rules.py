@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.errors import check_float, check_int
-from cellular_ants_env.policies.base import ACTION_OF_STEP, ActArray, BasePolicy, ObsArray
+from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray
 from cellular_ants_env.policies.rules import (
     ACO,
     DECISION_TABLE,
@@ -50,6 +50,7 @@ from cellular_ants_env.policies.rules import (
     SCAN_TABLE,
     WAIT,
 )
+from cellular_ants_env.types import ACTION_OF_STEP
 
 RING_OF_STEP = ACTION_OF_STEP - 1  # (d_row + 1) * 3 + (d_col + 1) -> ring index, -1 for (0, 0)
 #: ``LEXI_BEFORE[k]``: ring cell k comes before the robot in reading order (north, then west).
@@ -248,12 +249,15 @@ class CARulePolicy(BasePolicy):
 
         # leave a bypass (Bug2): back on the line nearer than the hit point; if the way ahead is
         # blocked there (another obstacle), that is a new hit point
-        leave = bypass & on_line & (remaining < hit)
+        # a wall out of sight two steps in a row cannot be followed (a moving obstacle went
+        # away; round a corner the wall comes back into sight after one step): leave too
+        obstacle_near = obstacle.any(axis=1)
+        lost = ~obstacle_near & (seen == 0)
+        leave = bypass & ((on_line & (remaining < hit)) | lost)
         was_bypassing = bypass
         bypass = bypass & ~leave & active
 
         # facts of the decision table
-        obstacle_near = obstacle.any(axis=1)
         forward = FORWARD[greedy]  # (K, 8): moves toward the nest
         not_back = NOT_BACK[RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)]]
         candidates = forward & not_back & (pheromone > 0) & ~robot & ~obstacle

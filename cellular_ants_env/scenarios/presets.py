@@ -15,6 +15,7 @@ import numpy as np
 
 from cellular_ants_env.core.geometry import Ellipse, MovingObstacle, Rect
 from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.scenarios.webots import WEBOTS_PRESETS
 
 PAPER_HEIGHT = 21
 PAPER_WIDTH = 25
@@ -69,6 +70,7 @@ PRESETS = {
     "paper_rect": paper_rect,
     "paper_ellipse": paper_ellipse,
     "paper_dynamic": paper_dynamic,
+    **WEBOTS_PRESETS,
 }
 
 

@@ -112,7 +112,7 @@ def test_moving_obstacle_tracks_bounce_and_loop() -> None:
     assert steps.tolist() == [1] * len(loop)  # one Moore move between consecutive positions
 
 
-@pytest.mark.parametrize("name", list(PRESETS))
+@pytest.mark.parametrize("name", [p for p in PRESETS if p.startswith("paper_")])
 def test_paper_presets_have_the_papers_parameters(name: str) -> None:
     s = get_scenario(name)
     assert (s.height, s.width) == (21, 25)
@@ -121,6 +121,19 @@ def test_paper_presets_have_the_papers_parameters(name: str) -> None:
     assert all(r == 0 for r, _ in s.starts)  # the first row
     assert s.static_mask.any()
     assert (len(s.moving_obstacles) > 0) == (name == "paper_dynamic")
+
+
+@pytest.mark.parametrize("name", ["webots_rect", "webots_circle", "webots_dynamic"])
+def test_webots_presets_have_the_papers_setting(name: str) -> None:
+    s = get_scenario(name)
+    assert (s.height, s.width) == (70, 70)  # 140 cm in cells of 2 cm
+    assert (s.n_groups, s.group_size) == (2, 5)
+    rows = {r for r, _ in s.starts}
+    assert len(rows) == 1  # a straight line
+    cols = [c for _, c in s.starts]
+    assert min(np.diff(cols)) * 20 >= 74 + 4  # bodies of 74 mm never overlap at the start
+    assert s.static_mask.any()
+    assert (len(s.moving_obstacles) > 0) == (name == "webots_dynamic")
 
 
 def test_unknown_scenario_lists_the_allowed_names() -> None:

@@ -49,7 +49,7 @@ def test_evaluate_product_of_scenarios_and_seeds() -> None:
     [
         ({"policy": "clever"}, "unknown policy 'clever'; allowed: random, greedy, ca_rules"),
         ({"policy": "nowhere.module:thing"}, "cannot be loaded"),
-        ({"backend": "physics"}, "backend must be one of 'grid'"),
+        ({"backend": "pymunk"}, "backend must be one of 'grid', 'physics'"),
         ({"workers": 0}, "workers must be >= 1"),
     ],
 )

@@ -1,0 +1,422 @@
+"""The physics backend: the CA simulation with e-puck bodies in pymunk and simulated sensors.
+
+The CA world stays the single source of truth that observations are built from; the
+physics decides where the bodies really are and what the sensors read. One env step:
+
+1. each active robot's Moore move becomes a target point (the centre of that neighbour
+   cell; a robot that stays, or whose move is 0, holds the centre of its cell);
+2. moving obstacles due to advance do so unless their next cells come within
+   ``body_gap_mm`` of a robot's body (now or at its target); they glide there as kinematic
+   bodies during the step;
+3. ``substeps`` physics steps of ``dt`` run the go-to-point drive
+   (:mod:`~cellular_ants_env.physics.drive`); every robot's cell is then the cell under its
+   centre (a blocked robot simply stays where it was stopped). The cells a centre crossed
+   get pheromone, as the cells a robot leaves do on the grid;
+4. the CA world commits the moves (arrivals, slot swaps), releases due robots whose start
+   is clear of bodies, and the observations are built with the obstacle, robot and
+   pheromone channels taken from the sensors (:mod:`~cellular_ants_env.physics.sensors`).
+
+Only one environment per simulation (``B = 1``): physics does not batch.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pymunk
+
+from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.core.world import MOVER, ROBOT, WALL, StepOutcome
+from cellular_ants_env.physics.arena import CAT_ROBOT, Arena
+from cellular_ants_env.physics.drive import drive_commands
+from cellular_ants_env.physics.epuck import IR_RANGE, RADIUS
+from cellular_ants_env.physics.sensors import (
+    MOORE_STEP,
+    NEIGHBOURS,
+    cast_rays,
+    ground_levels,
+    ir_readings,
+    ray_angles,
+    sense_cells,
+)
+from cellular_ants_env.render.bodies import render_bodies
+from cellular_ants_env.sim import Simulation, StepResult
+from cellular_ants_env.types import ACTION_OF_STEP, ACTIVE, MOVES, WAITING
+
+FloatArr = npt.NDArray[np.float64]
+IntArr = npt.NDArray[np.int64]
+BoolArr = npt.NDArray[np.bool_]
+
+DEFAULT_CELL_MM = 20.0
+#: Largest default sensing threshold: readings farther out are too close to the no-hit floor.
+MAX_THRESHOLD_MM = 50.0
+#: Metrics the physics backend adds to ``EPISODE_METRICS``.
+PHYSICS_METRICS: tuple[str, ...] = (
+    "obstacle_contacts",
+    "robot_contacts",
+    "sim_seconds",
+    "path_length_mm",
+    "sensor_error_rate",
+    "ir_error_rate",
+    "ground_error_rate",
+    "cell_mm",
+)
+
+
+def required_cell_mm(scenario: Scenario, gap: float) -> float:
+    """The smallest cell length (mm) at which e-puck bodies on the scenario's starts and
+    nests keep ``gap`` from each other and from the obstacles and the frame."""
+    points = np.concatenate([np.asarray(scenario.starts, dtype=np.float64), scenario.robot_nests.astype(np.float64)])
+    points = np.unique(points, axis=0) + 0.5  # cell centres, in cells
+    diff = points[:, None, :] - points[None, :, :]
+    dist = np.hypot(diff[..., 0], diff[..., 1])
+    np.fill_diagonal(dist, np.inf)
+    need = (2 * RADIUS + gap) / float(dist.min()) if len(points) > 1 else 0.0
+    wall = np.ones((scenario.height + 2, scenario.width + 2), dtype=bool)
+    wall[1:-1, 1:-1] = scenario.static_mask
+    occupied = np.argwhere(wall).astype(np.float64) - 1.0  # top-left corners (row, col), in cells
+    near = np.maximum(np.maximum(occupied[None] - points[:, None], points[:, None] - occupied[None] - 1.0), 0.0)
+    clearance = float(np.hypot(near[..., 0], near[..., 1]).min())
+    if clearance <= 0:
+        raise ValueError(f"scenario {scenario.name!r}: a start or nest lies on an obstacle")
+    return max(need, (RADIUS + gap / 2) / clearance)
+
+
+def resolve_cell_mm(scenario: Scenario, config: EnvConfig) -> float:
+    """The cell length of ``config.physics.cell_mm`` (checked) or the automatic choice."""
+    pc = config.physics
+    needed = required_cell_mm(scenario, pc.body_gap_mm)
+    if pc.cell_mm is None:
+        return max(DEFAULT_CELL_MM, float(math.ceil(needed)))
+    if pc.cell_mm < needed:
+        raise ValueError(
+            f"physics.cell_mm={pc.cell_mm} is too small for scenario {scenario.name!r}: e-puck bodies "
+            f"(74 mm) on its starts and nests would touch each other or an obstacle; allowed: "
+            f">= {math.ceil(needed)} (or None to choose automatically)"
+        )
+    return pc.cell_mm
+
+
+class PhysicsSimulation(Simulation):
+    """One environment on the physics backend (see the module docstring)."""
+
+    def __init__(self, scenarios: list[Scenario], config: EnvConfig) -> None:
+        if len(scenarios) != 1:
+            raise ValueError(f"the physics backend runs one environment per simulation, got {len(scenarios)}")
+        self.noise_rng = np.random.default_rng(0)
+        super().__init__(scenarios, config)
+
+    # ------------------------------------------------------------------ reset
+    def reseed(self, rng: np.random.Generator) -> None:
+        """Generator of the sensor noise for the next episodes."""
+        self.noise_rng = rng
+
+    def reset(self, scenarios: list[Scenario]) -> npt.NDArray[np.float32]:
+        self.world.reset(scenarios)
+        self._start_metrics()
+        return self._observe()
+
+    def reset_envs(self, envs: list[int], scenarios: list[Scenario]) -> npt.NDArray[np.float32]:
+        if envs != [0]:
+            raise ValueError("the physics backend has one environment: reset_envs([0], [scenario])")
+        return self.reset(scenarios)
+
+    def _start_metrics(self) -> None:
+        super()._start_metrics()
+        world, pc = self.world, self.config.physics
+        scenario = world.scenarios[0]
+        self.cell = resolve_cell_mm(scenario, self.config)
+        self.substeps = pc.substeps
+        self.dt = pc.step_seconds / self.substeps
+        self.obstacle_mm = pc.ir_threshold_mm or min(self.cell, MAX_THRESHOLD_MM)
+        self.robot_mm = pc.robot_threshold_mm or min(2 * self.cell, MAX_THRESHOLD_MM)
+        movers = [(track, frames[0]) for track, frames in scenario.moving_tracks]
+        self.arena = Arena(scenario.static_mask, movers, world.n_robots, self.cell)
+        self.arena.settle_movers(world.movers.phase[0])
+        self.sim_seconds = 0.0
+        self.obstacle_contacts = np.zeros(world.n_robots, dtype=np.int64)
+        self.robot_contacts = 0
+        self.path_mm = np.zeros(world.n_robots)
+        self.sensor_errors = np.zeros(2, dtype=np.int64)  # IR cells, ground cells
+        self.sensor_checked = np.zeros(2, dtype=np.int64)
+        self.true_cells: IntArr = np.zeros((world.n_robots, 9), dtype=np.int64)
+        self._add_released()
+
+    def _centre(self, cells: IntArr) -> FloatArr:
+        """Centres (x, y) in mm of ``(K, 2)`` (row, col) cells."""
+        return (cells[:, ::-1].astype(np.float64) + 0.5) * self.cell
+
+    def _add_released(self) -> None:
+        """Bodies for robots released since the last call, on their starts, facing their nests."""
+        world, arena = self.world, self.arena
+        new = np.flatnonzero((world.status[0] != WAITING) & ~arena.in_space)
+        if len(new):
+            delta = world.points[1, 0, new] - world.points[2, 0, new]
+            angles = np.arctan2(delta[:, 0], delta[:, 1]).astype(np.float64)
+            arena.add_robots(new, self._centre(world.points[0, 0, new]), angles)
+
+    # ------------------------------------------------------------------ step
+    def step(self, actions: npt.NDArray[np.int64]) -> StepResult:
+        world, arena = self.world, self.arena
+        if world.events != self._events or world.link_events != self._link_events:
+            self._refresh()
+        was_active = self._active
+        active = world.status[0] == ACTIVE
+        moving = active & (actions[0] != 0)
+        cells = world.points[0, 0]  # (N, 2)
+        target_cells = cells + np.where(moving[:, None], MOVES[actions[0]], 0)
+        target = self._centre(target_cells)
+        go, nxt = world.plan_movers(self._body_cells(target))
+        phase = world.movers.phase.copy()
+        if go.any() or len(arena.mover_bodies):
+            arena.move_movers(phase[0], np.where(go, nxt, phase)[0], self.substeps * self.dt)
+
+        contacts_before = len(arena.contacts)
+        visited = self._drive(target, active)
+        arena.settle_movers(np.where(go, nxt, phase)[0])
+        self.sim_seconds += self.substeps * self.dt
+        new_contacts = arena.contacts[contacts_before:]
+        collided = np.zeros(world.n_robots, dtype=bool)
+        for a, b in new_contacts:
+            collided[a] = True
+            if b < 0:
+                self.obstacle_contacts[a] += 1
+            else:
+                collided[b] = True
+                self.robot_contacts += 1
+        self.collisions[0] += collided
+
+        moved, entered, headings = self._new_cells(active)
+        arrived_now, swapped = world.commit_moves(moved, entered, headings)
+        self._mark_trail(visited)
+        if go.any():
+            world.apply_movers(go, nxt)
+        world.finish_step(release_blocked=self._starts_blocked(), movers=False)
+        self._add_released()
+        outcome = StepOutcome(moved, np.zeros(len(moved)), collided[None, :], arrived_now, swapped)
+        return self._score(outcome, was_active, self._observe())
+
+    def _drive(self, target: FloatArr, active: BoolArr) -> IntArr:
+        """Run the substeps; returns the flat padded cells the centres crossed ``(K,)``."""
+        arena, world = self.arena, self.world
+        pose = arena.read()
+        prev = pose[:, :2].copy()
+        inside = arena.in_space
+        seen = []
+        for s in range(self.substeps):
+            if not np.isfinite(pose[inside]).all():
+                bad = int(np.flatnonzero(inside & ~np.isfinite(pose).all(axis=1))[0])
+                raise FloatingPointError(
+                    f"physics: robot_{bad} has a non-finite pose or velocity at step {int(world.t[0])}, "
+                    f"substep {s}: {pose[bad].tolist()}"
+                )
+            v, omega = drive_commands(pose, target, active & inside)
+            heading = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=1)
+            arena.drive(heading * v[:, None], omega)
+            arena.step(self.dt)
+            pose = arena.read()
+            xy = pose[:, :2]
+            step = np.hypot(*(xy - prev).T)
+            self.path_mm += np.where(inside, step, 0.0)
+            prev = xy.copy()
+            if s % 4 == 3:
+                seen.append(self._flat_cells(xy[inside]))
+        if not np.isfinite(pose[inside]).all():
+            bad = int(np.flatnonzero(inside & ~np.isfinite(pose).all(axis=1))[0])
+            raise FloatingPointError(f"physics: robot_{bad} has a non-finite pose at step {int(world.t[0])}")
+        self._pose = pose
+        return np.unique(np.concatenate(seen)) if seen else np.zeros(0, dtype=np.int64)
+
+    def _flat_cells(self, xy: FloatArr) -> IntArr:
+        """Global flat padded cells under points ``(K, 2)`` (clipped to the grid)."""
+        w = self.world
+        col = np.clip(np.floor(xy[:, 0] / self.cell).astype(np.int64), 0, w.width - 1)
+        row = np.clip(np.floor(xy[:, 1] / self.cell).astype(np.int64), 0, w.height - 1)
+        return (row + 1) * w.padded_width + col + 1
+
+    def _new_cells(self, active: BoolArr) -> tuple[IntArr, IntArr, IntArr]:
+        """Robots whose centre is on another cell now, that cell, and the move's direction."""
+        world = self.world
+        position = world.position[0]
+        under = np.where(active, self._flat_cells(np.nan_to_num(self._pose[:, :2])), position)
+        moved = np.flatnonzero(under != position)
+        # a cell can hold one robot (bodies are wider than a cell, but a big cell could hold two centres)
+        while len(moved):
+            entered = under[moved]
+            free = (world.code[entered] & (WALL | MOVER)) == 0
+            others = np.setdiff1d(np.arange(len(position)), moved)
+            taken = np.isin(entered, position[others])
+            _, first = np.unique(entered, return_index=True)
+            unique = np.zeros(len(moved), dtype=bool)
+            unique[first] = True
+            ok = free & ~taken & unique
+            if ok.all():
+                break
+            under[moved[~ok]] = position[moved[~ok]]
+            moved = moved[ok]
+        old = world.points[0, 0, moved]
+        new = np.stack([under[moved] // world.padded_width - 1, under[moved] % world.padded_width - 1], axis=1)
+        sign = np.sign(new - old)
+        headings = ACTION_OF_STEP[(sign[:, 0] + 1) * 3 + (sign[:, 1] + 1)]
+        return moved, under[moved], headings
+
+    def _mark_trail(self, visited: IntArr) -> None:
+        """Pheromone on the cells the centres crossed this step, except those robots stand on."""
+        world = self.world
+        if len(visited):
+            cells = visited[(world.code[visited] & ROBOT) == 0]
+            world.deposit[cells] = world.t[0]
+
+    def _near_cells(self, points: FloatArr, reach: float) -> tuple[IntArr, BoolArr]:
+        """Global flat cells ``(P, K)`` around each point and which of them (on the grid)
+        have a square within ``reach`` mm of the point."""
+        world, w = self.world, self.cell
+        k = int(np.ceil(reach / w)) + 1
+        span = np.arange(-k, k + 1)
+        rows = (np.floor(points[:, 1] / w).astype(np.int64)[:, None] + span)[:, :, None]  # (P, S, 1)
+        cols = (np.floor(points[:, 0] / w).astype(np.int64)[:, None] + span)[:, None, :]  # (P, 1, S)
+        x, y = points[:, 0, None, None], points[:, 1, None, None]
+        dx = np.maximum(np.maximum(cols * w - x, x - (cols + 1) * w), 0.0)  # to the cell's square
+        dy = np.maximum(np.maximum(rows * w - y, y - (rows + 1) * w), 0.0)
+        on_grid = (rows >= 0) & (rows < world.height) & (cols >= 0) & (cols < world.width)
+        near = (dx**2 + dy**2 < reach**2) & on_grid
+        flat = (rows + 1) * world.padded_width + cols + 1 + world.grid_base[0]
+        p = len(points)
+        return flat.reshape(p, -1), near.reshape(p, -1)
+
+    def _body_cells(self, target: FloatArr) -> BoolArr:
+        """``(C,)`` cells within ``body_gap_mm`` of a robot body now or at its target."""
+        world = self.world
+        blocked = np.zeros(world.code.size, dtype=bool)
+        inside = self.arena.in_space
+        if inside.any():
+            centres = np.concatenate([self._pose[inside, :2], target[inside]])
+            flat, near = self._near_cells(centres, RADIUS + self.config.physics.body_gap_mm)
+            blocked[flat[near]] = True
+        return blocked
+
+    def _starts_blocked(self) -> BoolArr:
+        """``(1, N)`` waiting robots whose start is within reach of a body or a moving obstacle."""
+        world = self.world
+        waiting = world.status[0] == WAITING
+        blocked = np.zeros((1, world.n_robots), dtype=bool)
+        if not waiting.any():
+            return blocked
+        gap = self.config.physics.body_gap_mm
+        starts = self._centre(world.points[2, 0])
+        pose, inside = self._pose, self.arena.in_space
+        distance = np.hypot(starts[:, None, 0] - pose[None, :, 0], starts[:, None, 1] - pose[None, :, 1])
+        near_body = ((distance < 2 * RADIUS + gap) & inside[None, :]).any(axis=1)
+        flat, near = self._near_cells(starts, RADIUS + gap)
+        near_mover = (((world.code[flat] & MOVER) != 0) & near).any(axis=1)
+        blocked[0] = waiting & (near_body | near_mover)
+        return blocked
+
+    # ------------------------------------------------------------------ sensing
+    def _observe(self) -> npt.NDArray[np.float32]:
+        """Observations with the obstacle, robot and pheromone channels from the sensors."""
+        world, arena, pc = self.world, self.arena, self.config.physics
+        obs = self.observer.observe(world)
+        pose = arena.read()
+        self._pose = pose
+        sensing = np.flatnonzero(arena.in_space)
+        if not len(sensing):
+            return obs
+        centres = pose[sensing, :2]
+        angles = ray_angles(pose[sensing, 2])
+        occupied = ((world.code & (WALL | MOVER)) != 0).reshape(world.padded_height, world.padded_width)
+        others_ok = sensing[:, None] != sensing[None, :]
+        distance, hit_robot = cast_rays(centres, angles, occupied, self.cell, centres, others_ok)
+        value = ir_readings(distance, self.noise_rng if pc.ir_noise else None)
+        obstacle, robot = sense_cells(angles, value, hit_robot, self.obstacle_mm, self.robot_mm)
+        robot[:, 4] = True
+        levels, true_levels = ground_levels(
+            centres, world.pheromone()[0], world.levels, self.cell, self.noise_rng if pc.ground_noise else None
+        )
+        sl = self.layout.slices
+        view = obs[0, sensing]
+        view[:, sl["obstacle"]] = obstacle
+        view[:, sl["robot"]] = robot
+        view[:, sl["pheromone"]] = levels
+        obs[0, sensing] = view
+        if pc.sensor_truth:
+            sensed = np.where(obstacle, 1, np.where(robot, 2, 0))
+            true = self._true_cells(sensing, centres)
+            counted = world.status[0, sensing] == ACTIVE
+            self.true_cells[sensing] = true
+            ir_wrong = (sensed[:, NEIGHBOURS] != true[:, NEIGHBOURS])[counted]
+            ground_wrong = (levels[:, NEIGHBOURS] != true_levels[:, NEIGHBOURS])[counted]
+            self.sensor_errors += (int(ir_wrong.sum()), int(ground_wrong.sum()))
+            self.sensor_checked += (ir_wrong.size, ground_wrong.size)
+        return obs
+
+    def _true_cells(self, robots: IntArr, centres: FloatArr) -> IntArr:
+        """``(K, 9)`` true Moore states in the sensors' sense: 1 when the body moved toward the
+        cell would touch an obstacle within the obstacle threshold distance, 2 when it would
+        touch a robot within the robot threshold distance, else 0 (own cell: 2)."""
+        space = self.arena.space
+        obstacle_mm, robot_mm = self.obstacle_mm, self.robot_mm
+        length = max(obstacle_mm, robot_mm)
+        out = np.zeros((len(robots), 9), dtype=np.int64)
+        out[:, 4] = 2
+        steps = MOORE_STEP[:, ::-1].astype(np.float64)  # (9, 2) x, y: a diagonal move is sqrt(2) longer
+        for k, i in enumerate(robots.tolist()):
+            query = pymunk.ShapeFilter(group=i + 1)
+            start = centres[k]
+            for m in NEIGHBOURS.tolist():
+                end = start + steps[m] * length
+                hit = space.segment_query_first(tuple(start), tuple(end), RADIUS - 1.0, query)
+                if hit is None:
+                    continue
+                gap = hit.alpha * length  # along each axis the move's component
+                if hit.shape is not None and hit.shape.filter.categories & CAT_ROBOT:
+                    out[k, m] = 2 if gap <= robot_mm else 0
+                else:
+                    out[k, m] = 1 if gap <= obstacle_mm else 0
+        return out
+
+    # ------------------------------------------------------------------ metrics
+    def episode_metrics(self, b: int) -> dict[str, Any]:
+        metrics = super().episode_metrics(b)
+        world = self.world
+        arrived = world.status[0] == 2
+        delta = (world.points[1, 0, arrived] - world.scenarios[0].robot_starts[arrived]) * self.cell
+        straight = float(np.hypot(delta[:, 0], delta[:, 1]).sum())
+        travelled = float(self.path_mm[arrived].sum())
+        errors, checked = self.sensor_errors, np.maximum(self.sensor_checked, 1)
+        metrics.update(
+            collisions=int(self.obstacle_contacts.sum()) + self.robot_contacts,
+            path_length=float(self.path_mm.sum() / self.cell),
+            path_efficiency=straight / travelled if travelled > 0 else 0.0,
+            obstacle_contacts=int(self.obstacle_contacts.sum()),
+            robot_contacts=int(self.robot_contacts),
+            sim_seconds=float(self.sim_seconds),
+            path_length_mm=float(self.path_mm.sum()),
+            sensor_error_rate=float(errors.sum() / checked.sum()),
+            ir_error_rate=float(errors[0] / checked[0]),
+            ground_error_rate=float(errors[1] / checked[1]),
+            cell_mm=float(self.cell),
+        )
+        return metrics
+
+    def render_rgb(self, rays: bool | None = None) -> npt.NDArray[np.uint8]:
+        """An RGB frame: cells, trail and bodies; with the IR rays when ``rays`` (default: the
+        config's ``render_rays``)."""
+        pose = self.arena.read()
+        segments = None
+        if rays if rays is not None else self.config.physics.render_rays:
+            inside = np.flatnonzero(self.arena.in_space)
+            angles = ray_angles(pose[inside, 2])  # (K, 36)
+            units = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+            starts = pose[inside, None, :2] + RADIUS * units
+            segments = (starts.reshape(-1, 2), (starts + IR_RANGE * units).reshape(-1, 2))
+        cell_px = max(4, min(16, round(640 / max(self.world.height, self.world.width))))
+        return render_bodies(self.world, pose[:, :3], self.cell, RADIUS, cell_px, segments)
+
+    def poses(self) -> FloatArr:
+        """``(N, 3)`` x, y (mm) and angle of every robot body (NaN while waiting)."""
+        return self.arena.read()[:, :3]
