@@ -51,3 +51,10 @@ def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> Any:
         listed = ", ".join(repr(o) for o in options)
         raise ValueError(f"{name} must be one of {listed}; got {value!r}")
     return value
+
+
+def check_flag(name: str, value: Any) -> bool:
+    """Return ``value`` if it is a ``bool`` (not merely equal to one, like ``1``) or raise."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be one of True, False; got {value!r}")
+    return bool(value)

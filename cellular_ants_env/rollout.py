@@ -72,13 +72,14 @@ def rollout(
     groups = [GroupRecord([-1] * size, 0, dict.fromkeys(FAMILY_NAMES, 0), []) for _ in range(n_groups)]
     pheromone = env.layout.slices["pheromone"]
     family = getattr(policy, "family", None)
+    index = {agent: i for i, agent in enumerate(env.possible_agents)}
     if on_step is not None:
         on_step(env)
     while env.agents:
         live = {a: observations[a] for a in env.agents}
         actions = policy.act(live)
         for agent, action in actions.items():
-            i = env.possible_agents.index(agent)
+            i = index[agent]
             group = groups[i // size]
             if family is not None and infos[agent]["cell"] is not None and not infos[agent]["arrived"]:
                 code = int(family[i])

@@ -22,6 +22,7 @@ Only one environment per simulation (``B = 1``): physics does not batch.
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -67,22 +68,34 @@ PHYSICS_METRICS: tuple[str, ...] = (
 )
 
 
+#: Neighbourhood (in cells) searched by ``required_cell_mm``: pairs or obstacles farther
+#: apart cannot constrain a cell of ``MIN_CELL_MM`` or more.
+SEARCH_CELLS = 8
+
+
 def required_cell_mm(scenario: Scenario, gap: float) -> float:
     """The smallest cell length (mm) at which e-puck bodies on the scenario's starts and
-    nests keep ``gap`` from each other and from the obstacles and the frame."""
-    points = np.concatenate([np.asarray(scenario.starts, dtype=np.float64), scenario.robot_nests.astype(np.float64)])
-    points = np.unique(points, axis=0) + 0.5  # cell centres, in cells
-    diff = points[:, None, :] - points[None, :, :]
-    dist = np.hypot(diff[..., 0], diff[..., 1])
-    np.fill_diagonal(dist, np.inf)
-    need = (2 * RADIUS + gap) / float(dist.min()) if len(points) > 1 else 0.0
-    wall = np.ones((scenario.height + 2, scenario.width + 2), dtype=bool)
-    wall[1:-1, 1:-1] = scenario.static_mask
-    occupied = np.argwhere(wall).astype(np.float64) - 1.0  # top-left corners (row, col), in cells
-    near = np.maximum(np.maximum(occupied[None] - points[:, None], points[:, None] - occupied[None] - 1.0), 0.0)
-    clearance = float(np.hypot(near[..., 0], near[..., 1]).min())
-    if clearance <= 0:
+    nests keep ``gap`` from each other and from the obstacles and the frame (only lengths of
+    at least ``(2 * RADIUS + gap) / SEARCH_CELLS`` are told apart)."""
+    k = SEARCH_CELLS
+    cells = np.unique(np.concatenate([np.asarray(scenario.starts), scenario.robot_nests]), axis=0)  # (P, 2)
+    span = np.arange(-k, k + 1)
+    offsets = np.stack(np.meshgrid(span, span, indexing="ij"), axis=-1).reshape(-1, 2)  # (S, 2)
+    # other starts and nests within the window: the nearest one
+    marked = np.zeros((scenario.height + 2 * k, scenario.width + 2 * k), dtype=bool)
+    marked[cells[:, 0] + k, cells[:, 1] + k] = True
+    around = marked[cells[:, None, 0] + k + offsets[:, 0], cells[:, None, 1] + k + offsets[:, 1]]  # (P, S)
+    length = np.hypot(offsets[:, 0], offsets[:, 1])
+    nearest = np.where(around & (length > 0), length, np.inf).min(initial=np.inf)
+    need = (2 * RADIUS + gap) / nearest
+    # obstacles and the frame within the window: the nearest cell square from a cell centre
+    wall = np.ones((scenario.height + 2 * k, scenario.width + 2 * k), dtype=bool)
+    wall[k:-k, k:-k] = scenario.static_mask
+    blocked = wall[cells[:, None, 0] + k + offsets[:, 0], cells[:, None, 1] + k + offsets[:, 1]]
+    if (blocked & (length == 0)).any():
         raise ValueError(f"scenario {scenario.name!r}: a start or nest lies on an obstacle")
+    square = np.maximum(np.abs(offsets) - 0.5, 0.0)  # centre -> nearest point of that square
+    clearance = np.where(blocked, np.hypot(square[:, 0], square[:, 1]), np.inf).min(initial=np.inf)
     return max(need, (RADIUS + gap / 2) / clearance)
 
 
@@ -108,6 +121,10 @@ class PhysicsSimulation(Simulation):
         if len(scenarios) != 1:
             raise ValueError(f"the physics backend runs one environment per simulation, got {len(scenarios)}")
         self.noise_rng = np.random.default_rng(0)
+        #: wall-clock seconds spent in the drive and physics substeps, the sensors, and the
+        #: ground truth of the sensor error rate (for benchmarks; never reset by ``reset``)
+        self.seconds = {"physics": 0.0, "sensors": 0.0, "truth": 0.0}
+        self._pose: FloatArr = np.zeros((0, 6))  # the bodies' last read state (see Arena.read)
         super().__init__(scenarios, config)
 
     # ------------------------------------------------------------------ reset
@@ -130,8 +147,10 @@ class PhysicsSimulation(Simulation):
         world, pc = self.world, self.config.physics
         scenario = world.scenarios[0]
         self.cell = resolve_cell_mm(scenario, self.config)
-        self.substeps = pc.substeps
-        self.dt = pc.step_seconds / self.substeps
+        self.substeps = pc.substeps(self.cell)
+        self.step_seconds = pc.seconds_per_step(self.cell)
+        self.dt = self.step_seconds / self.substeps
+        self.control_every = max(1, round(pc.control_period / self.dt))
         self.obstacle_mm = pc.ir_threshold_mm or min(self.cell, MAX_THRESHOLD_MM)
         self.robot_mm = pc.robot_threshold_mm or min(2 * self.cell, MAX_THRESHOLD_MM)
         movers = [(track, frames[0]) for track, frames in scenario.moving_tracks]
@@ -141,6 +160,7 @@ class PhysicsSimulation(Simulation):
         self.obstacle_contacts = np.zeros(world.n_robots, dtype=np.int64)
         self.robot_contacts = 0
         self.path_mm = np.zeros(world.n_robots)
+        self._path_from = np.full((world.n_robots, 2), np.nan)
         self.sensor_errors = np.zeros(2, dtype=np.int64)  # IR cells, ground cells
         self.sensor_checked = np.zeros(2, dtype=np.int64)
         self.true_cells: IntArr = np.zeros((world.n_robots, 9), dtype=np.int64)
@@ -176,7 +196,9 @@ class PhysicsSimulation(Simulation):
             arena.move_movers(phase[0], np.where(go, nxt, phase)[0], self.substeps * self.dt)
 
         contacts_before = len(arena.contacts)
+        started = time.perf_counter()
         visited = self._drive(target, active)
+        self.seconds["physics"] += time.perf_counter() - started
         arena.settle_movers(np.where(go, nxt, phase)[0])
         self.sim_seconds += self.substeps * self.dt
         new_contacts = arena.contacts[contacts_before:]
@@ -201,42 +223,50 @@ class PhysicsSimulation(Simulation):
         return self._score(outcome, was_active, self._observe())
 
     def _drive(self, target: FloatArr, active: BoolArr) -> IntArr:
-        """Run the substeps; returns the flat padded cells the centres crossed ``(K,)``."""
-        arena, world = self.arena, self.world
-        pose = arena.read()
-        prev = pose[:, :2].copy()
+        """Run the substeps, the controller every ``control_every`` of them; returns the flat
+        padded cells the centres crossed ``(K,)``."""
+        arena = self.arena
         inside = arena.in_space
+        driving = active & inside
+        pose = self._pose
         seen = []
         for s in range(self.substeps):
-            if not np.isfinite(pose[inside]).all():
-                bad = int(np.flatnonzero(inside & ~np.isfinite(pose).all(axis=1))[0])
-                raise FloatingPointError(
-                    f"physics: robot_{bad} has a non-finite pose or velocity at step {int(world.t[0])}, "
-                    f"substep {s}: {pose[bad].tolist()}"
-                )
-            v, omega = drive_commands(pose, target, active & inside)
-            heading = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=1)
-            arena.drive(heading * v[:, None], omega)
+            if s % self.control_every == 0:
+                if s:
+                    pose = self._read_checked(s)
+                    seen.append(self._flat_cells(pose[inside, :2]))
+                v, omega = drive_commands(pose, target, driving)
+                arena.drive(np.stack([np.cos(pose[:, 2]) * v, np.sin(pose[:, 2]) * v], axis=1), omega)
             arena.step(self.dt)
-            pose = arena.read()
-            xy = pose[:, :2]
-            step = np.hypot(*(xy - prev).T)
-            self.path_mm += np.where(inside, step, 0.0)
-            prev = xy.copy()
-            if s % 4 == 3:
-                seen.append(self._flat_cells(xy[inside]))
-        if not np.isfinite(pose[inside]).all():
-            bad = int(np.flatnonzero(inside & ~np.isfinite(pose).all(axis=1))[0])
-            raise FloatingPointError(f"physics: robot_{bad} has a non-finite pose at step {int(world.t[0])}")
-        self._pose = pose
+        self._pose = self._read_checked(self.substeps)
         return np.unique(np.concatenate(seen)) if seen else np.zeros(0, dtype=np.int64)
+
+    def _read_checked(self, substep: int) -> FloatArr:
+        """The bodies' state; a non-finite pose or velocity raises, naming the robot and step."""
+        pose = self.arena.read()
+        inside = self.arena.in_space
+        broken = inside & ~np.isfinite(pose).all(axis=1)
+        if broken.any():
+            bad = int(np.flatnonzero(broken)[0])
+            raise FloatingPointError(
+                f"physics: robot_{bad} has a non-finite pose or velocity at step {int(self.world.t[0])}, "
+                f"substep {substep}: {pose[bad].tolist()}"
+            )
+        self.path_mm += np.where(inside, np.hypot(*(pose[:, :2] - self._path_from).T), 0.0)
+        self._path_from = pose[:, :2].copy()
+        return pose
+
+    def _path_starts(self, pose: FloatArr) -> None:
+        """Path lengths of bodies that just entered the arena count from where they are."""
+        new = np.isnan(self._path_from[:, 0])
+        self._path_from[new] = pose[new, :2]
 
     def _flat_cells(self, xy: FloatArr) -> IntArr:
         """Global flat padded cells under points ``(K, 2)`` (clipped to the grid)."""
         w = self.world
-        col = np.clip(np.floor(xy[:, 0] / self.cell).astype(np.int64), 0, w.width - 1)
-        row = np.clip(np.floor(xy[:, 1] / self.cell).astype(np.int64), 0, w.height - 1)
-        return (row + 1) * w.padded_width + col + 1
+        col = np.minimum(np.maximum((xy[:, 0] // self.cell).astype(np.int64), 0), w.width - 1)
+        row = np.minimum(np.maximum((xy[:, 1] // self.cell).astype(np.int64), 0), w.height - 1)
+        return (row + 1) * w.padded_width + col + 1 + w.grid_base[0]
 
     def _new_cells(self, active: BoolArr) -> tuple[IntArr, IntArr, IntArr]:
         """Robots whose centre is on another cell now, that cell, and the move's direction."""
@@ -323,14 +353,15 @@ class PhysicsSimulation(Simulation):
         obs = self.observer.observe(world)
         pose = arena.read()
         self._pose = pose
+        self._path_starts(pose)
         sensing = np.flatnonzero(arena.in_space)
         if not len(sensing):
             return obs
+        started = time.perf_counter()
         centres = pose[sensing, :2]
         angles = ray_angles(pose[sensing, 2])
         occupied = ((world.code & (WALL | MOVER)) != 0).reshape(world.padded_height, world.padded_width)
-        others_ok = sensing[:, None] != sensing[None, :]
-        distance, hit_robot = cast_rays(centres, angles, occupied, self.cell, centres, others_ok)
+        distance, hit_robot = cast_rays(centres, angles, occupied, self.cell)
         value = ir_readings(distance, self.noise_rng if pc.ir_noise else None)
         obstacle, robot = sense_cells(angles, value, hit_robot, self.obstacle_mm, self.robot_mm)
         robot[:, 4] = True
@@ -343,6 +374,8 @@ class PhysicsSimulation(Simulation):
         view[:, sl["robot"]] = robot
         view[:, sl["pheromone"]] = levels
         obs[0, sensing] = view
+        sensed_at = time.perf_counter()
+        self.seconds["sensors"] += sensed_at - started
         if pc.sensor_truth:
             sensed = np.where(obstacle, 1, np.where(robot, 2, 0))
             true = self._true_cells(sensing, centres)
@@ -352,6 +385,7 @@ class PhysicsSimulation(Simulation):
             ground_wrong = (levels[:, NEIGHBOURS] != true_levels[:, NEIGHBOURS])[counted]
             self.sensor_errors += (int(ir_wrong.sum()), int(ground_wrong.sum()))
             self.sensor_checked += (ir_wrong.size, ground_wrong.size)
+            self.seconds["truth"] += time.perf_counter() - sensed_at
         return obs
 
     def _true_cells(self, robots: IntArr, centres: FloatArr) -> IntArr:

@@ -63,3 +63,17 @@ def test_the_command_line_needs_no_optional_library() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     loaded = {m.split(".")[0] for m in json.loads(out.stdout)}
     assert not loaded & {"scipy", "matplotlib", "torch", "stable_baselines3", "pygame", "moviepy", "imageio"}
+
+
+def test_physics_imports_pymunk_but_no_env_framework() -> None:
+    loaded = modules_after_import("cellular_ants_env.physics.sensors") | modules_after_import(
+        "cellular_ants_env.physics.arena"
+    )
+    assert "pymunk" in loaded
+    bad = sorted(
+        m
+        for m in loaded
+        if m.split(".")[0] in ("pygame", "pettingzoo", "gymnasium", "torch")
+        or m.startswith(("cellular_ants_env.sim", "cellular_ants_env.env"))
+    )
+    assert not bad

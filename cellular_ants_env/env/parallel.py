@@ -56,13 +56,23 @@ class CellularAntsEnv(ParallelEnv):
       holds ``episode``, the metrics of ``cellular_ants_env.EPISODE_METRICS``.
     * *State*: ``state()`` is the ``(H, W)`` int16 grid in the paper's cell codes
       (``cellular_ants_env.types.paper_cell_codes``).
+    * *Backends*: ``"grid"`` (the CA, the default) and ``"physics"``
+      (``cellular_ants_env.sim_physics``): e-puck bodies in pymunk, one env step = one CA step
+      of ``physics.step_seconds`` simulated seconds in which each robot drives to the centre of
+      the Moore cell it chose and then takes the cell under its centre; the obstacle, robot and
+      pheromone channels come from 36 simulated IR rays and ground sensors. Same agents,
+      spaces, layout and metrics; a move that hits something is stopped by the physics, and
+      ``collided``/``collisions`` count pymunk contacts (``obstacle_contacts``,
+      ``robot_contacts``). Infos add ``pose`` and ``true_cells``; episode metrics add
+      ``cellular_ants_env.sim_physics.PHYSICS_METRICS`` (simulated seconds, path length in mm,
+      sensor error rates, cell length). Options: ``physics={...}`` (``PhysicsConfig``).
     * *Slot swaps* (``slot_swaps=True``, the paper's formation control): after the moves of
       a step, formation neighbours that have crossed, the left one strictly beyond the right
       one along the formation axis (east for a row formation), both on the grid and not
       arrived, exchange slots, nests and slot start cells. A robot's observation then shows
       its new nest and slot; agent names never change. Swaps are counted in the episode's
       ``swaps``. A policy requests a swap by crossing its neighbour.
-    * *Version history*: v0, first release.
+    * *Version history*: v0, first release; the physics backend added within v0.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -273,7 +283,19 @@ class CellularAntsEnv(ParallelEnv):
             info["cell"] = cell
             info["collided"] = hit
             infos[agent] = info
+        if self.backend == "physics":
+            self._physics_infos(infos, live)
         return infos
+
+    def _physics_infos(self, infos: dict[str, Any], live: npt.NDArray[np.int64]) -> None:
+        """``pose`` (x mm, y mm, angle) of the body, None while waiting, and ``true_cells``:
+        the Moore states the sensors should have read (0 free, 1 obstacle, 2 robot)."""
+        sim: Any = self._sim
+        poses = sim.poses()[live].tolist()
+        truth = sim.true_cells[live].tolist()
+        for info, pose, true in zip(infos.values(), poses, truth):
+            info["pose"] = None if info["cell"] is None else tuple(pose)
+            info["true_cells"] = true
 
     def _cache_info_fields(self, world: Any, live: npt.NDArray[np.int64]) -> None:
         """Info fields of the live robots that change only on events (release, arrival, swap)."""

@@ -38,17 +38,16 @@ def drive_commands(pose: FloatArr, target: FloatArr, enabled: BoolArr) -> tuple[
         target: ``(N, 2)`` target points.
         enabled: ``(N,)`` robots that drive (the others get 0, 0).
     """
-    delta = target - pose[:, :2]
-    rho = np.hypot(delta[:, 0], delta[:, 1])
-    alpha = wrap(np.arctan2(delta[:, 1], delta[:, 0]) - pose[:, 2])
+    dx, dy = target[:, 0] - pose[:, 0], target[:, 1] - pose[:, 1]
+    rho = np.hypot(dx, dy)
+    alpha = wrap(np.arctan2(dy, dx) - pose[:, 2])
     backward = np.abs(alpha) > np.pi / 2
-    alpha = np.where(backward, wrap(alpha - np.pi), alpha)
-    aligned = np.abs(alpha) <= TURN_TOLERANCE
+    alpha -= np.copysign(np.pi, alpha) * backward  # the target behind: drive backwards
     go = enabled & (rho > STOP_RADIUS)
-    speed = np.minimum(MAX_SPEED, K_RHO * rho) * np.where(backward, -1.0, 1.0)
-    v = np.where(go & aligned, speed, 0.0)
-    omega = np.where(go, K_ALPHA * alpha, 0.0)
-    return wheel_limited(v, omega)
+    speed = np.minimum(K_RHO * rho, MAX_SPEED)
+    speed *= (go & (np.abs(alpha) <= TURN_TOLERANCE)) * (1.0 - 2.0 * backward)
+    omega = K_ALPHA * alpha * go
+    return wheel_limited(speed, omega)
 
 
 def drive_reference(pose: FloatArr, target: FloatArr, enabled: BoolArr) -> tuple[FloatArr, FloatArr]:

@@ -97,8 +97,6 @@ def kernel_weights(offsets: npt.ArrayLike, sigma: float = RAY_STEP) -> FloatArr:
 def wheel_limited(v: FloatArr, omega: FloatArr) -> tuple[FloatArr, FloatArr]:
     """Scale ``(v, omega)`` so that neither wheel exceeds ``MAX_WHEEL_SPEED`` (the curvature
     is kept). ``v`` in mm/s, ``omega`` in rad/s."""
-    left = (v - omega * AXLE / 2) / WHEEL_RADIUS
-    right = (v + omega * AXLE / 2) / WHEEL_RADIUS
-    peak = np.maximum(np.abs(left), np.abs(right))
-    scale = np.where(peak > MAX_WHEEL_SPEED, MAX_WHEEL_SPEED / np.maximum(peak, 1e-12), 1.0)
+    peak = (np.abs(v) + np.abs(omega) * (AXLE / 2)) / WHEEL_RADIUS  # the faster wheel's speed
+    scale = MAX_WHEEL_SPEED / np.maximum(peak, MAX_WHEEL_SPEED)
     return v * scale, omega * scale

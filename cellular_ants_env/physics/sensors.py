@@ -53,24 +53,15 @@ def ray_angles(angles: FloatArr) -> FloatArr:
     return angles[:, None] + RAY_STEP * np.arange(N_RAYS)
 
 
-def cast_rays(
-    centres: FloatArr,
-    angles: FloatArr,
-    occupied: BoolArr,
-    cell: float,
-    others: FloatArr,
-    others_ok: BoolArr,
-) -> tuple[FloatArr, BoolArr]:
+def cast_rays(centres: FloatArr, angles: FloatArr, occupied: BoolArr, cell: float) -> tuple[FloatArr, BoolArr]:
     """Distance from the body's edge to the first hit of every IR ray, within ``IR_RANGE``.
 
     Args:
-        centres: ``(N, 2)`` robot centres (mm) of the robots that sense.
+        centres: ``(N, 2)`` centres (mm) of the robots in the arena; each senses the others.
         angles: ``(N, 36)`` ray angles.
         occupied: ``(H + 2, W + 2)`` padded obstacle cells (the frame is row/column 0 and -1);
             padded cell ``(i, j)`` covers ``[(j - 1) w, j w) x [(i - 1) w, i w)``.
         cell: cell length ``w``.
-        others: ``(M, 2)`` centres of all robot bodies in the arena.
-        others_ok: ``(N, M)`` which bodies each robot can see (not itself).
 
     Returns:
         ``(N, 36)`` distances (``inf``: nothing in range) and whether the hit is a robot.
@@ -78,12 +69,68 @@ def cast_rays(
     ux, uy = np.cos(angles), np.sin(angles)  # (N, R)
     ox = centres[:, 0:1] + RADIUS * ux + cell  # padded coordinates
     oy = centres[:, 1:2] + RADIUS * uy + cell
-    wall = _cast_cells(ox, oy, ux, uy, occupied, cell)
-    robot = _cast_circles(centres, ox - cell, oy - cell, ux, uy, others, others_ok)
+    wall = np.full(angles.shape, np.inf)
+    near = near_obstacles(centres, occupied, cell)  # broad phase: only robots with cells in reach
+    if near.any():
+        wall[near] = _cast_cells(ox[near], oy[near], ux[near], uy[near], occupied, cell)
+    candidates = robot_candidates(centres)
+    robot = np.full(angles.shape, np.inf)
+    crowded = (candidates >= 0).any(axis=1)
+    if crowded.any():
+        robot[crowded] = _cast_circles(
+            centres, ox[crowded] - cell, oy[crowded] - cell, ux[crowded], uy[crowded], candidates[crowded]
+        )
     hit_robot = robot < wall
     distance = np.minimum(wall, robot)
     distance[distance > IR_RANGE] = np.inf
     return distance, hit_robot & np.isfinite(distance)
+
+
+#: Side of the hash cells that find the robots near each robot: under 74 / sqrt(2) mm, so a
+#: hash cell holds at most one body centre (bodies never overlap by more than the slop).
+HASH_MM: Final[float] = 36.0
+
+
+def robot_candidates(centres: FloatArr) -> IntArr:
+    """``(N, K)`` indices of the other robots whose bodies an IR ray of each robot can reach
+    (``-1`` padding), found through a spatial hash of the centres."""
+    n = len(centres)
+    if n < 2:
+        return np.full((n, 0), -1, dtype=np.int64)
+    reach = 2 * RADIUS + IR_RANGE
+    k = int(np.ceil(reach / HASH_MM))
+    key = np.floor(centres / HASH_MM).astype(np.int64)  # (N, 2) x, y hash cells
+    key -= key.min(axis=0) - k
+    shape = key.max(axis=0) + k + 1
+    table = np.full((int(shape[1]), int(shape[0])), -1, dtype=np.int64)
+    table[key[:, 1], key[:, 0]] = np.arange(n)  # at most one centre per hash cell
+    span = np.arange(-k, k + 1)
+    window = table[key[:, 1, None, None] + span[None, :, None], key[:, 0, None, None] + span[None, None, :]]
+    window = window.reshape(n, -1)  # (N, (2k+1)^2)
+    window[window == np.arange(n)[:, None]] = -1
+    safe = np.maximum(window, 0)
+    gap = centres[safe] - centres[:, None, :]
+    dist2 = np.where(window >= 0, (gap**2).sum(axis=-1), np.inf)
+    m = min(MAX_CANDIDATES, dist2.shape[1])
+    nearest = np.argpartition(dist2, m - 1, axis=1)[:, :m]
+    chosen = np.take_along_axis(window, nearest, axis=1)
+    close = np.take_along_axis(dist2, nearest, axis=1) <= reach**2
+    return np.where(close, chosen, -1)
+
+
+def near_obstacles(centres: FloatArr, occupied: BoolArr, cell: float) -> BoolArr:
+    """``(N,)`` robots with an occupied cell within ``RADIUS + IR_RANGE`` of their centre's
+    cell box (a box sum over an integral image of the padded grid)."""
+    hp, wp = occupied.shape
+    integral = np.zeros((hp + 1, wp + 1), dtype=np.int64)
+    integral[1:, 1:] = occupied.cumsum(axis=0).cumsum(axis=1)
+    reach = RADIUS + IR_RANGE
+    lo = np.floor((centres - reach) / cell).astype(np.int64) + 1  # padded (x, y) cells
+    hi = np.floor((centres + reach) / cell).astype(np.int64) + 2  # exclusive
+    x0, y0 = np.clip(lo[:, 0], 0, wp), np.clip(lo[:, 1], 0, hp)
+    x1, y1 = np.clip(hi[:, 0], 0, wp), np.clip(hi[:, 1], 0, hp)
+    total = integral[y1, x1] - integral[y0, x1] - integral[y1, x0] + integral[y0, x0]
+    return total > 0
 
 
 def _cast_cells(ox: FloatArr, oy: FloatArr, ux: FloatArr, uy: FloatArr, occupied: BoolArr, cell: float) -> FloatArr:
@@ -114,24 +161,15 @@ def _cast_cells(ox: FloatArr, oy: FloatArr, ux: FloatArr, uy: FloatArr, occupied
 
 
 def _cast_circles(
-    centres: FloatArr, ox: FloatArr, oy: FloatArr, ux: FloatArr, uy: FloatArr, others: FloatArr, ok: BoolArr
+    centres: FloatArr, ox: FloatArr, oy: FloatArr, ux: FloatArr, uy: FloatArr, candidates: IntArr
 ) -> FloatArr:
-    """First hit of each ray with the nearest other robots' circles."""
-    n = len(centres)
-    if n == 0 or len(others) == 0:
+    """First hit of each ray with the candidate robots' circles (``candidates``: ``(N, K)``)."""
+    if candidates.shape[1] == 0:
         return np.full(ox.shape, np.inf)
-    reach = 2 * RADIUS + IR_RANGE
-    gap = centres[:, None, :] - others[None, :, :]  # (N, M, 2)
-    dist2 = np.where(ok, (gap**2).sum(axis=-1), np.inf)
-    k = min(MAX_CANDIDATES, dist2.shape[1])
-    near = (
-        np.argpartition(dist2, k - 1, axis=1)[:, :k]
-        if k < dist2.shape[1]
-        else np.broadcast_to(np.arange(dist2.shape[1]), (n, k))
-    )
-    valid = np.take_along_axis(dist2, near, axis=1) <= reach**2  # (N, K)
-    cx, cy = others[near, 0][:, None, :], others[near, 1][:, None, :]  # (N, 1, K)
-    px, py = cx - ox[..., None], cy - oy[..., None]  # (N, R, K) origin -> centre
+    valid = candidates >= 0
+    other = centres[np.maximum(candidates, 0)]  # (N, K, 2)
+    px = other[:, None, :, 0] - ox[..., None]  # (N, R, K) ray origin -> centre
+    py = other[:, None, :, 1] - oy[..., None]
     b = px * ux[..., None] + py * uy[..., None]
     c = px**2 + py**2 - RADIUS**2
     disc = b**2 - c
@@ -182,21 +220,25 @@ def swept_cells(
     this needs nothing the sensors do not give."""
     n = len(angles)
     distance = ir_distance(value)  # (N, R), inf: nothing seen
-    seen = np.isfinite(distance)
-    rho = RADIUS + np.where(seen, distance, 0.0)
-    sector_angle = np.arange(8) * (np.pi / 4)
-    psi = angles[..., None] - sector_angle  # (N, R, 8)
-    lateral = rho[..., None] * np.sin(psi)
-    forward = rho[..., None] * np.cos(psi)
-    ahead = (forward > 0) & (np.abs(lateral) < RADIUS) & seen[..., None]
+    who, ray = np.nonzero(np.isfinite(distance))  # only the rays that saw something
+    rho = RADIUS + distance[who, ray]  # (K,)
+    psi = angles[who, ray, None] - np.arange(8) * (np.pi / 4)  # (K, 8)
+    lateral = rho[:, None] * np.sin(psi)
+    forward = rho[:, None] * np.cos(psi)
+    ahead = (forward > 0) & (np.abs(lateral) < RADIUS)
     reach = forward - np.sqrt(np.maximum(RADIUS**2 - lateral**2, 0.0))
     move = np.where(np.arange(8) % 2 == 1, np.sqrt(2.0), 1.0)  # odd sectors are diagonal
-    obstacle_hit = ahead & ~hit_robot[..., None] & (reach < obstacle_mm * move)
-    robot_hit = ahead & hit_robot[..., None] & (reach < robot_mm * move)
+    is_robot = hit_robot[who, ray, None]
+    obstacle_hit = ahead & ~is_robot & (reach < obstacle_mm * move)
+    robot_hit = ahead & is_robot & (reach < robot_mm * move)
+    by_sector = np.zeros((n, 8), dtype=bool), np.zeros((n, 8), dtype=bool)
+    for out, hit in zip(by_sector, (obstacle_hit, robot_hit)):
+        k, sector = np.nonzero(hit)
+        out[who[k], sector] = True
     obstacle = np.zeros((n, 9), dtype=bool)
     robot = np.zeros((n, 9), dtype=bool)
-    obstacle[:, SECTOR_MOORE] = obstacle_hit.any(axis=1)
-    robot[:, SECTOR_MOORE] = robot_hit.any(axis=1) & ~obstacle[:, SECTOR_MOORE]
+    obstacle[:, SECTOR_MOORE] = by_sector[0]
+    robot[:, SECTOR_MOORE] = by_sector[1] & ~by_sector[0]
     return obstacle, robot
 
 

@@ -1,0 +1,168 @@
+"""The physics backend: acceptance runs of the CA rules and speed.
+
+Part 1, acceptance: the CA-rule policy on ``webots_rect``, ``webots_circle`` and
+``webots_dynamic`` (10 seeds each), and on the paper's three 2-D presets (5 seeds each) run on
+bodies: every robot home, pymunk contacts robot-obstacle and robot-robot, makespan and
+simulated time, each subgroup back in line before it arrives and arriving together, path
+efficiency from the bodies' trajectories, the sensor error rates.
+
+Part 2, speed: real-time factor (simulated seconds per wall-clock second) and CA steps/s for
+10, 100 and 1,000 e-pucks driven by the CA policy, medians of ``--repeats`` runs, with the
+wall time split into physics (drive controller and substeps), sensors (IR rays, kernel,
+ground sensors) and the rest (observations, rewards, policy, API); the ground truth of the
+sensor error rate (a swept-body query per Moore direction) is timed apart and switched off
+for the real-time factor.
+
+Writes ``benchmarks/results/physics_acceptance.{json,md}`` and ``physics_speed.json``, prints
+the tables.
+
+    python benchmarks/physics.py            # 10 seeds per Webots scenario, 3 repeats
+    python benchmarks/physics.py --quick    # 2 seeds, 1 repeat, shorter speed runs
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import cellular_ants_env as ca
+from cellular_ants_env.files import write_text
+from cellular_ants_env.policies import CARulePolicy
+from cellular_ants_env.rollout import rollout
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from paper_reproduction import summarise
+
+RESULTS = Path(__file__).resolve().parent / "results"
+WEBOTS = ("webots_rect", "webots_circle", "webots_dynamic")
+PAPER = ("paper_rect", "paper_ellipse", "paper_dynamic")
+#: (label, scenario, robots): the speed runs
+SPEED_RUNS = (
+    ("10 e-pucks", "webots_rect", 10),
+    ("100 e-pucks", "open_64x64_r100", 100),
+    ("1,000 e-pucks", "open_256x256_r1000", 1000),
+)
+
+
+def run_one(job: tuple[str, int]) -> dict[str, Any]:
+    scenario, seed = job
+    env = ca.parallel_env(scenario, backend="physics")
+    out = summarise(rollout(env, CARulePolicy(env, seed=seed), seed))
+    return out
+
+
+def acceptance_table(rows: list[dict[str, Any]], names: tuple[str, ...]) -> str:
+    lines = [
+        "| scenario | seeds | cell | all home | robot-obstacle contacts | robot-robot contacts | makespan (steps) "
+        "| simulated s (mean) | in line before arrival (g0, g1) | arrive together (g0, g1) | path efficiency "
+        "| IR / ground sensor error |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name in names:
+        eps = [r for r in rows if r["scenario"] == name]
+        if not eps:
+            continue
+        n = len(eps)
+        m = [e["metrics"] for e in eps]
+        home = sum(x["success"] for x in m)
+        makespans = [x["makespan"] for x in m]
+        regained = [sum(e["groups"][g]["regained"] for e in eps) for g in (0, 1)]
+        together = [sum(e["groups"][g]["arrived_together"] for e in eps) for g in (0, 1)]
+        lines.append(
+            f"| {name} | {n} | {m[0]['cell_mm']:.0f} mm | {home}/{n} | {sum(x['obstacle_contacts'] for x in m)} "
+            f"| {sum(x['robot_contacts'] for x in m)} | {min(makespans)}-{max(makespans)} "
+            f"| {statistics.mean(x['sim_seconds'] for x in m):.0f} | {regained[0]}/{n}, {regained[1]}/{n} "
+            f"| {together[0]}/{n}, {together[1]}/{n} | {statistics.mean(x['path_efficiency'] for x in m):.3f} "
+            f"| {statistics.mean(x['ir_error_rate'] for x in m):.2%} / "
+            f"{statistics.mean(x['ground_error_rate'] for x in m):.2%} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def speed_run(scenario: str, steps: int, truth: bool) -> dict[str, float]:
+    """One timed run of ``steps`` CA steps (the episode ends earlier if every robot is home)."""
+    env = ca.parallel_env(scenario, backend="physics", max_cycles=steps, physics={"sensor_truth": truth})
+    policy = CARulePolicy(env, seed=0)
+    observations, _ = env.reset(seed=0)
+    sim: Any = env._sim
+    for key in sim.seconds:
+        sim.seconds[key] = 0.0
+    done = 0
+    started = time.perf_counter()
+    while env.agents:
+        observations, *_ = env.step(policy.act(observations))
+        done += 1
+    wall = time.perf_counter() - started
+    simulated = done * sim.step_seconds
+    return {
+        "steps": done,
+        "wall_s": wall,
+        "sim_s": simulated,
+        "rtf": simulated / wall,
+        "ca_steps_per_s": done / wall,
+        "physics_s": sim.seconds["physics"],
+        "sensors_s": sim.seconds["sensors"],
+        "truth_s": sim.seconds["truth"],
+        "rest_s": wall - sum(sim.seconds.values()),
+    }
+
+
+def speed(repeats: int, quick: bool) -> list[dict[str, Any]]:
+    rows = []
+    for label, scenario, robots in SPEED_RUNS:
+        steps = {10: 60, 100: 40, 1000: 20}[robots] // (2 if quick else 1)
+        for truth in (False, True):
+            runs = [speed_run(scenario, steps, truth) for _ in range(repeats)]
+            median = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+            rows.append({"label": label, "scenario": scenario, "robots": robots, "sensor_truth": truth, **median})
+    return rows
+
+
+def speed_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| e-pucks | scenario | truth | real-time factor | CA steps/s | physics s / sim s | sensors s / sim s "
+        "| truth s / sim s | rest s / sim s |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        per = r["sim_s"]
+        lines.append(
+            f"| {r['robots']:,} | {r['scenario']} | {'on' if r['sensor_truth'] else 'off'} | {r['rtf']:.1f} "
+            f"| {r['ca_steps_per_s']:.1f} | {r['physics_s'] / per:.4f} | {r['sensors_s'] / per:.4f} "
+            f"| {r['truth_s'] / per:.4f} | {r['rest_s'] / per:.4f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="2 seeds per scenario, 1 repeat")
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--repeats", type=int, default=None, help="speed repeats (default 3, quick 1)")
+    parser.add_argument("--skip-speed", action="store_true")
+    args = parser.parse_args()
+    webots_seeds, paper_seeds = (2, 1) if args.quick else (10, 5)
+    jobs = [(n, s) for n in WEBOTS for s in range(webots_seeds)] + [(n, s) for n in PAPER for s in range(paper_seeds)]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        rows = list(pool.map(run_one, jobs))
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    table = acceptance_table(rows, WEBOTS + PAPER)
+    write_text(RESULTS / "physics_acceptance.json", json.dumps(rows, indent=1) + "\n")
+    write_text(RESULTS / "physics_acceptance.md", table)
+    print(table)
+    if not args.skip_speed:
+        repeats = args.repeats or (1 if args.quick else 3)
+        rows_speed = speed(repeats, args.quick)
+        write_text(RESULTS / "physics_speed.json", json.dumps(rows_speed, indent=1) + "\n")
+        print(speed_table(rows_speed))
+
+
+if __name__ == "__main__":
+    main()
