@@ -7,7 +7,7 @@ simulated time, each subgroup back in line before it arrives and arriving togeth
 efficiency from the bodies' trajectories, the sensor error rates.
 
 Part 2, speed: real-time factor (simulated seconds per wall-clock second) and CA steps/s for
-10, 100 and 1,000 e-pucks driven by the CA policy, medians of ``--repeats`` runs, with the
+10, 100 and 1,000 e-pucks driven by the CA policy, medians of ``--repeats`` runs (5), with the
 wall time split into physics (drive controller and substeps), sensors (IR rays, kernel,
 ground sensors) and the rest (observations, rewards, policy, API); the ground truth of the
 sensor error rate (a swept-body query per Moore direction) is timed apart and switched off
@@ -97,7 +97,7 @@ def speed_run(scenario: str, steps: int, truth: bool) -> dict[str, float]:
     done = 0
     started = time.perf_counter()
     while env.agents:
-        observations, *_ = env.step(policy.act(observations))
+        observations, *_ = env.step(policy.act({a: observations[a] for a in env.agents}))
         done += 1
     wall = time.perf_counter() - started
     simulated = done * sim.step_seconds
@@ -117,7 +117,7 @@ def speed_run(scenario: str, steps: int, truth: bool) -> dict[str, float]:
 def speed(repeats: int, quick: bool) -> list[dict[str, Any]]:
     rows = []
     for label, scenario, robots in SPEED_RUNS:
-        steps = {10: 60, 100: 40, 1000: 20}[robots] // (2 if quick else 1)
+        steps = {10: 120, 100: 40, 1000: 20}[robots] // (2 if quick else 1)
         for truth in (False, True):
             runs = [speed_run(scenario, steps, truth) for _ in range(repeats)]
             median = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
@@ -145,20 +145,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="2 seeds per scenario, 1 repeat")
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
-    parser.add_argument("--repeats", type=int, default=None, help="speed repeats (default 3, quick 1)")
-    parser.add_argument("--skip-speed", action="store_true")
+    parser.add_argument("--repeats", type=int, default=None, help="speed repeats (default 5, quick 1)")
+    parser.add_argument("--skip-speed", action="store_true", help="acceptance runs only")
+    parser.add_argument("--skip-acceptance", action="store_true", help="speed runs only")
     args = parser.parse_args()
     webots_seeds, paper_seeds = (2, 1) if args.quick else (10, 5)
     jobs = [(n, s) for n in WEBOTS for s in range(webots_seeds)] + [(n, s) for n in PAPER for s in range(paper_seeds)]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        rows = list(pool.map(run_one, jobs))
     RESULTS.mkdir(parents=True, exist_ok=True)
-    table = acceptance_table(rows, WEBOTS + PAPER)
-    write_text(RESULTS / "physics_acceptance.json", json.dumps(rows, indent=1) + "\n")
-    write_text(RESULTS / "physics_acceptance.md", table)
-    print(table)
+    if not args.skip_acceptance:
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            rows = list(pool.map(run_one, jobs))
+        table = acceptance_table(rows, WEBOTS + PAPER)
+        write_text(RESULTS / "physics_acceptance.json", json.dumps(rows, indent=1) + "\n")
+        write_text(RESULTS / "physics_acceptance.md", table)
+        print(table)
     if not args.skip_speed:
-        repeats = args.repeats or (1 if args.quick else 3)
+        repeats = args.repeats or (1 if args.quick else 5)
         rows_speed = speed(repeats, args.quick)
         write_text(RESULTS / "physics_speed.json", json.dumps(rows_speed, indent=1) + "\n")
         print(speed_table(rows_speed))

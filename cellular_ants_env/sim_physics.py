@@ -213,7 +213,7 @@ class PhysicsSimulation(Simulation):
         self.collisions[0] += collided
 
         moved, entered, headings = self._new_cells(active)
-        arrived_now, swapped = world.commit_moves(moved, entered, headings)
+        arrived_now, swapped = world.commit_moves(moved, entered, headings, unit_moves=False)
         self._mark_trail(visited)
         if go.any():
             world.apply_movers(go, nxt)

@@ -27,7 +27,7 @@ import numpy.typing as npt
 
 from cellular_ants_env.core.kernels import NO_CLAIM, first_claims, move_offsets, pheromone_table, resolve_moves
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, WAITING
+from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, MOVES, WAITING
 
 #: ``deposit`` of a cell that was never marked.
 NEVER: Final[int] = -(2**30)
@@ -275,9 +275,12 @@ class World:
             moved, MOVE_LENGTHS[flat_actions[moved]], collided.reshape(actions.shape), arrived_now, swapped
         )
 
-    def commit_moves(self, moved: IntArr, entered: IntArr, headings: IntArr) -> tuple[BoolArr, IntArr]:
+    def commit_moves(
+        self, moved: IntArr, entered: IntArr, headings: IntArr, unit_moves: bool = True
+    ) -> tuple[BoolArr, IntArr]:
         """Advance the clock and move robots ``moved`` (global indices) to the free global
-        cells ``entered``; ``headings`` are the actions (1..8) recorded as their last move.
+        cells ``entered``; ``headings`` are the actions (1..8) recorded as their last move
+        (``unit_moves``: each move is exactly that action's step; else any distance).
         Marks the cells left with pheromone, lets robots on their nests arrive and swaps
         crossed neighbours. Returns the ``(B, N)`` arrivals and the robots that swapped."""
         code, position = self.code, self.position.reshape(-1)
@@ -292,10 +295,12 @@ class World:
             code[entered] += ROBOT
             self.deposit[left] = now[moved // self.n_robots] if self.batch > 1 else self.t_max
             position[moved] = entered
-            local = entered - self.grid_base[moved // self.n_robots]
-            self.points[0].reshape(-1, 2)[moved] = (
-                np.stack([local // self.padded_width, local % self.padded_width], 1) - 1
-            )
+            if unit_moves:
+                self.points[0].reshape(-1, 2)[moved] += np.take(MOVES, headings, axis=0)
+            else:
+                local = entered - self.grid_base[moved // self.n_robots]
+                rows, cols = np.divmod(local, self.padded_width)
+                self.points[0].reshape(-1, 2)[moved] = np.stack([rows, cols], axis=1) - 1
             self.heading.reshape(-1)[moved] = headings
             reached = entered == self.nest.reshape(-1)[moved]
             if reached.any():
