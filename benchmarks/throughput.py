@@ -6,7 +6,7 @@ raw step cost as the grid grows at a fixed robot count and as the robot count gr
 fixed grid. Scenarios come from the registry. Medians over repeats; writes JSON to
 ``benchmarks/results/throughput.json`` and prints Markdown tables.
 
-    python benchmarks/throughput.py            # full run (about a minute)
+    python benchmarks/throughput.py            # full run (about 5 minutes)
     python benchmarks/throughput.py --quick    # a few seconds
 """
 

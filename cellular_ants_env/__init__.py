@@ -10,7 +10,7 @@ Quick start::
 
 from __future__ import annotations
 
-from cellular_ants_env.config import EnvConfig, RewardWeights
+from cellular_ants_env.config import EnvConfig, PhysicsConfig, RewardWeights
 from cellular_ants_env.core.geometry import Ellipse, MovingObstacle, Rect
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.env import CellularAntsEnv, env, parallel_env
@@ -32,6 +32,7 @@ __all__ = [
     "CellularAntsEnv",
     "Ellipse",
     "EnvConfig",
+    "PhysicsConfig",
     "MovingObstacle",
     "ObservationLayout",
     "Rect",

@@ -19,10 +19,11 @@ def parallel_env(
     **overrides: Any,
 ) -> CellularAntsEnv:
     """A ``ParallelEnv`` of ``scenario`` (a preset name, ``"<family>/<seed>"``, a family name
-    that draws a training map at every reset, or a ``Scenario``). ``overrides`` may set the
-    scenario's ``levels``, ``evaporation_period``, ``release_interval`` and ``max_steps``,
-    and the env's ``radio_range`` and ``rewards`` (a ``RewardWeights`` or a dict of its
-    fields)."""
+    that draws a training map at every reset, or a ``Scenario``) on ``backend`` ``"grid"``
+    or ``"physics"``. ``overrides`` may set the scenario's ``levels``,
+    ``evaporation_period``, ``release_interval`` and ``max_steps``, and the env's
+    ``radio_range``, ``rewards`` (a ``RewardWeights`` or a dict of its fields), ``progress``,
+    ``slot_swaps`` and ``physics`` (a ``PhysicsConfig`` or a dict of its fields)."""
     return CellularAntsEnv(scenario, backend=backend, max_cycles=max_cycles, render_mode=render_mode, **overrides)
 
 

@@ -64,6 +64,9 @@ def test_protocol_suites() -> None:
     assert len(full["paper"].episodes) == 60 and len(full["mixed"].episodes) == 100
     assert full["rects"].episodes[0] == ("rects/1000000", 0)
     assert len(get_suite("paper", quick=True).episodes) == 9
+    assert {s.backend for s in full.values()} == {"grid", "physics"}
+    assert full["webots"].backend == "physics" and len(full["webots"].episodes) == 30
+    assert {sc for sc, _ in full["paper_physics"].episodes} == {sc for sc, _ in full["paper"].episodes}
     with pytest.raises(ValueError, match="suite must be one of 'paper', 'rects'"):
         get_suite("everything")
 
@@ -202,3 +205,11 @@ def test_cli_help_everywhere(capsys: pytest.CaptureFixture[str]) -> None:
             cli([*command, "--help"])
         assert exit_info.value.code == 0
         assert "usage: cellular-ants" in capsys.readouterr().out
+
+
+def test_physics_records_carry_their_backend_and_contacts() -> None:
+    (record,) = evaluate("greedy", ["paper_rect"], seeds=[0], backend="physics")
+    assert record["backend"] == "physics" and record["protocol"] == "2"
+    metrics = record["metrics"]
+    assert metrics["collisions"] == metrics["obstacle_contacts"] + metrics["robot_contacts"]
+    assert metrics["sim_seconds"] == pytest.approx(1.5 * metrics["steps"])  # 78 mm cells: 1.5 s a step
