@@ -30,6 +30,7 @@ import numpy.typing as npt
 import pymunk
 
 from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.core.geometry import Ellipse
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import MOVER, ROBOT, WALL, StepOutcome
 from cellular_ants_env.physics.arena import CAT_ROBOT, Arena
@@ -114,6 +115,30 @@ def resolve_cell_mm(scenario: Scenario, config: EnvConfig) -> float:
     return pc.cell_mm
 
 
+def static_geometry(scenario: Scenario, cell: float) -> tuple[npt.NDArray[np.bool_], FloatArr]:
+    """The static obstacles as bodies see them: ``(H, W)`` cells built as boxes (rectangles
+    and single cells) and ``(E, 4)`` ellipses ``(x, y, semi-axis x, semi-axis y)`` in mm.
+
+    An ellipse of semi-axes ``a x b`` cells covers the cells whose centres lie inside it; its
+    body is the ellipse through the outer edges of those cells, semi-axes ``(a + 1/2) w`` and
+    ``(b + 1/2) w``, so the grid's cells and the body agree to within half a cell. On cells
+    longer than ``MAX_THRESHOLD_MM`` the sensors cannot see a whole cell ahead, so every
+    obstacle is built from its cells: its edges then lie on cell lines, a cell or more away
+    from a robot's centre cell, never in between."""
+    boxes = np.zeros((scenario.height, scenario.width), dtype=bool)
+    ellipses = []
+    shapes_as_cells = cell > MAX_THRESHOLD_MM
+    for shape in scenario.obstacles:
+        if isinstance(shape, Ellipse) and not shapes_as_cells:
+            x, y = (shape.col + 0.5) * cell, (shape.row + 0.5) * cell
+            ellipses.append((x, y, (shape.radius_cols + 0.5) * cell, (shape.radius_rows + 0.5) * cell))
+        else:
+            boxes |= shape.mask(scenario.height, scenario.width)
+    for r, c in scenario.obstacle_cells:
+        boxes[r, c] = True
+    return boxes, np.array(ellipses, dtype=np.float64).reshape(-1, 4)
+
+
 class PhysicsSimulation(Simulation):
     """One environment on the physics backend (see the module docstring)."""
 
@@ -154,7 +179,11 @@ class PhysicsSimulation(Simulation):
         self.obstacle_mm = pc.ir_threshold_mm or min(self.cell, MAX_THRESHOLD_MM)
         self.robot_mm = pc.robot_threshold_mm or min(2 * self.cell, MAX_THRESHOLD_MM)
         movers = [(track, frames[0]) for track, frames in scenario.moving_tracks]
-        self.arena = Arena(scenario.static_mask, movers, world.n_robots, self.cell)
+        boxes, self.ellipses = static_geometry(scenario, self.cell)
+        self.arena = Arena(boxes, movers, world.n_robots, self.cell, self.ellipses)
+        frame = np.ones((world.padded_height, world.padded_width), dtype=bool)
+        frame[1:-1, 1:-1] = boxes
+        self._boxes = frame.reshape(-1)  # (Hp * Wp,) cells the IR rays meet as boxes
         self.arena.settle_movers(world.movers.phase[0])
         self.sim_seconds = 0.0
         self.obstacle_contacts = np.zeros(world.n_robots, dtype=np.int64)
@@ -360,8 +389,8 @@ class PhysicsSimulation(Simulation):
         started = time.perf_counter()
         centres = pose[sensing, :2]
         angles = ray_angles(pose[sensing, 2])
-        occupied = ((world.code & (WALL | MOVER)) != 0).reshape(world.padded_height, world.padded_width)
-        distance, hit_robot = cast_rays(centres, angles, occupied, self.cell)
+        occupied = (self._boxes | ((world.code & MOVER) != 0)).reshape(world.padded_height, world.padded_width)
+        distance, hit_robot = cast_rays(centres, angles, occupied, self.cell, self.ellipses)
         value = ir_readings(distance, self.noise_rng if pc.ir_noise else None)
         obstacle, robot = sense_cells(angles, value, hit_robot, self.obstacle_mm, self.robot_mm)
         robot[:, 4] = True

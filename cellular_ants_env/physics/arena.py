@@ -28,6 +28,8 @@ MOVER_TYPE: Final[int] = 3
 CAT_ROBOT: Final[int] = 0b001
 CAT_WALL: Final[int] = 0b010
 CAT_MOVER: Final[int] = 0b100
+#: Vertices of the polygon standing for a (non-circular) ellipse.
+ELLIPSE_SIDES: Final[int] = 64
 #: Traction force (kg mm / s^2) and torque of the floor-friction joints.
 TRACTION: Final[float] = 5e3
 TORQUE: Final[float] = 5e5
@@ -70,11 +72,14 @@ class Arena:
     """One episode's pymunk space.
 
     Args:
-        static_mask: ``(H, W)`` static obstacle cells.
+        static_mask: ``(H, W)`` static obstacle cells built as boxes (rectangles, cells).
         movers: per moving obstacle, its track offsets ``(T, 2)`` and footprint ``(H, W)`` at
             track position 0.
         n_robots: bodies to create (added to the space when released).
         cell: cell length in mm.
+        ellipses: ``(E, 4)`` static ellipses ``(x, y, semi-axis x, semi-axis y)`` in mm: a
+            circle when the semi-axes are equal, else a convex polygon of ``ELLIPSE_SIDES``
+            vertices on the ellipse.
     """
 
     def __init__(
@@ -83,12 +88,14 @@ class Arena:
         movers: list[tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]]],
         n_robots: int,
         cell: float,
+        ellipses: FloatArr | None = None,
     ) -> None:
         self.cell = cell
         self.height, self.width = static_mask.shape
         space = self.space = pymunk.Space()
         space.iterations = 10
         self._build_walls(static_mask)
+        self._build_ellipses(np.zeros((0, 4)) if ellipses is None else ellipses)
         self.tracks = [track for track, _ in movers]
         self.mover_bodies = [self._build_mover(footprint) for _, footprint in movers]
         self.robots: list[pymunk.Body] = []
@@ -131,6 +138,22 @@ class Arena:
         boxes += [(a * w, r * w, b * w, (r + 1) * w) for r, a, b in row_runs(static_mask)]
         for x0, y0, x1, y1 in boxes:
             shape = pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+            shape.friction, shape.elasticity = 0.5, 0.0
+            shape.collision_type = WALL_TYPE
+            shape.filter = pymunk.ShapeFilter(categories=CAT_WALL)
+            self.space.add(shape)
+
+    def _build_ellipses(self, ellipses: FloatArr) -> None:
+        body = self.space.static_body
+        for x, y, sx, sy in ellipses.tolist():
+            shape: pymunk.Shape
+            if sx == sy:
+                shape = pymunk.Circle(body, sx, (x, y))
+            else:
+                theta = 2 * np.pi * np.arange(ELLIPSE_SIDES) / ELLIPSE_SIDES
+                shape = pymunk.Poly(
+                    body, list(zip((x + sx * np.cos(theta)).tolist(), (y + sy * np.sin(theta)).tolist()))
+                )
             shape.friction, shape.elasticity = 0.5, 0.0
             shape.collision_type = WALL_TYPE
             shape.filter = pymunk.ShapeFilter(categories=CAT_WALL)

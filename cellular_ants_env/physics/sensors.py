@@ -53,7 +53,9 @@ def ray_angles(angles: FloatArr) -> FloatArr:
     return angles[:, None] + RAY_STEP * np.arange(N_RAYS)
 
 
-def cast_rays(centres: FloatArr, angles: FloatArr, occupied: BoolArr, cell: float) -> tuple[FloatArr, BoolArr]:
+def cast_rays(
+    centres: FloatArr, angles: FloatArr, occupied: BoolArr, cell: float, ellipses: FloatArr | None = None
+) -> tuple[FloatArr, BoolArr]:
     """Distance from the body's edge to the first hit of every IR ray, within ``IR_RANGE``.
 
     Args:
@@ -62,6 +64,7 @@ def cast_rays(centres: FloatArr, angles: FloatArr, occupied: BoolArr, cell: floa
         occupied: ``(H + 2, W + 2)`` padded obstacle cells (the frame is row/column 0 and -1);
             padded cell ``(i, j)`` covers ``[(j - 1) w, j w) x [(i - 1) w, i w)``.
         cell: cell length ``w``.
+        ellipses: ``(E, 4)`` static ellipses ``(x, y, semi-axis x, semi-axis y)`` in mm.
 
     Returns:
         ``(N, 36)`` distances (``inf``: nothing in range) and whether the hit is a robot.
@@ -73,6 +76,8 @@ def cast_rays(centres: FloatArr, angles: FloatArr, occupied: BoolArr, cell: floa
     near = near_obstacles(centres, occupied, cell)  # broad phase: only robots with cells in reach
     if near.any():
         wall[near] = _cast_cells(ox[near], oy[near], ux[near], uy[near], occupied, cell)
+    if ellipses is not None and len(ellipses):
+        wall = np.minimum(wall, _cast_ellipses(centres, ox - cell, oy - cell, ux, uy, ellipses))
     candidates = robot_candidates(centres)
     robot = np.full(angles.shape, np.inf)
     crowded = (candidates >= 0).any(axis=1)
@@ -158,6 +163,31 @@ def _cast_cells(ox: FloatArr, oy: FloatArr, ux: FloatArr, uy: FloatArr, occupied
     inside = (rows >= 0) & (rows < hp) & (cols >= 0) & (cols < wp)
     blocked = ~inside | occupied[np.clip(rows, 0, hp - 1), np.clip(cols, 0, wp - 1)]
     return np.where(blocked & (t <= IR_RANGE), t, np.inf).min(axis=-1)
+
+
+def _cast_ellipses(
+    centres: FloatArr, ox: FloatArr, oy: FloatArr, ux: FloatArr, uy: FloatArr, ellipses: FloatArr
+) -> FloatArr:
+    """First hit of each ray with the ellipses that can be in reach (in each ellipse's frame
+    scaled to the unit circle, a ray is a line and the hit a quadratic's smaller root)."""
+    out = np.full(ox.shape, np.inf)
+    reach = RADIUS + IR_RANGE
+    for x, y, sx, sy in ellipses.tolist():
+        gap_x = np.maximum(np.abs(centres[:, 0] - x) - sx, 0.0)  # to the ellipse's bounding box
+        gap_y = np.maximum(np.abs(centres[:, 1] - y) - sy, 0.0)
+        near = gap_x**2 + gap_y**2 < reach**2
+        if not near.any():
+            continue
+        px, py = (ox[near] - x) / sx, (oy[near] - y) / sy  # ray origin, unit-circle frame
+        vx, vy = ux[near] / sx, uy[near] / sy
+        a = vx**2 + vy**2
+        b = px * vx + py * vy
+        c = px**2 + py**2 - 1.0
+        disc = b**2 - a * c
+        t = np.where(c <= 0, 0.0, (-b - np.sqrt(np.maximum(disc, 0.0))) / a)
+        hit = (disc >= 0) & (t >= 0)
+        out[near] = np.minimum(out[near], np.where(hit, t, np.inf))
+    return out
 
 
 def _cast_circles(

@@ -158,3 +158,20 @@ def test_space_queries_skip_the_robots_own_shape() -> None:
         tuple(centres[0]), tuple(centres[0] + [0, 1]), 0.0, pymunk.ShapeFilter(group=1)
     )
     assert hit is None or arena.shape_robot.get(hit.shape) != 0
+
+
+def test_rays_meet_circles_and_ellipses_as_pymunk_does() -> None:
+    ellipses = np.array([[150.0, 120.0, 40.0, 40.0], [110.0, 215.0, 50.0, 22.0]])  # a circle, an ellipse
+    arena = Arena(np.zeros((14, 16), dtype=bool), [], 4, 20.0, ellipses)
+    centres = np.array([[150.0, 40.0], [60.0, 120.0], [230.0, 200.0], [40.0, 230.0]])
+    angles = np.array([1.0, -0.2, 2.5, 0.1])
+    arena.add_robots(np.arange(4), centres, angles)
+    occupied = np.ones((16, 18), dtype=bool)
+    occupied[1:-1, 1:-1] = False
+    rays = ray_angles(angles)
+    got, _ = cast_rays(centres, rays, occupied, 20.0, ellipses)
+    want, _ = cast_rays_pymunk(arena.space, centres, rays, np.arange(1, 5))
+    assert np.isfinite(got).sum() >= 20
+    both = np.isfinite(got) & np.isfinite(want)
+    assert (np.isfinite(got) == np.isfinite(want)).mean() > 0.98  # grazing rays may differ
+    assert np.abs(got[both] - want[both]).max() < 0.5  # the 64-gon against the true ellipse
