@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Literal
+from typing import Any, Literal, TypeVar
 
 from cellular_ants_env.errors import check_choice, check_flag, check_float, check_int
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -133,25 +135,24 @@ class EnvConfig:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
 
     def __post_init__(self) -> None:
-        if isinstance(self.physics, dict):
-            allowed = [f.name for f in fields(PhysicsConfig)]
-            unknown = sorted(set(self.physics) - set(allowed))
-            if unknown:
-                raise ValueError(f"physics: unknown option(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}")
-            object.__setattr__(self, "physics", PhysicsConfig(**self.physics))
-        if not isinstance(self.physics, PhysicsConfig):
-            raise ValueError(f"physics must be a PhysicsConfig or a dict of its fields, got {self.physics!r}")
+        object.__setattr__(self, "physics", _options("physics", self.physics, PhysicsConfig))
+        object.__setattr__(self, "rewards", _options("rewards", self.rewards, RewardWeights))
         if self.max_cycles is not None:
             check_int("max_cycles", self.max_cycles, minimum=1)
         if self.radio_range is not None:
             check_int("radio_range", self.radio_range, minimum=1)
         check_choice("progress", self.progress, ("auto", "geodesic", "chebyshev"))
         object.__setattr__(self, "slot_swaps", check_flag("slot_swaps", self.slot_swaps))
-        if isinstance(self.rewards, dict):
-            allowed = [f.name for f in fields(RewardWeights)]
-            unknown = sorted(set(self.rewards) - set(allowed))
-            if unknown:
-                raise ValueError(f"rewards: unknown weight(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}")
-            object.__setattr__(self, "rewards", RewardWeights(**self.rewards))
-        if not isinstance(self.rewards, RewardWeights):
-            raise ValueError(f"rewards must be a RewardWeights or a dict of its fields, got {self.rewards!r}")
+
+
+def _options(name: str, value: Any, kind: type[T]) -> T:
+    """``value`` as the frozen dataclass ``kind`` (given as one, or as a dict of its fields)."""
+    if isinstance(value, dict):
+        allowed = [f.name for f in fields(kind)]  # type: ignore[arg-type]
+        unknown = sorted(set(value) - set(allowed))
+        if unknown:
+            raise ValueError(f"{name}: unknown field(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}")
+        value = kind(**value)
+    if not isinstance(value, kind):
+        raise ValueError(f"{name} must be a {kind.__name__} or a dict of its fields, got {value!r}")
+    return value

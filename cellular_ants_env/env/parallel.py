@@ -126,7 +126,7 @@ class CellularAntsEnv(ParallelEnv):
             try:
                 from cellular_ants_env.sim_physics import PhysicsSimulation
             except ImportError as err:  # pragma: no cover - pymunk is a dependency
-                raise ImportError(f"backend='physics' needs pymunk >= 7: pip install pymunk ({err})") from None
+                raise ImportError(f"backend='physics' needs pymunk >= 7.4: pip install 'pymunk>=7.4' ({err})") from None
             return PhysicsSimulation([self.scenario], self.config)
         return Simulation([self.scenario], self.config)
 

@@ -92,7 +92,7 @@ def test_step_before_reset_and_after_the_end() -> None:
         ({"evaporation_period": -3}, "Scenario.evaporation_period must be >= 1"),
         ({"release_interval": 200}, "release_interval=200"),
         ({"rewards": {"collision": -1.0}}, "rewards.collision must be >= 0.0"),
-        ({"rewards": {"bonus": 1.0}}, "rewards: unknown weight\\(s\\) bonus; allowed: progress"),
+        ({"rewards": {"bonus": 1.0}}, "rewards: unknown field\\(s\\) bonus; allowed: progress"),
         ({"rewards": {"progress": float("nan")}}, "rewards.progress must be a finite number"),
         ({"speed": 3}, "unknown option.*speed.*allowed: levels"),
         ({"progress": "manhattan"}, "progress must be one of 'auto', 'geodesic', 'chebyshev'"),

@@ -156,7 +156,7 @@ def test_any_grid_scenario_runs_on_bodies() -> None:
         ({"cell_mm": 5}, r"physics.cell_mm must be >= 10"),
         ({"dt": 0.5}, r"physics.dt must be <= 0.05"),
         ({"ir_noise": 1}, r"physics.ir_noise must be one of True, False"),
-        ({"warp": 9}, r"physics: unknown option\(s\) warp; allowed: cell_mm"),
+        ({"warp": 9}, r"physics: unknown field\(s\) warp; allowed: cell_mm"),
     ],
 )
 def test_bad_physics_options_name_the_field(physics: dict[str, Any], message: str) -> None:
