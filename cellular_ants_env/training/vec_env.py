@@ -46,6 +46,11 @@ class CellularAntsVecEnv(VecEnv):
         **overrides: Any,
     ) -> None:
         self.n_envs = check_int("n_envs", n_envs, minimum=1)
+        if overrides.pop("backend", "grid") != "grid":
+            raise ValueError(
+                "backend: CellularAntsVecEnv batches the grid backend only (allowed: 'grid'); "
+                "evaluate on bodies with parallel_env(..., backend='physics')"
+            )
         config, scenario_overrides = parse_options(max_cycles, overrides)
         self.source = ScenarioSource.of(scenario, scenario_overrides)
         self._rng = np.random.default_rng(seed)

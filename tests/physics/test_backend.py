@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from pettingzoo.test import parallel_api_test, parallel_seed_test
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import cellular_ants_env as ca
 from cellular_ants_env.physics.epuck import RADIUS
@@ -31,6 +31,18 @@ def physics_env(scenario: str = "paper_rect", **kwargs: Any) -> ca.CellularAntsE
 def test_parallel_api_and_seed_tests() -> None:
     parallel_api_test(physics_env(max_cycles=40), num_cycles=40)
     parallel_seed_test(lambda: physics_env("paper_dynamic", max_cycles=30), num_cycles=30)
+
+
+def test_aec_form_on_bodies() -> None:
+    api_test(ca.env("paper_rect", backend="physics", max_cycles=15), num_cycles=15)
+
+
+def test_the_vector_env_says_it_batches_the_grid_only() -> None:
+    pytest.importorskip("stable_baselines3")
+    from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+
+    with pytest.raises(ValueError, match="backend: CellularAntsVecEnv batches the grid backend only"):
+        CellularAntsVecEnv("paper_rect", n_envs=2, backend="physics")
 
 
 def test_spaces_and_layout_are_the_grid_backends() -> None:
