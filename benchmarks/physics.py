@@ -4,7 +4,8 @@ Part 1, acceptance: the CA-rule policy on ``webots_rect``, ``webots_circle`` and
 ``webots_dynamic`` (10 seeds each), and on the paper's three 2-D presets (5 seeds each) run on
 bodies: every robot home, pymunk contacts robot-obstacle and robot-robot, makespan and
 simulated time, each subgroup back in line before it arrives and arriving together, path
-efficiency from the bodies' trajectories, the sensor error rates.
+efficiency from the bodies' trajectories, the sensor error rates. Then the procedural families'
+first ``--maps`` held-out maps (20) on bodies, next to the same maps on the grid.
 
 Part 2, speed: real-time factor (simulated seconds per wall-clock second) and CA steps/s for
 10, 100 and 1,000 e-pucks driven by the CA policy, medians of ``--repeats`` runs (5), with the
@@ -36,6 +37,7 @@ import cellular_ants_env as ca
 from cellular_ants_env.files import write_text
 from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.rollout import rollout
+from cellular_ants_env.scenarios import FAMILIES
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from paper_reproduction import summarise
@@ -83,6 +85,36 @@ def acceptance_table(rows: list[dict[str, Any]], names: tuple[str, ...]) -> str:
             f"| {statistics.mean(x['ir_error_rate'] for x in m):.2%} / "
             f"{statistics.mean(x['ground_error_rate'] for x in m):.2%} |"
         )
+    return "\n".join(lines) + "\n"
+
+
+def run_family(job: tuple[str, str]) -> dict[str, Any]:
+    scenario, backend = job
+    env = ca.parallel_env(scenario, backend=backend)
+    record = rollout(env, CARulePolicy(env, seed=0), 0)
+    return {"scenario": scenario, "backend": backend, "metrics": record.metrics}
+
+
+def family_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| family | maps | backend | all home | success, no contact / collision | robot-obstacle contacts "
+        "| robot-robot contacts | makespan / lower bound (median) | failed maps |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---|",
+    ]
+    for family in FAMILIES:
+        for backend in ("grid", "physics"):
+            eps = [r for r in rows if r["backend"] == backend and r["scenario"].startswith(family + "/")]
+            if not eps:
+                continue
+            m = [e["metrics"] for e in eps]
+            clean = sum(x["success"] and x["collisions"] == 0 for x in m)
+            ratio = statistics.median(x["makespan"] / max(x["makespan_lower_bound"], 1) for x in m)
+            failed = [e["scenario"].split("/")[1] for e in eps if not e["metrics"]["success"]]
+            lines.append(
+                f"| {family} | {len(m)} | {backend} | {sum(x['success'] for x in m)}/{len(m)} | {clean}/{len(m)} "
+                f"| {sum(x.get('obstacle_contacts', 0) for x in m)} | {sum(x.get('robot_contacts', 0) for x in m)} "
+                f"| {ratio:.2f} | {', '.join(failed) or '-'} |"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -145,6 +177,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="2 seeds per scenario, 1 repeat")
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--maps", type=int, default=None, help="held-out maps per family (default 20, quick 3)")
     parser.add_argument("--repeats", type=int, default=None, help="speed repeats (default 5, quick 1)")
     parser.add_argument("--skip-speed", action="store_true", help="acceptance runs only")
     parser.add_argument("--skip-acceptance", action="store_true", help="speed runs only")
@@ -155,8 +188,17 @@ def main() -> None:
     if not args.skip_acceptance:
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
             rows = list(pool.map(run_one, jobs))
-        table = acceptance_table(rows, WEBOTS + PAPER)
-        write_text(RESULTS / "physics_acceptance.json", json.dumps(rows, indent=1) + "\n")
+        maps = args.maps or (3 if args.quick else 20)
+        family_jobs = [
+            (f"{name}/{seed}", backend)
+            for name, family in FAMILIES.items()
+            for seed in family.heldout_seeds[:maps]
+            for backend in ("grid", "physics")
+        ]
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            family_rows = list(pool.map(run_family, family_jobs))
+        table = acceptance_table(rows, WEBOTS + PAPER) + "\n" + family_table(family_rows)
+        write_text(RESULTS / "physics_acceptance.json", json.dumps(rows + family_rows, indent=1) + "\n")
         write_text(RESULTS / "physics_acceptance.md", table)
         print(table)
     if not args.skip_speed:

@@ -214,33 +214,35 @@ class Arena:
                 dtype=np.int64,
             )
             self._n_bodies = len(ids)
+            inside = self._rows[0] >= 0
+            self._robots_inside = np.flatnonzero(inside)  # robot indices in the space
+            self._robot_rows = self._rows[0, inside]  # their bodies' record rows
+            self._control_rows = self._rows[1, inside]  # their control bodies' record rows
         return self._rows
 
     def read(self) -> FloatArr:
         """``(N, 6)`` x, y (mm), angle, vx, vy (mm/s) and angular velocity of every robot
         body (NaN for robots not in the space); keeps the space's velocity records for
         :meth:`drive`."""
-        rows = self._body_rows()
+        self._body_rows()
         self._buffer.clear()
         pb.get_space_bodies(self.space, ALL_FIELDS, self._buffer)
         data = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(self._n_bodies, -1)
-        self._velocity_records = data[:, VEL_COLUMNS]  # (bodies, 3) in the velocity layout's order
+        self._velocity_records = np.ascontiguousarray(data[:, VEL_COLUMNS])  # (bodies, 3), velocity layout
         out = np.full((len(self.robots), 6), np.nan)
-        inside = rows[0] >= 0
-        out[inside] = data[rows[0, inside]][:, POSE_COLUMNS]
+        out[self._robots_inside] = data[self._robot_rows[:, None], POSE_COLUMNS]
         return out
 
     def drive(self, velocity: FloatArr, angular: FloatArr) -> None:
         """Set every control body's velocity ``(N, 2)`` mm/s and angular velocity ``(N,)``
         (robots not in the space are skipped); other bodies keep the velocities of the last
         :meth:`read`."""
-        rows = self._body_rows()
+        self._body_rows()
         records = self._velocity_records
-        inside = rows[1] >= 0
-        target = rows[1, inside]
+        inside, target = self._robots_inside, self._control_rows
         records[target, VEL_AT : VEL_AT + 2] = velocity[inside]
         records[target, ANG_AT] = angular[inside]
-        self._update.set_float_buf(records.tobytes())
+        self._update.set_float_buf(records)
         pb.set_space_bodies(self.space, VEL_FIELDS, self._update)
 
     # ------------------------------------------------------------------ movers

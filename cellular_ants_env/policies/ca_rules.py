@@ -23,7 +23,9 @@ Every step each robot applies the decision order of the paper's flowchart
 
 Before moving, a robot stays instead if its target holds a robot, or if a robot it knows of
 (one it sees, or a formation neighbour) that is earlier in reading order (north first, then
-west) could move into the same cell; after ``patience`` such yields in a row it goes anyway.
+west) could move into the same cell; after ``patience`` such yields in a row to a robot only
+heard of (``seen_patience`` to one it sees) it goes anyway, so that two robots waiting for
+each other (e.g. a robot of the next subgroup right behind a blocked one) cannot jam for good.
 The memory per robot is small: the bypass flag, side and hit distance, and the yield count.
 """
 
@@ -167,6 +169,7 @@ class CARulePolicy(BasePolicy):
         beta: float = 2.0,
         sync_distance: int = 3,
         patience: int = 2,
+        seen_patience: int = 4,
         turn_back: int = 1,
         jam_limit: int = 1,
         mover_wait: int = 5,
@@ -176,6 +179,7 @@ class CARulePolicy(BasePolicy):
         self.beta = check_float("beta", beta, minimum=0.0)
         self.sync_distance = check_int("sync_distance", sync_distance, minimum=0)
         self.patience = check_int("patience", patience, minimum=0)
+        self.seen_patience = check_int("seen_patience", seen_patience, minimum=0)
         self.turn_back = check_int("turn_back", turn_back, minimum=0)
         self.jam_limit = check_int("jam_limit", jam_limit, minimum=1)
         self.mover_wait = check_int("mover_wait", mover_wait, minimum=0)
@@ -352,9 +356,13 @@ class CARulePolicy(BasePolicy):
             near_target = (gap <= 1) & (gap > 0)
             earlier = (mate[:, 0] < 0) | ((mate[:, 0] == 0) & (mate[:, 1] < 0))
             heard_contender |= present & out_of_sight & near_target & earlier
-        # yield to a robot in sight for as long as it may move there; to one only heard of
-        # (it may have arrived) for ``patience`` steps
-        yielding = has_target & ~blocked_now & (seen_contender | (heard_contender & (yields < self.patience)))
+        # yield to a robot in sight for ``seen_patience`` steps, to one only heard of (it may
+        # have arrived) for ``patience`` steps
+        yielding = (
+            has_target
+            & ~blocked_now
+            & ((seen_contender & (yields < self.seen_patience)) | (heard_contender & (yields < self.patience)))
+        )
         go = has_target & ~blocked_now & ~yielding
         actions = np.where(go, target + 1, 0)
 

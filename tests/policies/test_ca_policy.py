@@ -139,6 +139,13 @@ def test_yields_to_a_robot_earlier_in_reading_order(env: ca.CellularAntsEnv) -> 
     assert decide(CARulePolicy(env), obs)[0] == "SW"  # a robot on a nest has arrived: no contender
 
 
+def test_a_seen_robot_is_given_way_for_seen_patience_steps(env: ca.CellularAntsEnv) -> None:
+    # a robot that waits for us (e.g. one of the next subgroup, right behind) must not jam us for good
+    obs = make_obs(env.layout, robot={"W": 1}, to_nest=(10, -1), to_start=(-3, 0))
+    policy = CARulePolicy(env, seen_patience=3)
+    assert [decide(policy, obs)[0] for _ in range(5)] == ["stay", "stay", "stay", "SW", "stay"]
+
+
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.integers(0, 3), min_size=9, max_size=9), st.integers(-8, 8), st.integers(-8, 8), st.integers(0, 5))
 def test_never_an_illegal_action(cells: list[int], d_row: int, d_col: int, steps: int) -> None:
@@ -203,6 +210,8 @@ def test_paper_scenarios_as_a_solvability_oracle(scenario: str) -> None:
 def test_bad_parameters(env: ca.CellularAntsEnv) -> None:
     with pytest.raises(ValueError, match="alpha must be >= 0.0"):
         CARulePolicy(env, alpha=-1.0)
+    with pytest.raises(ValueError, match="seen_patience must be >= 0"):
+        CARulePolicy(env, seen_patience=-1)
     with pytest.raises(ValueError, match="sync_distance must be an integer"):
         CARulePolicy(env, sync_distance=1.5)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="needs a cellular-ants env"):
