@@ -255,18 +255,27 @@ class PhysicsSimulation(Simulation):
         """Run the substeps, the controller every ``control_every`` of them; returns the flat
         padded cells the centres crossed ``(K,)``."""
         arena = self.arena
-        inside = arena.in_space
-        driving = active & inside
-        pose = self._pose
+        idx = arena.inside  # only the robots in the space are read and driven
+        goal, driving = target[idx], active[idx]
+        pose = self._pose[idx]
+        prev = self._path_from[idx]  # path lengths follow the poses read for the controller
+        travelled = np.zeros(len(idx))
         seen = []
         for s in range(self.substeps):
             if s % self.control_every == 0:
                 if s:
-                    pose = self._read_checked(s)
-                    seen.append(self._flat_cells(pose[inside, :2]))
-                v, omega = drive_commands(pose, target, driving)
-                arena.drive(np.stack([np.cos(pose[:, 2]) * v, np.sin(pose[:, 2]) * v], axis=1), omega)
+                    pose = arena.read_inside()
+                    if not np.isfinite(pose).all():
+                        self._read_checked(s)  # raises, naming the robot
+                    travelled += np.hypot(pose[:, 0] - prev[:, 0], pose[:, 1] - prev[:, 1])
+                    prev = pose[:, :2]
+                    if s % (2 * self.control_every) == 0:  # at most a few mm apart: every cell crossed
+                        seen.append(self._flat_cells(pose[:, :2]))
+                v, omega = drive_commands(pose, goal, driving)
+                arena.drive_inside(np.cos(pose[:, 2]) * v, np.sin(pose[:, 2]) * v, omega)
             arena.step(self.dt)
+        self.path_mm[idx] += travelled
+        self._path_from[idx] = prev
         self._pose = self._read_checked(self.substeps)
         return np.unique(np.concatenate(seen)) if seen else np.zeros(0, dtype=np.int64)
 

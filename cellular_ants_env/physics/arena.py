@@ -223,7 +223,7 @@ class Arena:
     def read(self) -> FloatArr:
         """``(N, 6)`` x, y (mm), angle, vx, vy (mm/s) and angular velocity of every robot
         body (NaN for robots not in the space); keeps the space's velocity records for
-        :meth:`drive`."""
+        :meth:`drive_inside`."""
         self._body_rows()
         self._buffer.clear()
         pb.get_space_bodies(self.space, ALL_FIELDS, self._buffer)
@@ -233,15 +233,30 @@ class Arena:
         out[self._robots_inside] = data[self._robot_rows[:, None], POSE_COLUMNS]
         return out
 
-    def drive(self, velocity: FloatArr, angular: FloatArr) -> None:
-        """Set every control body's velocity ``(N, 2)`` mm/s and angular velocity ``(N,)``
-        (robots not in the space are skipped); other bodies keep the velocities of the last
-        :meth:`read`."""
+    def read_inside(self) -> FloatArr:
+        """``(K, 6)`` the state of the robots in the space only (``inside`` order), as :meth:`read`."""
         self._body_rows()
+        self._buffer.clear()
+        pb.get_space_bodies(self.space, ALL_FIELDS, self._buffer)
+        data = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(self._n_bodies, -1)
+        self._velocity_records = np.ascontiguousarray(data[:, VEL_COLUMNS])
+        return data[self._robot_rows[:, None], POSE_COLUMNS]
+
+    @property
+    def inside(self) -> npt.NDArray[np.int64]:
+        """Indices of the robots in the space, in the order of :meth:`read_inside`."""
+        self._body_rows()
+        return self._robots_inside
+
+    def drive_inside(self, vx: FloatArr, vy: FloatArr, angular: FloatArr) -> None:
+        """Set the control bodies' velocities (mm/s) and angular velocities of the robots in
+        the space, ``(K,)`` arrays in ``inside`` order; other bodies keep the velocities of
+        the last read."""
         records = self._velocity_records
-        inside, target = self._robots_inside, self._control_rows
-        records[target, VEL_AT : VEL_AT + 2] = velocity[inside]
-        records[target, ANG_AT] = angular[inside]
+        target = self._control_rows
+        records[target, VEL_AT] = vx
+        records[target, VEL_AT + 1] = vy
+        records[target, ANG_AT] = angular
         self._update.set_float_buf(records)
         pb.set_space_bodies(self.space, VEL_FIELDS, self._update)
 
