@@ -184,3 +184,17 @@ def test_the_frame_shows_the_bodies() -> None:
     x, y, _ = env._sim.poses()[0]
     px = 630 / 1400  # pixels per mm
     assert tuple(frame[int(y * px) + 4, int(x * px) + 4]) == GROUP_COLOURS[0]
+
+
+def test_cell_length_and_static_geometry_of_a_scenario() -> None:
+    from cellular_ants_env.config import EnvConfig
+    from cellular_ants_env.embodiment import required_cell_mm, resolve_cell_mm, static_geometry
+
+    paper, webots = ca.get_scenario("paper_ellipse"), ca.get_scenario("webots_circle")
+    assert required_cell_mm(paper, 4.0) == pytest.approx(78.0)  # the subgroups' nests are one row apart
+    assert resolve_cell_mm(webots, EnvConfig()) == 20.0  # 14-cell spacing: the paper's 2 cm lattice
+    boxes, ellipses = static_geometry(webots, 20.0)
+    assert not boxes.any()
+    assert ellipses.tolist() == [[710.0, 710.0, 130.0, 130.0]]  # the circle through its cells' outer edges
+    boxes, ellipses = static_geometry(paper, 78.0)  # cells too long for the IR range: obstacles from cells
+    assert len(ellipses) == 0 and np.array_equal(boxes, paper.static_mask)
