@@ -127,13 +127,19 @@ class Simulation:
     def step(self, actions: npt.NDArray[np.int64]) -> StepResult:
         """Advance all environments by one step with validated ``(B, N)`` actions in 0..8."""
         world = self.world
-        if world.events != self._events or world.link_events != self._link_events:
-            self._refresh()
-        was_active = self._active  # (B, N) float, before the step
+        was_active = self._step_start()
         outcome = world.step(actions)
         self.collisions += outcome.collided
         self.path_length.reshape(-1)[outcome.moved] += outcome.moved_length
         return self._score(outcome, was_active, self.observer.observe(world))
+
+    def _step_start(self) -> npt.NDArray[np.float64]:
+        """Refresh the event-driven caches if needed; returns who is active before the step
+        ``(B, N)`` (as floats)."""
+        world = self.world
+        if world.events != self._events or world.link_events != self._link_events:
+            self._refresh()
+        return self._active
 
     def _score(
         self, outcome: StepOutcome, was_active: npt.NDArray[np.float64], obs: npt.NDArray[np.float32]

@@ -137,9 +137,7 @@ class PhysicsSimulation(Simulation):
     # ------------------------------------------------------------------ step
     def step(self, actions: npt.NDArray[np.int64]) -> StepResult:
         world, arena = self.world, self.arena
-        if world.events != self._events or world.link_events != self._link_events:
-            self._refresh()
-        was_active = self._active
+        was_active = self._step_start()
         active = world.status[0] == ACTIVE
         moving = active & (actions[0] != 0)
         cells = world.points[0, 0]  # (N, 2)
@@ -148,14 +146,14 @@ class PhysicsSimulation(Simulation):
         go, nxt = world.plan_movers(self._body_cells(target))
         phase = world.movers.phase.copy()
         if go.any() or len(arena.mover_bodies):
-            arena.move_movers(phase[0], np.where(go, nxt, phase)[0], self.substeps * self.dt)
+            arena.move_movers(phase[0], np.where(go, nxt, phase)[0], self.step_seconds)
 
         contacts_before = len(arena.contacts)
         started = time.perf_counter()
         visited = self._drive(target, active)
         self.seconds["physics"] += time.perf_counter() - started
         arena.settle_movers(np.where(go, nxt, phase)[0])
-        self.sim_seconds += self.substeps * self.dt
+        self.sim_seconds += self.step_seconds
         new_contacts = arena.contacts[contacts_before:]
         collided = np.zeros(world.n_robots, dtype=bool)
         for a, b in new_contacts:
@@ -379,17 +377,11 @@ class PhysicsSimulation(Simulation):
 
     # ------------------------------------------------------------------ metrics
     def episode_metrics(self, b: int) -> dict[str, Any]:
+        self.path_length[0] = self.path_mm / self.cell  # the bodies' paths, in cells, for the base metrics
         metrics = super().episode_metrics(b)
-        world = self.world
-        arrived = world.status[0] == 2
-        delta = (world.points[1, 0, arrived] - world.scenarios[0].robot_starts[arrived]) * self.cell
-        straight = float(np.hypot(delta[:, 0], delta[:, 1]).sum())
-        travelled = float(self.path_mm[arrived].sum())
         errors, checked = self.sensor_errors, np.maximum(self.sensor_checked, 1)
         metrics.update(
             collisions=int(self.obstacle_contacts.sum()) + self.robot_contacts,
-            path_length=float(self.path_mm.sum() / self.cell),
-            path_efficiency=straight / travelled if travelled > 0 else 0.0,
             obstacle_contacts=int(self.obstacle_contacts.sum()),
             robot_contacts=int(self.robot_contacts),
             sim_seconds=float(self.sim_seconds),
@@ -404,7 +396,7 @@ class PhysicsSimulation(Simulation):
     def render_rgb(self, rays: bool | None = None) -> npt.NDArray[np.uint8]:
         """An RGB frame: cells, trail and bodies; with the IR rays when ``rays`` (default: the
         config's ``render_rays``)."""
-        pose = self.arena.read()
+        pose = self._pose
         segments = None
         if rays if rays is not None else self.config.physics.render_rays:
             inside = np.flatnonzero(self.arena.in_space)
@@ -416,5 +408,6 @@ class PhysicsSimulation(Simulation):
         return render_bodies(self.world, pose[:, :3], self.cell, RADIUS, cell_px, segments)
 
     def poses(self) -> FloatArr:
-        """``(N, 3)`` x, y (mm) and angle of every robot body (NaN while waiting)."""
-        return self.arena.read()[:, :3]
+        """``(N, 3)`` x, y (mm) and angle of every robot body (NaN while waiting), as read at
+        the end of the last step or reset."""
+        return self._pose[:, :3].copy()

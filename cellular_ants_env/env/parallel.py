@@ -15,9 +15,8 @@ from cellular_ants_env.errors import check_choice
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.render import render_rgb, render_text
 from cellular_ants_env.sim import Simulation
-from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, paper_cell_codes
+from cellular_ants_env.types import ACTION_NAMES, ARRIVED, BACKENDS, N_ACTIONS, WAITING, paper_cell_codes
 
-BACKENDS = ("grid", "physics")
 RENDER_MODES = ("rgb_array", "ansi", "human")
 ActionDict = dict[str, Any]
 
@@ -123,10 +122,8 @@ class CellularAntsEnv(ParallelEnv):
 
     def _make_sim(self) -> Simulation:
         if self.backend == "physics":
-            try:
-                from cellular_ants_env.sim_physics import PhysicsSimulation
-            except ImportError as err:  # pragma: no cover - pymunk is a dependency
-                raise ImportError(f"backend='physics' needs pymunk >= 7.4: pip install 'pymunk>=7.4' ({err})") from None
+            from cellular_ants_env.sim_physics import PhysicsSimulation  # loads pymunk only when asked for
+
             return PhysicsSimulation([self.scenario], self.config)
         return Simulation([self.scenario], self.config)
 

@@ -22,6 +22,7 @@ from cellular_ants_env.errors import check_choice, check_int
 from cellular_ants_env.evaluation.protocol import METRICS, PROTOCOL_VERSION
 from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.policies.base import BasePolicy
+from cellular_ants_env.types import BACKENDS
 
 
 #: Policies known by name; a spec ``"package.module:factory"`` names any other (``factory(env,
@@ -39,7 +40,6 @@ POLICIES: dict[str, Callable[..., BasePolicy]] = {
     "ca_rules": CARulePolicy,
     "ppo": _ppo,
 }
-BACKENDS = ("grid", "physics")
 
 
 def _default_policies() -> tuple[str, ...]:

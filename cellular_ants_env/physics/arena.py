@@ -224,13 +224,9 @@ class Arena:
         """``(N, 6)`` x, y (mm), angle, vx, vy (mm/s) and angular velocity of every robot
         body (NaN for robots not in the space); keeps the space's velocity records for
         :meth:`drive_inside`."""
-        self._body_rows()
-        self._buffer.clear()
-        pb.get_space_bodies(self.space, ALL_FIELDS, self._buffer)
-        data = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(self._n_bodies, -1)
-        self._velocity_records = np.ascontiguousarray(data[:, VEL_COLUMNS])  # (bodies, 3), velocity layout
+        inside = self.read_inside()
         out = np.full((len(self.robots), 6), np.nan)
-        out[self._robots_inside] = data[self._robot_rows[:, None], POSE_COLUMNS]
+        out[self._robots_inside] = inside
         return out
 
     def read_inside(self) -> FloatArr:
@@ -239,7 +235,7 @@ class Arena:
         self._buffer.clear()
         pb.get_space_bodies(self.space, ALL_FIELDS, self._buffer)
         data = np.frombuffer(self._buffer.float_buf(), dtype=np.float64).reshape(self._n_bodies, -1)
-        self._velocity_records = np.ascontiguousarray(data[:, VEL_COLUMNS])
+        self._velocity_records = np.ascontiguousarray(data[:, VEL_COLUMNS])  # (bodies, 3), velocity layout
         return data[self._robot_rows[:, None], POSE_COLUMNS]
 
     @property
