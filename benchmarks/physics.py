@@ -123,7 +123,7 @@ def speed_run(scenario: str, steps: int, truth: bool) -> dict[str, float]:
     env = ca.parallel_env(scenario, backend="physics", max_cycles=steps, physics={"sensor_truth": truth})
     policy = CARulePolicy(env, seed=0)
     observations, _ = env.reset(seed=0)
-    sim: Any = env._sim
+    sim: Any = env.simulation
     for key in sim.seconds:
         sim.seconds[key] = 0.0
     done = 0

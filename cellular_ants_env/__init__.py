@@ -10,6 +10,7 @@ Quick start::
 
 from __future__ import annotations
 
+from cellular_ants_env.backends.scoring import EPISODE_METRICS
 from cellular_ants_env.config import EnvConfig, PhysicsConfig, RewardWeights
 from cellular_ants_env.core.geometry import Ellipse, MovingObstacle, Rect
 from cellular_ants_env.core.scenario import Scenario
@@ -17,7 +18,6 @@ from cellular_ants_env.env import CellularAntsEnv, env, parallel_env
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.registration import ENV_IDS, register_envs
 from cellular_ants_env.scenarios import FAMILIES, PRESETS, get_scenario, scenario_names
-from cellular_ants_env.sim import EPISODE_METRICS
 from cellular_ants_env.types import ACTION_NAMES, MOVES
 
 __version__ = "0.1.0"

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 
 import cellular_ants_env
+from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.evaluation.protocol import get_suite, suite_names
 from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, POLICIES, evaluate, policy_factory
-from cellular_ants_env.types import BACKENDS
 
 
 def record_frames(scenario: str, policy: str, seed: int, backend: str = "grid") -> tuple[list[np.ndarray], Any]:
@@ -165,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
     demo.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
     demo.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    demo.add_argument("--backend", choices=BACKENDS, default="grid", help="backend (default grid)")
+    demo.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend (default grid)")
     demo.add_argument("--gif", type=Path, default=Path("cellular_ants_demo.gif"), help="animation path (.gif or .mp4)")
     demo.add_argument("--fps", type=int, default=5, help="frames per second (default 5)")
     demo.add_argument("--no-gif", action="store_true", help="do not write the animation")
@@ -177,7 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     target.add_argument("--suite", default="paper", help=f"protocol suite: {', '.join(suite_names())} (default paper)")
     target.add_argument("--scenario", help="a scenario instead of a suite")
     ev.add_argument("--seed", type=int, default=0, help="first seed with --scenario (default 0)")
-    ev.add_argument("--backend", choices=BACKENDS, default="grid", help="backend with --scenario (default grid)")
+    ev.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend with --scenario (default grid)")
     ev.add_argument("--episodes", type=int, default=10, help="episodes with --scenario (default 10)")
     ev.add_argument("--quick", action="store_true", help="the quick version of the suite")
     ev.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
@@ -210,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
     render.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
     render.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    render.add_argument("--backend", choices=BACKENDS, default="grid", help="backend (default grid)")
+    render.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend (default grid)")
     render.add_argument("--episode", type=Path, help="a JSON-lines log: render its record number --index")
     render.add_argument("--index", type=int, default=0, help="record number in --episode (default 0)")
     render.add_argument("--out", type=Path, default=Path("episode.gif"), help="output (.gif or .mp4)")

@@ -43,9 +43,6 @@ MOORE_OF_ACTION: Final[npt.NDArray[np.int64]] = np.array(
 )
 MOORE_OF_ACTION.setflags(write=False)
 
-#: The simulation backends of the env: the CA grid and e-puck bodies in pymunk.
-BACKENDS: Final[tuple[str, ...]] = ("grid", "physics")
-
 #: ``ACTION_OF_STEP[(d_row + 1) * 3 + (d_col + 1)]`` is the action moving by ``(d_row, d_col)``.
 ACTION_OF_STEP: Final[npt.NDArray[np.int64]] = np.zeros(9, dtype=np.int64)
 ACTION_OF_STEP[(MOVES[:, 0] + 1) * 3 + (MOVES[:, 1] + 1)] = np.arange(N_ACTIONS)

@@ -30,7 +30,7 @@ def act(env: ca.CellularAntsEnv, **moves: str) -> tuple[dict[str, Any], ...]:
 
 def cell(env: ca.CellularAntsEnv, agent: str) -> tuple[int, int]:
     i = env.possible_agents.index(agent)
-    r, c = env.world.points[0, 0, i]
+    r, c = env.world.robot_rc[0, i]
     return int(r), int(c)
 
 

@@ -10,9 +10,8 @@ import pytest
 
 FORBIDDEN_IN_CORE = ("pymunk", "pygame", "pettingzoo", "gymnasium", "torch")
 FORBIDDEN_IN_POLICIES = (
-    "cellular_ants_env.sim",
+    "cellular_ants_env.backends",
     "cellular_ants_env.env",
-    "cellular_ants_env.physics",
     "pettingzoo",
     "pymunk",
 )
@@ -66,14 +65,16 @@ def test_the_command_line_needs_no_optional_library() -> None:
 
 
 def test_physics_imports_pymunk_but_no_env_framework() -> None:
-    loaded = modules_after_import("cellular_ants_env.physics.sensors") | modules_after_import(
-        "cellular_ants_env.physics.arena"
+    loaded = modules_after_import("cellular_ants_env.backends.physics.sensors") | modules_after_import(
+        "cellular_ants_env.backends.physics.arena"
     )
     assert "pymunk" in loaded
     bad = sorted(
         m
         for m in loaded
         if m.split(".")[0] in ("pygame", "pettingzoo", "gymnasium", "torch")
-        or m.startswith(("cellular_ants_env.sim", "cellular_ants_env.env"))
+        or m.startswith(
+            ("cellular_ants_env.backends.grid", "cellular_ants_env.backends.scoring", "cellular_ants_env.env")
+        )
     )
     assert not bad

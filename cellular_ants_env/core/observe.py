@@ -7,11 +7,13 @@ array: nothing in it is a view of the world's state. Fields that change only on 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.core.kernels import moore_offsets
-from cellular_ants_env.core.world import MOVER, NEST, ROBOT, WALL, World
+from cellular_ants_env.core.world import MOVER, NEST, NEST_RC, ROBOT, START_RC, WALL, World
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.types import ARRIVED, MOVES, WAITING
 
@@ -27,6 +29,23 @@ CODE_CHANNELS = np.array(
 MOVES_F32 = MOVES.astype(np.float32)
 
 
+@dataclass(frozen=True)
+class SensedCells:
+    """Moore channels a backend's sensors read, for some robots of environment 0: they take
+    the place of the channels read off the cell codes (e.g. IR rays and ground sensors).
+
+    Attributes:
+        robots: ``(K,)`` robot indices.
+        obstacle, robot: ``(K, 9)`` Moore cells seen as an obstacle / a robot.
+        pheromone: ``(K, 9)`` pheromone levels read.
+    """
+
+    robots: npt.NDArray[np.int64]
+    obstacle: npt.NDArray[np.bool_]
+    robot: npt.NDArray[np.bool_]
+    pheromone: npt.NDArray[np.float64] | npt.NDArray[np.int64]
+
+
 class Observer:
     """Builds ``(B, N, D)`` observations of a world; one per world and layout."""
 
@@ -39,7 +58,6 @@ class Observer:
         sl = layout.slices
         self.cells_end = sl["pheromone"].stop  # the four Moore channels come first
         self.points = slice(sl["to_nest"].start, sl["right"].stop)  # to_nest, to_start, left, right
-        self.pheromone_lut = world.pheromone_lut.astype(np.float32)
         self._events = -1
         self._link_events = -1
 
@@ -53,6 +71,7 @@ class Observer:
         self.template = np.zeros((b, n, self.layout.size), dtype=np.float32)
         self.template[..., sl["waiting"]] = waiting[..., None]
         self.template[..., sl["arrived"]] = (status == ARRIVED)[..., None]
+        self.pheromone_lut = world.pheromone_lut.astype(np.float32)  # a reset may change the period
         pair = np.arange(2)
         self.self_idx = np.tile(robot[..., None] * 2 + pair, (1, 1, 4))  # the robot's own (row, col)
         self.waiting = waiting if waiting.any() else None
@@ -66,9 +85,9 @@ class Observer:
         b_idx = np.arange(b)[:, None]
         waiting = status == WAITING
         robot = b_idx * n + np.arange(n)
-        point_idx = np.empty((b, n, 4), dtype=np.int64)  # (row, col) pairs of points.reshape(-1, 2)
-        point_idx[..., 0] = b * n + robot  # nest
-        point_idx[..., 1] = 2 * b * n + robot  # start
+        point_idx = np.empty((b, n, 4), dtype=np.int64)  # (row, col) pairs of coords.reshape(-1, 2)
+        point_idx[..., 0] = NEST_RC * b * n + robot
+        point_idx[..., 1] = START_RC * b * n + robot
         for side, name in enumerate(("left", "right")):
             mate = world.neighbour[..., side]
             safe = np.maximum(mate, 0)
@@ -76,11 +95,12 @@ class Observer:
             self.template[..., sl[f"{name}_present"]] = present[..., None]
             point_idx[..., 2 + side] = np.where(present, b_idx * n + safe, robot)  # self: offset 0
         self.template[..., sl["slot_offset"]] = (world.slot - (world.group_size - 1) / 2.0)[..., None]
-        self.point_idx = (point_idx[..., None] * 2 + np.arange(2)).reshape(b, n, 8)  # into points.reshape(-1)
+        self.point_idx = (point_idx[..., None] * 2 + np.arange(2)).reshape(b, n, 8)  # into coords.reshape(-1)
         self._link_events = world.link_events
 
-    def observe(self, world: World) -> npt.NDArray[np.float32]:
-        """``(B, N, D)`` observations of all robots of ``world`` now."""
+    def observe(self, world: World, sensed: SensedCells | None = None) -> npt.NDArray[np.float32]:
+        """``(B, N, D)`` observations of all robots of ``world`` now; the Moore channels of
+        the robots in ``sensed`` (environment 0) are the ones their sensors read."""
         if world.events != self._events:
             self._refresh(world)
         elif world.link_events != self._link_events:
@@ -93,11 +113,17 @@ class Observer:
         now = world.t_max if b == 1 else world.t[:, None, None]
         age = now - world.deposit[patch]
         out[..., self.cells_end - 9 : self.cells_end] = np.take(self.pheromone_lut, age, mode="clip")
+        sl = self.layout.slices
+        if sensed is not None and len(sensed.robots):
+            view = out[0, sensed.robots]
+            view[:, sl["obstacle"]] = sensed.obstacle
+            view[:, sl["robot"]] = sensed.robot
+            view[:, sl["pheromone"]] = sensed.pheromone
+            out[0, sensed.robots] = view
         if self.waiting is not None:
             out[..., : self.cells_end][self.waiting] = 0.0
-        sl = self.layout.slices
         out[..., sl["heading"]] = np.take(MOVES_F32, world.heading, axis=0)
-        points = world.points.reshape(-1)
+        points = world.coords.reshape(-1)
         rel = points[self.point_idx] - points[self.self_idx]  # (B, N, 8): nest, start, left, right
         if self.radio_range is not None:
             mates = rel[..., 4:].reshape(b, n, 2, 2)

@@ -15,6 +15,12 @@ Order of one step, all from the state at the start of the step:
 4. formation neighbours that crossed each other swap slots and nests (see ``_swap_crossed``);
 5. moving obstacles that are due advance one cell unless that would cover a robot;
 6. waiting robots whose release step has come enter their start cell if it is free.
+
+:meth:`World.step` is that step for robots that move one Moore cell at a time (the grid). A
+backend that decides the moves itself (the physics: bodies end up wherever they were
+stopped) calls the same parts in the same order through the public step API:
+:meth:`~World.begin_step`, :meth:`~World.move_robots`, :meth:`~World.mark_trail`,
+:meth:`~World.plan_movers` / :meth:`~World.apply_movers` and :meth:`~World.release`.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ import numpy.typing as npt
 
 from cellular_ants_env.core.kernels import NO_CLAIM, first_claims, move_offsets, pheromone_table, resolve_moves
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, MOVES, WAITING
+from cellular_ants_env.types import ACTIVE, ARRIVED, MOVE_LENGTHS, MOVES, WAITING, paper_cell_codes
 
 #: ``deposit`` of a cell that was never marked.
 NEVER: Final[int] = -(2**30)
@@ -38,9 +44,33 @@ ROBOT: Final[int] = 4  # a robot stands on the cell
 NEST: Final[int] = 8  # the cell is a nest
 CLOSED: Final[int] = WALL | MOVER | ROBOT  # a robot cannot move in
 NO_ROBOTS: Final = np.zeros(0, dtype=np.int64)
+#: Planes of ``World.coords``.
+ROBOT_RC, NEST_RC, START_RC = 0, 1, 2
+#: Scenario fields that size a world's arrays (and an env's spaces): every scenario a world is
+#: reset to has the world's values. The environments of one batch also share
+#: ``evaporation_period`` (one pheromone table), which may change from one reset to the next.
+SHAPE_FIELDS: Final = ("height", "width", "n_robots", "group_size", "levels")
 
 IntArr = npt.NDArray[np.int64]
 BoolArr = npt.NDArray[np.bool_]
+
+
+def check_compatible(scenarios: list[Scenario], want: dict[str, int], *shared: str, against: str = "this env") -> None:
+    """Raise ``ValueError`` unless every scenario has the values ``want`` (field -> value, those
+    of ``against``) and all of them agree on the fields ``shared``; the message names the
+    field, both values and the scenario."""
+    for s in scenarios:
+        for name, value in want.items():
+            if getattr(s, name) != value:
+                raise ValueError(
+                    f"scenario {s.name!r} has {name}={getattr(s, name)!r} but {against} has {name}={value!r}: "
+                    f"{', '.join(SHAPE_FIELDS)} are fixed for an env (and evaporation_period for a batch); "
+                    "make a new env for another size"
+                )
+    for name in shared:
+        values = {getattr(s, name) for s in scenarios}
+        if len(values) > 1:
+            raise ValueError(f"every scenario of a batch must have the same {name}; got {sorted(values)}")
 
 
 @dataclass
@@ -48,7 +78,7 @@ class StepOutcome:
     """What one step did, per robot ``(B, N)``."""
 
     moved: IntArr  # (K,) global robot indices b * N + i of the robots that moved
-    moved_length: npt.NDArray[np.float64]  # (K,) length of each of those moves (1 or sqrt 2)
+    moved_length: npt.NDArray[np.float64]  # (K,) distance each of them travelled, in cells (1 or sqrt 2 on the grid)
     collided: BoolArr  # (B, N)
     arrived_now: BoolArr  # (B, N)
     swapped: IntArr  # (S,) global robot indices that exchanged slots this step
@@ -76,7 +106,10 @@ class World:
         t: ``(B,)`` steps done.
         position, nest, start: ``(B, N)`` global flat cells of each robot, its current nest
             and its slot's start (a waiting robot's position is its start).
-        points: ``(3, B, N, 2)`` unpadded ``(row, col)`` of robot, nest and start.
+        coords: ``(3, B, N, 2)`` unpadded ``(row, col)`` of each robot (``robot_rc``, a waiting
+            robot's is its start), its nest (``nest_rc``) and its slot's start (``start_rc``),
+            stacked in that order (``ROBOT_RC``, ``NEST_RC``, ``START_RC``) so one gather
+            reads them all; the three names are views of it.
         status: ``(B, N)`` ``WAITING``, ``ACTIVE`` or ``ARRIVED``.
         heading: ``(B, N)`` last action that moved the robot (0 before any).
         group, slot, nest_id: ``(B, N)``; ``nest_id`` names the nest (robot i's initial one).
@@ -85,14 +118,13 @@ class World:
     """
 
     def __init__(self, scenarios: list[Scenario], geodesic: bool = True, slot_swaps: bool = True) -> None:
+        if not scenarios:
+            raise ValueError("World needs at least one scenario")
         first = scenarios[0]
-        key = (first.height, first.width, first.n_robots, first.group_size, first.levels, first.evaporation_period)
-        for s in scenarios[1:]:
-            if (s.height, s.width, s.n_robots, s.group_size, s.levels, s.evaporation_period) != key:
-                raise ValueError(
-                    "World: every scenario of a batch must share height, width, robot count, group "
-                    f"size, levels and evaporation_period; {s.name!r} differs from {first.name!r}"
-                )
+        fields = (*SHAPE_FIELDS, "evaporation_period")
+        check_compatible(
+            scenarios, {f: getattr(first, f) for f in fields}, against=f"the batch's first scenario {first.name!r}"
+        )
         self.batch = len(scenarios)
         self.height, self.width = first.height, first.width
         self.padded_height, self.padded_width = first.height + 2, first.width + 2
@@ -100,8 +132,6 @@ class World:
         self.n_robots = first.n_robots
         self.group_size = first.group_size
         self.levels = first.levels
-        self.period = first.evaporation_period
-        self.pheromone_lut = pheromone_table(self.levels, self.period)
         self.moves = move_offsets(self.padded_width)
         self.grid_base = np.arange(self.batch, dtype=np.int64) * self.cells_per_grid  # (B,)
         self.events = 0  # status changes (release, arrival) and resets
@@ -119,7 +149,10 @@ class World:
         """Lay out ``scenarios`` (one per batch entry) at step 0."""
         if len(scenarios) != self.batch:
             raise ValueError(f"World.reset needs {self.batch} scenarios, got {len(scenarios)}")
+        check_compatible(scenarios, self.shape(), "evaporation_period")
         self.scenarios = list(scenarios)
+        self.period = scenarios[0].evaporation_period
+        self.pheromone_lut = pheromone_table(self.levels, self.period)
         b, n = self.batch, self.n_robots
         wall = np.ones((b, self.padded_height, self.padded_width), dtype=bool)
         wall[:, 1:-1, 1:-1] = np.stack([s.static_mask for s in scenarios])
@@ -129,12 +162,13 @@ class World:
         self.t = np.zeros(b, dtype=np.int64)
 
         base = self.grid_base[:, None]
-        self.points = np.zeros((3, b, n, 2), dtype=np.int64)
-        self.points[1] = np.stack([s.robot_nests for s in scenarios])
-        self.points[2] = np.stack([s.robot_starts for s in scenarios])
-        self.points[0] = self.points[2]
-        self.nest = self.to_flat(self.points[1]) + base
-        self.start = self.to_flat(self.points[2]) + base
+        self.coords = np.zeros((3, b, n, 2), dtype=np.int64)
+        self._name_coords()
+        self.nest_rc[...] = np.stack([s.robot_nests for s in scenarios])
+        self.start_rc[...] = np.stack([s.robot_starts for s in scenarios])
+        self.robot_rc[...] = self.start_rc
+        self.nest = self.to_flat(self.nest_rc) + base
+        self.start = self.to_flat(self.start_rc) + base
         self.code[self.nest.reshape(-1)] |= NEST
         self.nest_id = np.tile(np.arange(n, dtype=np.int64), (b, 1))
         self.release_step = np.stack([s.release_steps for s in scenarios]).astype(np.int64)
@@ -162,8 +196,23 @@ class World:
         self._distance_events = -1
         self.movers = self._build_movers(scenarios)
         self._paint_movers()
-        self._release()
+        self.next_release = 0
+        self.release()
         self.events += 1
+
+    def _name_coords(self) -> None:
+        """The named views of ``coords``: ``robot_rc``, ``nest_rc``, ``start_rc``."""
+        self.robot_rc, self.nest_rc, self.start_rc = self.coords[ROBOT_RC], self.coords[NEST_RC], self.coords[START_RC]
+
+    def shape(self) -> dict[str, int]:
+        """The world's values of ``SHAPE_FIELDS``."""
+        return {
+            "height": self.height,
+            "width": self.width,
+            "n_robots": self.n_robots,
+            "group_size": self.group_size,
+            "levels": self.levels,
+        }
 
     def reset_envs(self, envs: list[int], scenarios: list[Scenario]) -> None:
         """Lay out ``scenarios`` in batch entries ``envs`` at step 0; the others go on as they are."""
@@ -171,8 +220,8 @@ class World:
             raise ValueError(
                 f"reset_envs needs one scenario per env, got {len(envs)} envs and {len(scenarios)} scenarios"
             )
+        check_compatible(scenarios, {**self.shape(), "evaporation_period": self.period}, against="this batch")
         fresh = World(scenarios, geodesic=self.geodesic, slot_swaps=self.slot_swaps)
-        self._check_same_kind(fresh)
         cells, n = self.cells_per_grid, self.n_robots
         for j, b in enumerate(envs):
             self.scenarios[b] = scenarios[j]
@@ -184,7 +233,7 @@ class World:
                 getattr(self, name)[b] = getattr(fresh, name)[j] + shift
             for name in ("nest_id", "release_step", "slot", "group", "status", "heading", "arrival_step", "axis"):
                 getattr(self, name)[b] = getattr(fresh, name)[j]
-            self.points[:, b] = fresh.points[:, j]
+            self.coords[:, b] = fresh.coords[:, j]
             self.t[b] = 0
             self.n_arrived[b] = fresh.n_arrived[j]
             self.swap_count[b] = 0
@@ -201,17 +250,6 @@ class World:
         self.t_max = int(self.t.max())
         self._schedule_release()
         self.events += 1
-
-    def _check_same_kind(self, other: World) -> None:
-        if (other.height, other.width, other.n_robots, other.group_size, other.levels, other.period) != (
-            self.height,
-            self.width,
-            self.n_robots,
-            self.group_size,
-            self.levels,
-            self.period,
-        ):
-            raise ValueError("reset_envs: the scenarios must match the batch's size, team, levels and evaporation")
 
     def _link_neighbours(self) -> None:
         """``neighbour[b, i] = (left, right)``: robot indices of slot - 1 and slot + 1 of
@@ -263,44 +301,48 @@ class World:
         """Advance every environment by one CA step. ``actions`` is ``(B, N)`` in 0..8."""
         if self.events != self._cached_events:
             self._cache_masks()
-        code = self.code
         flat_actions = actions.reshape(-1)
         position = self.position.reshape(-1)
         target = position + self.moves[flat_actions]
         moving = self._active_flat & (flat_actions != 0)
-        moved, collided = resolve_moves(target, moving, (code[target] & CLOSED) == 0, self._claims)
-        arrived_now, swapped = self.commit_moves(moved, target[moved], flat_actions[moved])
-        self.finish_step()
-        return StepOutcome(
-            moved, MOVE_LENGTHS[flat_actions[moved]], collided.reshape(actions.shape), arrived_now, swapped
-        )
+        moved, collided = resolve_moves(target, moving, (self.code[target] & CLOSED) == 0, self._claims)
+        headings = flat_actions[moved]
+        self.begin_step()
+        rc = self.robot_rc.reshape(-1, 2)[moved] + np.take(MOVES, headings, axis=0)  # one Moore cell each
+        arrived_now, swapped = self._move(moved, target[moved], rc, headings)
+        self.advance_movers()
+        self.release()
+        return StepOutcome(moved, MOVE_LENGTHS[headings], collided.reshape(actions.shape), arrived_now, swapped)
 
-    def commit_moves(
-        self, moved: IntArr, entered: IntArr, headings: IntArr, unit_moves: bool = True
-    ) -> tuple[BoolArr, IntArr]:
-        """Advance the clock and move robots ``moved`` (global indices) to the free global
-        cells ``entered``; ``headings`` are the actions (1..8) recorded as their last move
-        (``unit_moves``: each move is exactly that action's step; else any distance).
-        Marks the cells left with pheromone, lets robots on their nests arrive and swaps
-        crossed neighbours. Returns the ``(B, N)`` arrivals and the robots that swapped."""
+    def begin_step(self) -> None:
+        """Advance every environment's clock by one step (first of a step's updates)."""
+        self.t += 1
+        self.t_max += 1
+
+    def move_robots(self, moved: IntArr, entered: IntArr, headings: IntArr) -> tuple[BoolArr, IntArr]:
+        """Move robots ``moved`` (global indices) to the free global flat cells ``entered``, any
+        distance away; ``headings`` (actions 1..8) are recorded as their last moves.
+
+        The cells left are marked with pheromone, robots on their nests arrive and crossed
+        formation neighbours swap. Returns the ``(B, N)`` arrivals and the robots that swapped.
+        Call after :meth:`begin_step`.
+        """
+        local = entered - self.grid_base[moved // self.n_robots]
+        rc = np.stack(np.divmod(local, self.padded_width), axis=1) - 1
+        return self._move(moved, entered, rc, headings)
+
+    def _move(self, moved: IntArr, entered: IntArr, rc: IntArr, headings: IntArr) -> tuple[BoolArr, IntArr]:
+        """:meth:`move_robots` with the ``(K, 2)`` unpadded cells ``rc`` of ``entered`` known."""
         code, position = self.code, self.position.reshape(-1)
         swapped = NO_ROBOTS
-        now = self.t + 1
-        self.t = now
-        self.t_max += 1
         arrived_now = self.no_arrival
         if len(moved):
             left = position[moved]
             code[left] -= ROBOT
             code[entered] += ROBOT
-            self.deposit[left] = now[moved // self.n_robots] if self.batch > 1 else self.t_max
+            self.deposit[left] = self.t[moved // self.n_robots] if self.batch > 1 else self.t_max
             position[moved] = entered
-            if unit_moves:
-                self.points[0].reshape(-1, 2)[moved] += np.take(MOVES, headings, axis=0)
-            else:
-                local = entered - self.grid_base[moved // self.n_robots]
-                rows, cols = np.divmod(local, self.padded_width)
-                self.points[0].reshape(-1, 2)[moved] = np.stack([rows, cols], axis=1) - 1
+            self.robot_rc.reshape(-1, 2)[moved] = rc
             self.heading.reshape(-1)[moved] = headings
             reached = entered == self.nest.reshape(-1)[moved]
             if reached.any():
@@ -314,14 +356,12 @@ class World:
                         arrived_now = now_arrived if arrived_now is self.no_arrival else arrived_now | now_arrived
         return arrived_now, swapped
 
-    def finish_step(self, release_blocked: BoolArr | None = None, movers: bool = True) -> None:
-        """The end of a step: moving obstacles advance (unless ``movers`` is False), due
-        robots are released (``release_blocked``: ``(B, N)`` robots whose start is blocked
-        beyond the cell codes, e.g. by a robot's body)."""
-        if movers and self.movers.track_len.size:
-            self._advance_movers()
-        if self.next_release <= self.t_max:
-            self._release(release_blocked)
+    def mark_trail(self, cells: IntArr) -> None:
+        """Mark the global flat ``cells`` with the top pheromone level now, except the cells a
+        robot stands on (e.g. the cells a body's centre crossed during the step)."""
+        if len(cells):
+            cells = cells[(self.code[cells] & ROBOT) == 0]
+            self.deposit[cells] = self.t[cells // self.cells_per_grid]
 
     def _swap_crossed(self) -> IntArr:
         """Swap the slots (and nests and slot starts) of formation neighbours that crossed.
@@ -337,7 +377,7 @@ class World:
         pair_left, pair_right = self._pairs  # global indices of active neighbour pairs (left, right)
         if not len(pair_left):
             return NO_ROBOTS
-        proj = (self.points[0] * self.axis[:, None, :]).sum(axis=-1).reshape(-1)  # (B * N,)
+        proj = (self.robot_rc * self.axis[:, None, :]).sum(axis=-1).reshape(-1)  # (B * N,)
         crossed = proj[pair_left] > proj[pair_right]
         if not crossed.any():
             return NO_ROBOTS
@@ -349,8 +389,8 @@ class World:
         for arr in (self.slot, self.nest, self.nest_id, self.start):
             flat = arr.reshape(-1)
             flat[a], flat[c] = flat[c], flat[a].copy()
-        for k in (1, 2):  # nest and start coordinates
-            pts = self.points[k].reshape(-1, 2)
+        for coords in (self.nest_rc, self.start_rc):
+            pts = coords.reshape(-1, 2)
             pts[a], pts[c] = pts[c], pts[a].copy()
         self._link_neighbours()
         self.swap_count += np.bincount(bb, minlength=self.batch)
@@ -379,10 +419,13 @@ class World:
         self.events += 1
         return arrived_now.reshape(self.batch, self.n_robots)
 
-    def _advance_movers(self) -> None:
-        go, nxt = self.plan_movers()
-        if go.any():
-            self.apply_movers(go, nxt)
+    def advance_movers(self) -> None:
+        """Moving obstacles that are due advance one track position unless that would cover a
+        robot's cell (:meth:`plan_movers` then :meth:`apply_movers`)."""
+        if self.movers.track_len.size:
+            go, nxt = self.plan_movers()
+            if go.any():
+                self.apply_movers(go, nxt)
 
     def plan_movers(self, blocked: BoolArr | None = None) -> tuple[BoolArr, IntArr]:
         """Count a step for every moving obstacle and decide which advance: ``(B, M)`` mask
@@ -408,9 +451,12 @@ class World:
         ms.wait = np.where(go, 0, ms.wait)
         self._paint_movers()  # repaint all: obstacles may overlap
 
-    def _release(self, blocked: BoolArr | None = None) -> None:
+    def release(self, blocked: BoolArr | None = None) -> None:
         """Put due waiting robots on their start cells when free (and not ``blocked``,
-        ``(B, N)``); lower index first."""
+        ``(B, N)``: e.g. a start too close to a robot's body); lower index first. The last of
+        a step's updates."""
+        if self.next_release > self.t_max:
+            return
         waiting = self.status == WAITING
         due = waiting & (self.release_step <= self.t[:, None])
         if blocked is not None:
@@ -425,7 +471,7 @@ class World:
             if len(cand):
                 self.status.reshape(-1)[cand] = ACTIVE
                 self.position.reshape(-1)[cand] = start
-                self.points[0].reshape(-1, 2)[cand] = self.points[2].reshape(-1, 2)[cand]
+                self.robot_rc.reshape(-1, 2)[cand] = self.start_rc.reshape(-1, 2)[cand]
                 self.code[start] |= ROBOT
                 self.events += 1
         self._schedule_release()
@@ -455,6 +501,23 @@ class World:
         ids = np.broadcast_to(np.arange(self.n_robots) + 1, on_grid.shape)
         out[self.position[on_grid]] = ids[on_grid]
         return out.reshape(self.batch, self.padded_height, self.padded_width)[:, 1:-1, 1:-1]
+
+    def paper_state(self, b: int = 0) -> npt.NDArray[np.int16]:
+        """``(H, W)`` grid of environment ``b`` in the paper's cell codes (see
+        :func:`~cellular_ants_env.types.paper_cell_codes`): robot over obstacle over
+        pheromone over nest over free."""
+        codes = paper_cell_codes(self.n_robots, self.levels)
+        pher = self.pheromone()[b]
+        grid = np.where(self.cells(NEST)[b], codes["nest"], codes["free"])
+        grid = np.where(pher > 0, codes["pheromone_first"] - 1 + pher, grid)
+        grid = np.where(self.cells(WALL | MOVER)[b], codes["obstacle"], grid)
+        occupant = self.occupants()[b]
+        grid = np.where(occupant > 0, occupant, grid)  # robot i is code i + 1
+        return grid.astype(np.int16)
+
+    def flags(self, bits: int, cells: IntArr | None = None) -> BoolArr:
+        """Whether the global flat ``cells`` (default: every cell, ``(C,)``) have any of ``bits``."""
+        return ((self.code if cells is None else self.code[cells]) & bits) != 0
 
     def geodesic_to_nest(self) -> npt.NDArray[np.float32]:
         """``(B, N)`` geodesic steps from each robot's cell (or start) to its current nest

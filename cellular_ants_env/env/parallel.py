@@ -1,4 +1,4 @@
-"""The PettingZoo ``ParallelEnv`` of cellular robotic ants (grid backend)."""
+"""The PettingZoo ``ParallelEnv`` of cellular robotic ants, over any registered backend."""
 
 from __future__ import annotations
 
@@ -9,13 +9,15 @@ import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from cellular_ants_env.backends import BACKEND_NAMES, Backend, make_backend
+from cellular_ants_env.core.formation import group_deviation, remaining_distance
 from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.core.world import World, check_compatible
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
 from cellular_ants_env.errors import check_choice
 from cellular_ants_env.layout import ObservationLayout
-from cellular_ants_env.render import render_rgb, render_text
-from cellular_ants_env.sim import Simulation
-from cellular_ants_env.types import ACTION_NAMES, ARRIVED, BACKENDS, N_ACTIONS, WAITING, paper_cell_codes
+from cellular_ants_env.render import render_text
+from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, paper_cell_codes
 
 RENDER_MODES = ("rgb_array", "ansi", "human")
 ActionDict = dict[str, Any]
@@ -24,7 +26,7 @@ ActionDict = dict[str, Any]
 class CellularAntsEnv(ParallelEnv):
     """Cellular robotic ants crossing an unknown area in formation.
 
-    **Spec card** (version ``v0``)
+    **Spec card** (version ``v1``)
 
     * *Description*: ``n_groups`` subgroups of robots in a straight-line formation cross a
       grid with static and moving obstacles to their nests. Each robot sees its Moore
@@ -49,33 +51,35 @@ class CellularAntsEnv(ParallelEnv):
     * *Rewards*: per robot, ``RewardWeights``: progress in geodesic steps toward its nest,
       collision penalty, formation penalty, arrival bonus, step cost.
     * *Termination*: a robot terminates on the step it reaches its nest; all remaining robots
-      are truncated at ``max_cycles`` (default: the scenario's ``max_steps``).
+      are truncated at ``max_cycles`` (default: the ``max_steps`` of the episode's scenario).
     * *Infos*: ``cell`` (row, col) or None while waiting, ``nest``, ``group``, ``slot``,
       ``arrived``, ``collided``; on the step an episode ends every returned agent's info also
       holds ``episode``, the metrics of ``cellular_ants_env.EPISODE_METRICS``.
     * *State*: ``state()`` is the ``(H, W)`` int16 grid in the paper's cell codes
       (``cellular_ants_env.types.paper_cell_codes``).
-    * *Backends*: ``"grid"`` (the CA, the default) and ``"physics"``
-      (``cellular_ants_env.sim_physics``): e-puck bodies in pymunk, one env step = one CA step
-      of ``physics.step_seconds`` simulated seconds in which each robot drives to the centre of
+    * *Backends* (``cellular_ants_env.backends.BACKENDS``): ``"grid"`` (the CA, the default)
+      and ``"physics"`` (``cellular_ants_env.backends.physics``): e-puck bodies in pymunk, one
+      env step = one CA step of ``physics.step_seconds`` simulated seconds in which each robot drives to the centre of
       the Moore cell it chose and then takes the cell under its centre; the obstacle, robot and
       pheromone channels come from 36 simulated IR rays and ground sensors. Same agents,
       spaces, layout and metrics; a move that hits something is stopped by the physics, and
       ``collided``/``collisions`` count pymunk contacts (``obstacle_contacts``,
       ``robot_contacts``). Infos add ``pose`` and ``true_cells``; episode metrics add
-      ``cellular_ants_env.sim_physics.PHYSICS_METRICS`` (simulated seconds, path length in mm,
-      sensor error rates, cell length). Options: ``physics={...}`` (``PhysicsConfig``).
+      ``cellular_ants_env.backends.physics.backend.PHYSICS_METRICS`` (simulated seconds, path
+      length in mm, sensor error rates, cell length). Options: ``physics={...}`` (``PhysicsConfig``).
     * *Slot swaps* (``slot_swaps=True``, the paper's formation control): after the moves of
       a step, formation neighbours that have crossed, the left one strictly beyond the right
       one along the formation axis (east for a row formation), both on the grid and not
       arrived, exchange slots, nests and slot start cells. A robot's observation then shows
       its new nest and slot; agent names never change. Swaps are counted in the episode's
       ``swaps``. A policy requests a swap by crossing its neighbour.
-    * *Version history*: v0, first release; the physics backend added within v0.
+    * *Version history*: v0, first release; the physics backend added within v0. v1: a
+      scenario given at ``reset(options={"scenario": ...})`` brings its own evaporation period
+      and episode length (v0 kept the first scenario's).
     """
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "cellular_ants_v0",
+        "name": "cellular_ants_v1",
         "render_modes": list(RENDER_MODES),
         "render_fps": 5,
         "is_parallelizable": True,
@@ -89,7 +93,7 @@ class CellularAntsEnv(ParallelEnv):
         render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
-        check_choice("backend", backend, BACKENDS)
+        check_choice("backend", backend, BACKEND_NAMES)
         if render_mode is not None:
             check_choice("render_mode", render_mode, RENDER_MODES)
         self.config, scenario_overrides = parse_options(max_cycles, overrides)
@@ -98,7 +102,8 @@ class CellularAntsEnv(ParallelEnv):
         self._window: Any = None
         self._source = ScenarioSource.of(scenario, scenario_overrides)
         self.scenario = self._source.base
-        self._sim = self._make_sim()
+        #: the backend stepping this env (read-only use: renderers, evaluation tools, tests)
+        self.simulation: Backend = make_backend(backend, [self.scenario], self.config)
         self._reset_done = False
         self._rng = np.random.default_rng()
 
@@ -106,7 +111,7 @@ class CellularAntsEnv(ParallelEnv):
         self.possible_agents = [f"robot_{i}" for i in range(n)]
         self.agents: list[str] = []
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
-        self.layout: ObservationLayout = self._sim.layout
+        self.layout: ObservationLayout = self.simulation.layout
         low, high = self.layout.bounds()
         self.observation_spaces = {a: spaces.Box(low, high, dtype=np.float32) for a in self.possible_agents}
         self.action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
@@ -120,17 +125,10 @@ class CellularAntsEnv(ParallelEnv):
         #: (row, col) of every local flat cell of the padded grid
         self._cell_of = [(k // pw - 1, k % pw - 1) for k in range((self.scenario.height + 2) * pw)]
 
-    def _make_sim(self) -> Simulation:
-        if self.backend == "physics":
-            from cellular_ants_env.sim_physics import PhysicsSimulation  # loads pymunk only when asked for
-
-            return PhysicsSimulation([self.scenario], self.config)
-        return Simulation([self.scenario], self.config)
-
     @property
-    def world(self) -> Any:
+    def world(self) -> World:
         """The underlying CA world (for renderers and evaluation tools; read-only use)."""
-        return self._sim.world
+        return self.simulation.world
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]
@@ -148,14 +146,15 @@ class CellularAntsEnv(ParallelEnv):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         options = dict(options or {})  # other keys are ignored (PettingZoo's checks send some)
+        scenario = self.scenario
         if "scenario" in options:
-            self.scenario = self._source.named(options["scenario"])
+            scenario = self._source.named(options["scenario"])
+            check_compatible([scenario], self.world.shape())  # before anything changes
         elif self._source.family is not None:
-            self.scenario = self._source.draw(self._rng)
-        self._check_same_shape(self.scenario)
-        if self.backend == "physics":
-            self._sim.reseed(np.random.default_rng(self._rng.integers(2**63)))  # type: ignore[attr-defined]
-        obs = self._sim.reset([self.scenario])
+            scenario = self._source.draw(self._rng)
+        self.scenario = scenario
+        self.simulation.reseed(self._rng)
+        obs = self.simulation.reset([scenario])
         self._reset_done = True
         self.agents = self.possible_agents[:]
         self._agent_set = set(self.agents)
@@ -165,16 +164,6 @@ class CellularAntsEnv(ParallelEnv):
             self.render()
         return dict(zip(self.agents, obs[0])), infos
 
-    def _check_same_shape(self, scenario: Scenario) -> None:
-        world = self._sim.world
-        got = (scenario.height, scenario.width, scenario.n_robots, scenario.group_size, scenario.levels)
-        want = (world.height, world.width, world.n_robots, world.group_size, world.levels)
-        if got != want:
-            raise ValueError(
-                f"scenario {scenario.name!r} has (height, width, robots, group size, levels) = {got}; "
-                f"this env was built for {want}: make a new env for it"
-            )
-
     def step(self, actions: ActionDict) -> tuple[dict[str, Any], ...]:
         """Apply one action per live agent and advance one CA step."""
         if not self._reset_done:
@@ -183,21 +172,21 @@ class CellularAntsEnv(ParallelEnv):
         if not agents:
             raise RuntimeError("step() called after the episode ended; call env.reset() to start a new one")
         chosen = self._actions_array(actions, agents)
-        result = self._sim.step(chosen[None, :])
+        result = self.simulation.step(chosen[None, :])
         live = self._live
-        everyone = len(live) == self._sim.n_robots
+        everyone = len(live) == self.simulation.n_robots
         terminated = result.terminated[0, live]
         truncated = bool(result.truncated[0])
         obs = dict(zip(agents, result.observations[0] if everyone else result.observations[0, live]))
         rewards = dict(zip(agents, result.rewards[0, live].tolist()))
-        if result.terminated is self._sim.world.no_arrival:
+        if result.terminated is self.simulation.world.no_arrival:
             terminations = dict.fromkeys(agents, False)
         else:
             terminations = dict(zip(agents, terminated.tolist()))
         truncations = dict.fromkeys(agents, truncated)
         infos = self._infos(agents, live, result.collided[0, live])
         if result.done[0]:
-            episode = self._sim.episode_metrics(0)
+            episode = self.simulation.episode_metrics(0)
             for info in infos.values():
                 info["episode"] = dict(episode)
             self.agents, self._live, self._agent_set = [], live[:0], set()
@@ -230,7 +219,7 @@ class CellularAntsEnv(ParallelEnv):
                 self._explain_values(values, agents)
         if array.min() < 0 or array.max() >= N_ACTIONS:
             self._explain_values(values, agents)
-        chosen = np.zeros(self._sim.n_robots, dtype=np.int64)
+        chosen = np.zeros(self.simulation.n_robots, dtype=np.int64)
         chosen[self._live] = array
         return chosen
 
@@ -265,7 +254,7 @@ class CellularAntsEnv(ParallelEnv):
         raise ValueError(f"actions must be integers in 0..{N_ACTIONS - 1} ({allowed})")
 
     def _infos(self, agents: list[str], live: npt.NDArray[np.int64], collided: npt.NDArray[np.bool_]) -> dict[str, Any]:
-        world = self._sim.world
+        world = self.simulation.world
         if world.events != self._info_events or len(live) != len(self._info_fixed):
             self._cache_info_fields(world, live)
         elif world.link_events != self._info_link_events:
@@ -280,23 +269,15 @@ class CellularAntsEnv(ParallelEnv):
             info["cell"] = cell
             info["collided"] = hit
             infos[agent] = info
-        if self.backend == "physics":
-            self._physics_infos(infos, live)
+        if self.simulation.info_keys:
+            for key, values in self.simulation.extra_infos(live).items():
+                for info, value in zip(infos.values(), values):
+                    info[key] = value
         return infos
 
-    def _physics_infos(self, infos: dict[str, Any], live: npt.NDArray[np.int64]) -> None:
-        """``pose`` (x mm, y mm, angle) of the body, None while waiting, and ``true_cells``:
-        the Moore states the sensors should have read (0 free, 1 obstacle, 2 robot)."""
-        sim: Any = self._sim
-        poses = sim.poses()[live].tolist()
-        truth = sim.true_cells[live].tolist()
-        for info, pose, true in zip(infos.values(), poses, truth):
-            info["pose"] = None if info["cell"] is None else tuple(pose)
-            info["true_cells"] = true
-
-    def _cache_info_fields(self, world: Any, live: npt.NDArray[np.int64]) -> None:
+    def _cache_info_fields(self, world: World, live: npt.NDArray[np.int64]) -> None:
         """Info fields of the live robots that change only on events (release, arrival, swap)."""
-        nests = [tuple(rc) for rc in world.points[1, 0, live].tolist()]
+        nests = [tuple(rc) for rc in world.nest_rc[0, live].tolist()]
         arrived = (world.status[0, live] == ARRIVED).tolist()
         self._info_fixed = [
             {"cell": None, "nest": nest, "group": group, "slot": slot, "arrived": done, "collided": False}
@@ -308,7 +289,7 @@ class CellularAntsEnv(ParallelEnv):
         self._info_events = world.events
         self._info_link_events = world.link_events
 
-    def _update_swapped_infos(self, world: Any, live: npt.NDArray[np.int64]) -> None:
+    def _update_swapped_infos(self, world: World, live: npt.NDArray[np.int64]) -> None:
         """After a slot swap: the new slot and nest of the robots that swapped."""
         position = {int(r): k for k, r in enumerate(live.tolist())}
         for robot in world.swapped.tolist():
@@ -316,17 +297,35 @@ class CellularAntsEnv(ParallelEnv):
             if k is not None:
                 fixed = self._info_fixed[k] = dict(self._info_fixed[k])
                 fixed["slot"] = int(world.slot[0, robot])
-                fixed["nest"] = tuple(world.points[1, 0, robot].tolist())
+                fixed["nest"] = tuple(world.nest_rc[0, robot].tolist())
         self._info_link_events = world.link_events
 
     def state(self) -> npt.NDArray[np.int16]:
         if not self._reset_done:
             raise RuntimeError("state() called before reset(); call env.reset() first")
-        return self._sim.state(0)
+        return self.simulation.state(0)
 
     def episode_metrics(self) -> dict[str, Any]:
         """Metrics of the current episode so far (the same keys as ``infos[...]["episode"]``)."""
-        return self._sim.episode_metrics(0)
+        if not self._reset_done:
+            raise RuntimeError("episode_metrics() called before reset(); call env.reset() first")
+        return self.simulation.episode_metrics(0)
+
+    def arrival_steps(self) -> list[int]:
+        """The step at which each robot (``possible_agents`` order) reached its nest, -1 if it has not."""
+        if not self._reset_done:
+            raise RuntimeError("arrival_steps() called before reset(); call env.reset() first")
+        return [int(t) for t in self.world.arrival_step[0]]
+
+    def formation_deviation(self) -> list[float]:
+        """Each subgroup's largest formation-pair deviation now (see
+        :mod:`cellular_ants_env.core.formation`): 0 when its robots are level, -1 while none of
+        them is on the grid."""
+        if not self._reset_done:
+            raise RuntimeError("formation_deviation() called before reset(); call env.reset() first")
+        w = self.world
+        remaining = remaining_distance(w.robot_rc, w.nest_rc)
+        return group_deviation(w.status, w.neighbour, w.group, remaining, self.scenario.n_groups)[0].tolist()
 
     def render(self) -> npt.NDArray[np.uint8] | str | None:
         if self.render_mode is None:
@@ -334,8 +333,8 @@ class CellularAntsEnv(ParallelEnv):
         if not self._reset_done:
             raise RuntimeError("render() called before reset(); call env.reset() first")
         if self.render_mode == "ansi":
-            return render_text(self._sim.world, 0)
-        frame = self._sim.render_rgb() if self.backend == "physics" else render_rgb(self._sim.world, 0)  # type: ignore[attr-defined]
+            return render_text(self.simulation.world, 0)
+        frame = self.simulation.render_rgb(0)
         if self.render_mode == "human":
             if self._window is None:
                 from cellular_ants_env.render.window import Window

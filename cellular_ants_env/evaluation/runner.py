@@ -18,11 +18,11 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
+from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.errors import check_choice, check_int
 from cellular_ants_env.evaluation.protocol import METRICS, PROTOCOL_VERSION
 from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.policies.base import BasePolicy
-from cellular_ants_env.types import BACKENDS
 
 
 #: Policies known by name; a spec ``"package.module:factory"`` names any other (``factory(env,
@@ -195,7 +195,7 @@ def evaluate(
         episodes: explicit ``(scenario, seed)`` pairs.
         on_record: called with each record as it completes, in order (e.g. to append it to a log).
     """
-    check_choice("backend", backend, BACKENDS)
+    check_choice("backend", backend, BACKEND_NAMES)
     workers = check_int("workers", workers, minimum=1)
     policy_factory(policy)  # fail early on a bad name
     pairs = list(episodes) if episodes is not None else list(product(scenarios, seeds))

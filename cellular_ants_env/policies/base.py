@@ -29,6 +29,16 @@ class Policy(Protocol):
     def act(self, observations: dict[str, ObsArray]) -> dict[str, int]: ...
 
 
+@runtime_checkable
+class ReportsRuleFamilies(Protocol):
+    """A policy that reports which rule family decided each agent's last action (e.g. the CA
+    rules: ``"none"``, ``"avoidance"``, ``"pheromone"``, ``"formation"``; see
+    :data:`~cellular_ants_env.policies.rules.FAMILY_NAMES`). The rollout counts them per
+    subgroup; ``"formation"`` decisions are the robots' communications."""
+
+    def families(self) -> dict[str, str]: ...
+
+
 class BasePolicy:
     """Shared plumbing: dict <-> batch conversion and the SB3-style ``predict``."""
 

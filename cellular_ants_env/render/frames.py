@@ -68,7 +68,7 @@ def render_rgb(world: World, b: int = 0, cell_px: int = CELL_PX) -> npt.NDArray[
     for edge in (0, -1):
         grid[nest_rows, edge, nest_cols, :] = NEST_BORDER
         grid[nest_rows, :, nest_cols, edge] = NEST_BORDER
-    rows, cols = world.points[0, b, :, 0], world.points[0, b, :, 1]
+    rows, cols = world.robot_rc[b, :, 0], world.robot_rc[b, :, 1]
     scale = max(1, cell_px // 8)
     for i in np.flatnonzero(world.status[b] != WAITING):
         r, c = int(rows[i]), int(cols[i])
@@ -104,7 +104,7 @@ def render_text(world: World, b: int = 0) -> str:
     grid[world.cells(NEST_BIT)[b]] = "N"
     grid[world.cells(WALL)[b]] = "#"
     grid[world.cells(MOVER)[b]] = "M"
-    rows, cols = world.points[0, b, :, 0], world.points[0, b, :, 1]
+    rows, cols = world.robot_rc[b, :, 0], world.robot_rc[b, :, 1]
     for i in np.flatnonzero(world.status[b] != WAITING):
         letter = chr(ord("a") + i) if i < 26 else "@"
         grid[rows[i], cols[i]] = letter.upper() if world.status[b, i] == ARRIVED else letter

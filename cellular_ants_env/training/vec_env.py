@@ -26,11 +26,10 @@ import numpy.typing as npt
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
+from cellular_ants_env.backends import BACKEND_NAMES, backend_class, make_backend
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
-from cellular_ants_env.errors import check_int
-from cellular_ants_env.render.frames import render_rgb
-from cellular_ants_env.sim import Simulation
+from cellular_ants_env.errors import check_choice, check_int
 from cellular_ants_env.types import ACTIVE, MOORE_OF_ACTION, N_ACTIONS
 
 
@@ -46,16 +45,19 @@ class CellularAntsVecEnv(VecEnv):
         **overrides: Any,
     ) -> None:
         self.n_envs = check_int("n_envs", n_envs, minimum=1)
-        if overrides.pop("backend", "grid") != "grid":
+        backend = check_choice("backend", overrides.pop("backend", "grid"), BACKEND_NAMES)
+        if not backend_class(backend).batched:
+            batched = [name for name in BACKEND_NAMES if backend_class(name).batched]
             raise ValueError(
-                "backend: CellularAntsVecEnv batches the grid backend only (allowed: 'grid'); "
-                "evaluate on bodies with parallel_env(..., backend='physics')"
+                f"backend: CellularAntsVecEnv batches environments, which backend {backend!r} cannot "
+                f"(allowed: {', '.join(map(repr, batched))}); "
+                f"evaluate on it with parallel_env(..., backend={backend!r})"
             )
         config, scenario_overrides = parse_options(max_cycles, overrides)
         self.source = ScenarioSource.of(scenario, scenario_overrides)
         self._rng = np.random.default_rng(seed)
         self.scenarios = [self.source.draw(self._rng) for _ in range(self.n_envs)]
-        self.sim = Simulation(self.scenarios, config)
+        self.sim = make_backend(backend, self.scenarios, config)
         self.n_robots = self.sim.n_robots
         self.layout = self.sim.layout
         low, high = self.layout.bounds()
@@ -119,10 +121,10 @@ class CellularAntsVecEnv(VecEnv):
 
     def render(self, mode: str | None = None) -> npt.NDArray[np.uint8] | None:
         """Environment 0 as an RGB frame."""
-        return render_rgb(self.sim.world, 0)
+        return self.sim.render_rgb(0)
 
     def get_images(self) -> Sequence[npt.NDArray[np.uint8] | None]:
-        frames = [render_rgb(self.sim.world, b) for b in range(self.n_envs)]
+        frames = [self.sim.render_rgb(b) for b in range(self.n_envs)]
         return [frames[slot // self.n_robots] for slot in range(self.num_envs)]
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:

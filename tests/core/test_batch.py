@@ -5,16 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 import cellular_ants_env as ca
+from cellular_ants_env.backends.grid import GridBackend
 from cellular_ants_env.config import EnvConfig
-from cellular_ants_env.sim import Simulation
 
 
 def test_batched_simulation_equals_separate_ones() -> None:
     names = ["paper_dynamic", "moving/1000004", "mixed/1000002"]
     scenarios = [ca.get_scenario(n) for n in names]
     config = EnvConfig(max_cycles=60)
-    batch = Simulation(scenarios, config)
-    alone = [Simulation([s], config) for s in scenarios]
+    batch = GridBackend(scenarios, config)
+    alone = [GridBackend([s], config) for s in scenarios]
     obs_b = batch.reset(scenarios)
     obs_a = [sim.reset([s]) for sim, s in zip(alone, scenarios)]
     rng = np.random.default_rng(3)
@@ -38,14 +38,14 @@ def test_batched_simulation_equals_separate_ones() -> None:
 def test_a_batch_needs_scenarios_of_one_size() -> None:
     import pytest
 
-    with pytest.raises(ValueError, match="must share height, width"):
-        Simulation([ca.get_scenario("paper_rect"), ca.get_scenario("open_70x70_r10")], EnvConfig())
+    with pytest.raises(ValueError, match="has height=70 but the batch.s first scenario .paper_rect. has height=21"):
+        GridBackend([ca.get_scenario("paper_rect"), ca.get_scenario("open_70x70_r10")], EnvConfig())
 
 
 def test_resetting_one_environment_of_a_batch() -> None:
     names = ["paper_dynamic", "moving/1000004", "mixed/1000002"]
     scenarios = [ca.get_scenario(n) for n in names]
-    batch = Simulation(scenarios, EnvConfig(max_cycles=80))
+    batch = GridBackend(scenarios, EnvConfig(max_cycles=80))
     batch.reset(scenarios)
     rng = np.random.default_rng(0)
     for _ in range(30):
@@ -54,7 +54,7 @@ def test_resetting_one_environment_of_a_batch() -> None:
     new = ca.get_scenario("moving/7")
     obs = batch.reset_envs([1], [new])
     assert np.array_equal(batch.state(0), before[0]) and np.array_equal(batch.state(2), before[1])  # untouched
-    alone = Simulation([new], EnvConfig(max_cycles=80))
+    alone = GridBackend([new], EnvConfig(max_cycles=80))
     assert np.array_equal(obs[1], alone.reset([new])[0])
     for _ in range(40):
         actions = rng.integers(0, 9, size=(3, 10))

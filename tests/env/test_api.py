@@ -8,7 +8,7 @@ import pytest
 from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test
 
 import cellular_ants_env as ca
-from cellular_ants_env.sim import EPISODE_METRICS
+from cellular_ants_env.backends.scoring import EPISODE_METRICS
 
 SCENARIOS = ["paper_rect", "paper_dynamic", "moving/1000000"]
 
@@ -58,10 +58,10 @@ def test_human_window_opens_and_closes_headless(monkeypatch: pytest.MonkeyPatch)
 
 
 def test_registry_builds_both_forms() -> None:
-    assert "cellular_ants/paper_rect-v0" in ca.ENV_IDS
-    par = pettingzoo.make("parallel", "cellular_ants/paper_ellipse-v0")
+    assert "cellular_ants/paper_rect-v1" in ca.ENV_IDS
+    par = pettingzoo.make("parallel", "cellular_ants/paper_ellipse-v1")
     assert isinstance(par, ca.CellularAntsEnv) and par.scenario.name == "paper_ellipse"
-    aec = pettingzoo.make("aec", "cellular_ants/paper_dynamic-v0")
+    aec = pettingzoo.make("aec", "cellular_ants/paper_dynamic-v1")
     aec.reset(seed=0)
     assert aec.agent_selection == "robot_0"
     assert ca.register_envs()  # idempotent

@@ -52,7 +52,7 @@ def test_invariants_hold_under_random_actions(scenario: ca.Scenario, seed: int) 
     levels = scenario.levels
     while True:
         on_grid = world.status[0] != WAITING
-        cells = world.points[0, 0, on_grid]
+        cells = world.robot_rc[0, on_grid]
         assert len({tuple(c) for c in cells.tolist()}) == len(cells)  # no two robots share a cell
         assert (cells >= 0).all() and (cells[:, 0] < scenario.height).all() and (cells[:, 1] < scenario.width).all()
         blocked = world.cells(WALL | MOVER)[0]

@@ -15,11 +15,11 @@ import pytest
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import cellular_ants_env as ca
-from cellular_ants_env.physics.epuck import RADIUS
+from cellular_ants_env.backends.physics.backend import PHYSICS_METRICS
+from cellular_ants_env.backends.physics.epuck import RADIUS
 from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.render.frames import GROUP_COLOURS
 from cellular_ants_env.rollout import rollout
-from cellular_ants_env.sim_physics import PHYSICS_METRICS
 
 ROOT = str(Path(__file__).resolve().parents[2])
 
@@ -41,7 +41,10 @@ def test_the_vector_env_says_it_batches_the_grid_only() -> None:
     pytest.importorskip("stable_baselines3")
     from cellular_ants_env.training.vec_env import CellularAntsVecEnv
 
-    with pytest.raises(ValueError, match="backend: CellularAntsVecEnv batches the grid backend only"):
+    with pytest.raises(
+        ValueError,
+        match=r"backend: CellularAntsVecEnv batches environments, which backend .physics. cannot \(allowed: .grid.\)",
+    ):
         CellularAntsVecEnv("paper_rect", n_envs=2, backend="physics")
 
 
@@ -65,7 +68,7 @@ def random_episode(scenario: str, seed: int, steps: int) -> dict[str, Any]:
     poses, seen = [], []
     while env.agents:
         obs, *_ = env.step({a: int(rng.integers(0, 9)) for a in env.agents})
-        poses.append(np.nan_to_num(env._sim.poses(), nan=-1.0).tolist())
+        poses.append(np.nan_to_num(env.simulation.poses(), nan=-1.0).tolist())
         seen.append({a: o.tolist() for a, o in obs.items()})
     return {"poses": poses, "observations": seen, "metrics": env.episode_metrics()}
 
@@ -73,7 +76,7 @@ def random_episode(scenario: str, seed: int, steps: int) -> dict[str, Any]:
 def ca_episode(scenario: str, seed: int) -> dict[str, Any]:
     env = physics_env(scenario)
     record = rollout(env, CARulePolicy(env, seed=seed), seed)
-    return {"poses": np.nan_to_num(env._sim.poses(), nan=-1.0).tolist(), "metrics": record.metrics}
+    return {"poses": np.nan_to_num(env.simulation.poses(), nan=-1.0).tolist(), "metrics": record.metrics}
 
 
 FRESH = """
@@ -104,20 +107,20 @@ def test_ca_rules_bring_every_epuck_home_without_touching_an_obstacle(scenario: 
 
 
 def test_no_leak_across_a_thousand_resets() -> None:
-    env = physics_env("webots_dynamic")
+    env = physics_env("paper_rect")
     env.reset(seed=0)
-    first = env._sim.arena
+    first = env.simulation.arena
     counts = first.counts()
-    handlers = len(first.space._handlers)
     space_ref = weakref.ref(first.space)
     del first
     for seed in range(1000):
         env.reset(seed=seed)
-        assert env._sim.arena.counts() == counts
-        assert len(env._sim.arena.space._handlers) == handlers
+        assert env.simulation.arena.counts() == counts
     gc.collect()
     assert space_ref() is None  # old spaces are freed
-    assert counts["handlers"] == 3
+    # after all those resets a contact is still counted exactly once (no handler registered twice)
+    env.step(dict.fromkeys(env.agents, 1))  # group 0 north, into the frame
+    assert env.episode_metrics()["obstacle_contacts"] == 5
 
 
 def test_bodies_never_overlap_and_contacts_are_counted() -> None:
@@ -127,7 +130,7 @@ def test_bodies_never_overlap_and_contacts_are_counted() -> None:
     hits = 0
     while env.agents:
         _, _, _, _, infos = env.step({a: int(rng.integers(0, 9)) for a in env.agents})
-        pose = env._sim.poses()
+        pose = env.simulation.poses()
         inside = np.isfinite(pose[:, 0])
         xy = pose[inside, :2]
         gap = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) + np.eye(len(xy)) * 1e9
@@ -150,7 +153,7 @@ def test_driving_into_the_frame_is_a_contact_with_its_penalty() -> None:
 def test_a_nan_names_the_robot_and_the_step() -> None:
     env = physics_env("paper_rect")
     env.reset(seed=0)
-    env._sim.arena.robots[3].position = (float("nan"), 40.0)
+    env.simulation.arena.robots[3].position = (float("nan"), 40.0)
     with pytest.raises(FloatingPointError, match=r"robot_3 .* step 0"):
         env.step(dict.fromkeys(env.agents, 5))
 
@@ -181,14 +184,14 @@ def test_the_frame_shows_the_bodies() -> None:
     env.reset(seed=0)
     frame = env.render()
     assert isinstance(frame, np.ndarray) and frame.shape == (630, 630, 3)
-    x, y, _ = env._sim.poses()[0]
+    x, y, _ = env.simulation.poses()[0]
     px = 630 / 1400  # pixels per mm
     assert tuple(frame[int(y * px) + 4, int(x * px) + 4]) == GROUP_COLOURS[0]
 
 
 def test_cell_length_and_static_geometry_of_a_scenario() -> None:
+    from cellular_ants_env.backends.physics.embodiment import required_cell_mm, resolve_cell_mm, static_geometry
     from cellular_ants_env.config import EnvConfig
-    from cellular_ants_env.embodiment import required_cell_mm, resolve_cell_mm, static_geometry
 
     paper, webots = ca.get_scenario("paper_ellipse"), ca.get_scenario("webots_circle")
     assert required_cell_mm(paper, 4.0) == pytest.approx(78.0)  # the subgroups' nests are one row apart

@@ -7,9 +7,9 @@ import numpy as np
 import pymunk
 import pytest
 
-from cellular_ants_env.physics.arena import Arena, row_runs
-from cellular_ants_env.physics.drive import drive_commands, drive_reference
-from cellular_ants_env.physics.epuck import (
+from cellular_ants_env.backends.physics.arena import Arena, row_runs
+from cellular_ants_env.backends.physics.drive import drive_commands, drive_reference
+from cellular_ants_env.backends.physics.epuck import (
     AXLE,
     MAX_WHEEL_SPEED,
     RADIUS,
@@ -20,7 +20,7 @@ from cellular_ants_env.physics.epuck import (
     kernel_weights,
     wheel_limited,
 )
-from cellular_ants_env.physics.sensors import (
+from cellular_ants_env.backends.physics.sensors import (
     SEEN_VALUE,
     cast_rays,
     cast_rays_pymunk,
@@ -154,10 +154,13 @@ def test_ground_sensors_read_the_trail_levels() -> None:
 
 def test_space_queries_skip_the_robots_own_shape() -> None:
     arena, centres, _ = arena_with_robots()
-    hit = arena.space.segment_query_first(
-        tuple(centres[0]), tuple(centres[0] + [0, 1]), 0.0, pymunk.ShapeFilter(group=1)
-    )
-    assert hit is None or arena.shape_robot.get(hit.shape) != 0
+    # from robot 1's centre toward robot 3 (80 mm below, 50 mm to the left): its own disc is
+    # skipped by the group filter, robot 3's is hit
+    start, end = tuple(centres[1]), tuple(centres[3])
+    hit = arena.space.segment_query_first(start, end, 0.0, pymunk.ShapeFilter(group=2))
+    assert hit is not None and arena.shape_robot.get(hit.shape) == 3
+    own = arena.space.segment_query_first(start, end, 0.0, pymunk.ShapeFilter(group=99))
+    assert own is not None and arena.shape_robot.get(own.shape) == 1  # without the filter: its own disc
 
 
 def test_rays_meet_circles_and_ellipses_as_pymunk_does() -> None:

@@ -27,7 +27,7 @@ def test_rgb_frame_shape_and_colours() -> None:
     assert pixel(frame, 20, 0) == FREE
     nest = (20, 22)  # slot 4's nest, robot 4 never blocked on its line
     assert pixel(frame, *nest) == GROUP_COLOURS[0]  # robot 4 arrived there
-    group1 = env.world.points[0, 0, 5]
+    group1 = env.world.robot_rc[0, 5]
     assert pixel(frame, int(group1[0]), int(group1[1])) == GROUP_COLOURS[1]
     pheromone = env.world.pheromone()[0]
     r, c = np.argwhere((pheromone > 0) & ~env.world.cells(4)[0] & ~env.world.cells(8)[0])[0]

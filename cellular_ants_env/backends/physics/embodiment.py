@@ -8,10 +8,10 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from cellular_ants_env.backends.physics.epuck import RADIUS
 from cellular_ants_env.config import EnvConfig
 from cellular_ants_env.core.geometry import Ellipse
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.physics.epuck import RADIUS
 
 FloatArr = npt.NDArray[np.float64]
 

@@ -14,7 +14,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.physics.epuck import MAX_SPEED, wheel_limited
+from cellular_ants_env.backends.physics.epuck import MAX_SPEED, wheel_limited
 
 FloatArr = npt.NDArray[np.float64]
 BoolArr = npt.NDArray[np.bool_]

@@ -20,7 +20,7 @@ import numpy.typing as npt
 import pymunk
 import pymunk.batch as pb
 
-from cellular_ants_env.physics.epuck import MASS, RADIUS
+from cellular_ants_env.backends.physics.epuck import MASS, RADIUS
 
 ROBOT_TYPE: Final[int] = 1
 WALL_TYPE: Final[int] = 2
@@ -118,7 +118,6 @@ class Arena:
         self.shape_robot = {parts[1]: i for i, parts in enumerate(self._robot_parts)}
         self.in_space = np.zeros(n_robots, dtype=bool)
         self.contacts: list[tuple[int, int]] = []  # (robot, other robot or -1 for an obstacle)
-        self.handlers = 0
         self._register_handlers()
         self._buffer = pb.Buffer()
         self._update = pb.Buffer()
@@ -188,7 +187,6 @@ class Arena:
         self.space.on_collision(ROBOT_TYPE, WALL_TYPE, begin=obstacle_begin)
         self.space.on_collision(ROBOT_TYPE, MOVER_TYPE, begin=obstacle_begin)
         self.space.on_collision(ROBOT_TYPE, ROBOT_TYPE, begin=robot_begin)
-        self.handlers += 3
 
     # ------------------------------------------------------------------ robots
     def add_robots(self, robots: npt.NDArray[np.int64], points: FloatArr, angles: FloatArr) -> None:
@@ -283,5 +281,4 @@ class Arena:
             "bodies": len(self.space.bodies),
             "shapes": len(self.space.shapes),
             "constraints": len(self.space.constraints),
-            "handlers": self.handlers,
         }

@@ -16,7 +16,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.physics.epuck import (
+from cellular_ants_env.backends.physics.epuck import (
     IR_RANGE,
     IR_TABLE,
     N_RAYS,
@@ -215,7 +215,7 @@ def cast_rays_pymunk(space: object, centres: FloatArr, angles: FloatArr, groups:
     """
     import pymunk
 
-    from cellular_ants_env.physics.arena import CAT_ROBOT
+    from cellular_ants_env.backends.physics.arena import CAT_ROBOT
 
     assert isinstance(space, pymunk.Space)
     n, r = angles.shape
@@ -297,7 +297,7 @@ def moore_cells(
     """Obstacle and robot Moore cells ``(N, 9)`` from the IR values (Eq. 9.9).
 
     Each ray belongs to the sector of its world angle; the sector's value is the Gaussian
-    kernel-weighted sum of its rays' values (:func:`~cellular_ants_env.physics.epuck.kernel_weights`:
+    kernel-weighted sum of its rays' values (:func:`~cellular_ants_env.backends.physics.epuck.kernel_weights`:
     the paper's 5-sensor kernel for 5 rays, our 4-sensor one for 4). The cell is occupied
     when the value exceeds the threshold; it is a robot cell when the rays that saw robots
     carry more of the signal above the no-hit floor than those that saw obstacles.

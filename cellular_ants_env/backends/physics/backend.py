@@ -9,33 +9,32 @@ physics decides where the bodies really are and what the sensors read. One env s
    ``body_gap_mm`` of a robot's body (now or at its target); they glide there as kinematic
    bodies during the step;
 3. ``substeps`` physics steps of ``dt`` run the go-to-point drive
-   (:mod:`~cellular_ants_env.physics.drive`); every robot's cell is then the cell under its
+   (:mod:`~cellular_ants_env.backends.physics.drive`); every robot's cell is then the cell under its
    centre (a blocked robot simply stays where it was stopped). The cells a centre crossed
    get pheromone, as the cells a robot leaves do on the grid;
 4. the CA world commits the moves (arrivals, slot swaps), releases due robots whose start
    is clear of bodies, and the observations are built with the obstacle, robot and
-   pheromone channels taken from the sensors (:mod:`~cellular_ants_env.physics.sensors`).
+   pheromone channels taken from the sensors (:mod:`~cellular_ants_env.backends.physics.sensors`).
 
-Only one environment per simulation (``B = 1``): physics does not batch.
+Only one environment per backend (``B = 1``): physics does not batch.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, ClassVar, Final
 
 import numpy as np
 import numpy.typing as npt
 import pymunk
 
-from cellular_ants_env.config import EnvConfig
-from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.core.world import MOVER, ROBOT, WALL, StepOutcome
-from cellular_ants_env.embodiment import MAX_THRESHOLD_MM, resolve_cell_mm, static_geometry
-from cellular_ants_env.physics.arena import CAT_ROBOT, Arena
-from cellular_ants_env.physics.drive import drive_commands
-from cellular_ants_env.physics.epuck import IR_RANGE, RADIUS
-from cellular_ants_env.physics.sensors import (
+from cellular_ants_env.backends import StepResult
+from cellular_ants_env.backends.physics.arena import CAT_ROBOT, Arena
+from cellular_ants_env.backends.physics.drive import drive_commands
+from cellular_ants_env.backends.physics.embodiment import MAX_THRESHOLD_MM, resolve_cell_mm, static_geometry
+from cellular_ants_env.backends.physics.epuck import IR_RANGE, RADIUS
+from cellular_ants_env.backends.physics.render import render_bodies
+from cellular_ants_env.backends.physics.sensors import (
     MOORE_STEP,
     NEIGHBOURS,
     cast_rays,
@@ -44,8 +43,12 @@ from cellular_ants_env.physics.sensors import (
     ray_angles,
     sense_cells,
 )
-from cellular_ants_env.render.bodies import render_bodies
-from cellular_ants_env.sim import Simulation, StepResult
+from cellular_ants_env.backends.scoring import EPISODE_METRICS, Scoring
+from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.core.observe import Observer, SensedCells
+from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.core.world import MOVER, WALL, StepOutcome, World
+from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.types import ACTION_OF_STEP, ACTIVE, MOVES, WAITING
 
 FloatArr = npt.NDArray[np.float64]
@@ -53,7 +56,7 @@ IntArr = npt.NDArray[np.int64]
 BoolArr = npt.NDArray[np.bool_]
 
 #: Metrics the physics backend adds to ``EPISODE_METRICS``.
-PHYSICS_METRICS: tuple[str, ...] = (
+PHYSICS_METRICS: Final[tuple[str, ...]] = (
     "obstacle_contacts",
     "robot_contacts",
     "sim_seconds",
@@ -65,27 +68,53 @@ PHYSICS_METRICS: tuple[str, ...] = (
 )
 
 
-class PhysicsSimulation(Simulation):
-    """One environment on the physics backend (see the module docstring)."""
+class PhysicsBackend:
+    """One environment on e-puck bodies (see the module docstring)."""
+
+    name: ClassVar[str] = "physics"
+    batched: ClassVar[bool] = False
+    metric_names: tuple[str, ...] = EPISODE_METRICS + PHYSICS_METRICS
+    #: ``pose``: (x mm, y mm, angle) of the body, None while waiting; ``true_cells``: the Moore
+    #: states the sensors should have read (0 free, 1 obstacle, 2 robot).
+    info_keys: tuple[str, ...] = ("pose", "true_cells")
 
     def __init__(self, scenarios: list[Scenario], config: EnvConfig) -> None:
         if len(scenarios) != 1:
-            raise ValueError(f"the physics backend runs one environment per simulation, got {len(scenarios)}")
+            raise ValueError(f"the physics backend runs one environment at a time, got {len(scenarios)} scenarios")
+        self.config = config
+        first = scenarios[0]
+        self.layout = ObservationLayout(first.height, first.width, first.levels, first.group_size)
+        geodesic = config.progress == "geodesic" or (config.progress == "auto" and first.geodesic_affordable)
+        self.world = World(scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps)
+        self.observer = Observer(self.world, self.layout, config.radio_range)
+        self.scoring = Scoring(self.world, config)
         self.noise_rng = np.random.default_rng(0)
         #: wall-clock seconds spent in the drive and physics substeps, the sensors, and the
         #: ground truth of the sensor error rate (for benchmarks; never reset by ``reset``)
         self.seconds = {"physics": 0.0, "sensors": 0.0, "truth": 0.0}
-        self._pose: FloatArr = np.zeros((0, 6))  # the bodies' last read state (see Arena.read)
-        super().__init__(scenarios, config)
+        self._start()
+
+    @property
+    def batch(self) -> int:
+        return 1
+
+    @property
+    def n_robots(self) -> int:
+        return self.world.n_robots
+
+    @property
+    def max_cycles(self) -> npt.NDArray[np.int64]:
+        return self.scoring.max_cycles
 
     # ------------------------------------------------------------------ reset
     def reseed(self, rng: np.random.Generator) -> None:
-        """Generator of the sensor noise for the next episodes."""
-        self.noise_rng = rng
+        """The sensor noise of the next episodes: a generator seeded from one draw of ``rng``."""
+        self.noise_rng = np.random.default_rng(rng.integers(2**63))
 
     def reset(self, scenarios: list[Scenario]) -> npt.NDArray[np.float32]:
         self.world.reset(scenarios)
-        self._start_metrics()
+        self.scoring.start()
+        self._start()
         return self._observe()
 
     def reset_envs(self, envs: list[int], scenarios: list[Scenario]) -> npt.NDArray[np.float32]:
@@ -93,8 +122,8 @@ class PhysicsSimulation(Simulation):
             raise ValueError("the physics backend has one environment: reset_envs([0], [scenario])")
         return self.reset(scenarios)
 
-    def _start_metrics(self) -> None:
-        super()._start_metrics()
+    def _start(self) -> None:
+        """A fresh arena for the world's scenario, and the episode's physics metrics."""
         world, pc = self.world, self.config.physics
         scenario = world.scenarios[0]
         self.cell = resolve_cell_mm(scenario, self.config)
@@ -114,8 +143,8 @@ class PhysicsSimulation(Simulation):
         self.sim_seconds = 0.0
         self.obstacle_contacts = np.zeros(world.n_robots, dtype=np.int64)
         self.robot_contacts = 0
-        self.path_mm = np.zeros(world.n_robots)
-        self._path_from = np.full((world.n_robots, 2), np.nan)
+        self._last_xy = np.zeros((world.n_robots, 2))  # where each body's path was last measured
+        self._pose: FloatArr = np.zeros((0, 6))  # the bodies' last read state (see Arena.read)
         self.sensor_errors = np.zeros(2, dtype=np.int64)  # IR cells, ground cells
         self.sensor_checked = np.zeros(2, dtype=np.int64)
         self.true_cells: IntArr = np.zeros((world.n_robots, 9), dtype=np.int64)
@@ -130,18 +159,19 @@ class PhysicsSimulation(Simulation):
         world, arena = self.world, self.arena
         new = np.flatnonzero((world.status[0] != WAITING) & ~arena.in_space)
         if len(new):
-            delta = world.points[1, 0, new] - world.points[2, 0, new]
+            delta = world.nest_rc[0, new] - world.start_rc[0, new]
             angles = np.arctan2(delta[:, 0], delta[:, 1]).astype(np.float64)
-            arena.add_robots(new, self._centre(world.points[0, 0, new]), angles)
+            centres = self._centre(world.robot_rc[0, new])
+            arena.add_robots(new, centres, angles)
+            self._last_xy[new] = centres
 
     # ------------------------------------------------------------------ step
     def step(self, actions: npt.NDArray[np.int64]) -> StepResult:
         world, arena = self.world, self.arena
-        was_active = self._step_start()
+        was_active = self.scoring.begin()
         active = world.status[0] == ACTIVE
         moving = active & (actions[0] != 0)
-        cells = world.points[0, 0]  # (N, 2)
-        target_cells = cells + np.where(moving[:, None], MOVES[actions[0]], 0)
+        target_cells = world.robot_rc[0] + np.where(moving[:, None], MOVES[actions[0]], 0)
         target = self._centre(target_cells)
         go, nxt = world.plan_movers(self._body_cells(target))
         phase = world.movers.phase.copy()
@@ -150,39 +180,39 @@ class PhysicsSimulation(Simulation):
 
         contacts_before = len(arena.contacts)
         started = time.perf_counter()
-        visited = self._drive(target, active)
+        visited, driven, travelled = self._drive(target, active)
         self.seconds["physics"] += time.perf_counter() - started
         arena.settle_movers(np.where(go, nxt, phase)[0])
         self.sim_seconds += self.step_seconds
-        new_contacts = arena.contacts[contacts_before:]
         collided = np.zeros(world.n_robots, dtype=bool)
-        for a, b in new_contacts:
+        for a, b in arena.contacts[contacts_before:]:
             collided[a] = True
             if b < 0:
                 self.obstacle_contacts[a] += 1
             else:
                 collided[b] = True
                 self.robot_contacts += 1
-        self.collisions[0] += collided
 
         moved, entered, headings = self._new_cells(active)
-        arrived_now, swapped = world.commit_moves(moved, entered, headings, unit_moves=False)
-        self._mark_trail(visited)
+        world.begin_step()
+        arrived_now, swapped = world.move_robots(moved, entered, headings)
+        world.mark_trail(visited)
         if go.any():
             world.apply_movers(go, nxt)
-        world.finish_step(release_blocked=self._starts_blocked(), movers=False)
+        world.release(self._starts_blocked())
         self._add_released()
-        outcome = StepOutcome(moved, np.zeros(len(moved)), collided[None, :], arrived_now, swapped)
-        return self._score(outcome, was_active, self._observe())
+        outcome = StepOutcome(driven, travelled / self.cell, collided[None, :], arrived_now, swapped)
+        rewards, truncated, done = self.scoring.score(outcome, was_active)
+        return StepResult(self._observe(), rewards, arrived_now, truncated, done, outcome.collided)
 
-    def _drive(self, target: FloatArr, active: BoolArr) -> IntArr:
-        """Run the substeps, the controller every ``control_every`` of them; returns the flat
-        padded cells the centres crossed ``(K,)``."""
+    def _drive(self, target: FloatArr, active: BoolArr) -> tuple[IntArr, IntArr, FloatArr]:
+        """Run the substeps, the controller every ``control_every`` of them. Returns the flat
+        padded cells the centres crossed ``(K,)``, the robots in the arena ``(R,)`` and the
+        distance (mm) each of them travelled ``(R,)``, measured at every controller read."""
         arena = self.arena
         idx = arena.inside  # only the robots in the space are read and driven
         goal, driving = target[idx], active[idx]
         pose = self._pose[idx]
-        prev = self._path_from[idx]  # path lengths follow the poses read for the controller
         travelled = np.zeros(len(idx))
         seen = []
         for s in range(self.substeps):
@@ -191,17 +221,22 @@ class PhysicsSimulation(Simulation):
                     pose = arena.read_inside()
                     if not np.isfinite(pose).all():
                         self._read_checked(s)  # raises, naming the robot
-                    travelled += np.hypot(pose[:, 0] - prev[:, 0], pose[:, 1] - prev[:, 1])
-                    prev = pose[:, :2]
+                    travelled += self._odometer(idx, pose[:, :2])
                     if s % (2 * self.control_every) == 0:  # at most a few mm apart: every cell crossed
                         seen.append(self._flat_cells(pose[:, :2]))
                 v, omega = drive_commands(pose, goal, driving)
                 arena.drive_inside(np.cos(pose[:, 2]) * v, np.sin(pose[:, 2]) * v, omega)
             arena.step(self.dt)
-        self.path_mm[idx] += travelled
-        self._path_from[idx] = prev
         self._pose = self._read_checked(self.substeps)
-        return np.unique(np.concatenate(seen)) if seen else np.zeros(0, dtype=np.int64)
+        travelled += self._odometer(idx, self._pose[idx, :2])
+        visited = np.unique(np.concatenate(seen)) if seen else np.zeros(0, dtype=np.int64)
+        return visited, idx, travelled
+
+    def _odometer(self, robots: IntArr, xy: FloatArr) -> FloatArr:
+        """Distance (mm) from where each of ``robots`` was last measured to ``xy`` ``(R, 2)``."""
+        last = self._last_xy[robots]
+        self._last_xy[robots] = xy
+        return np.hypot(xy[:, 0] - last[:, 0], xy[:, 1] - last[:, 1])
 
     def _read_checked(self, substep: int) -> FloatArr:
         """The bodies' state; a non-finite pose or velocity raises, naming the robot and step."""
@@ -214,14 +249,7 @@ class PhysicsSimulation(Simulation):
                 f"physics: robot_{bad} has a non-finite pose or velocity at step {int(self.world.t[0])}, "
                 f"substep {substep}: {pose[bad].tolist()}"
             )
-        self.path_mm += np.where(inside, np.hypot(*(pose[:, :2] - self._path_from).T), 0.0)
-        self._path_from = pose[:, :2].copy()
         return pose
-
-    def _path_starts(self, pose: FloatArr) -> None:
-        """Path lengths of bodies that just entered the arena count from where they are."""
-        new = np.isnan(self._path_from[:, 0])
-        self._path_from[new] = pose[new, :2]
 
     def _flat_cells(self, xy: FloatArr) -> IntArr:
         """Global flat padded cells under points ``(K, 2)`` (clipped to the grid)."""
@@ -235,11 +263,12 @@ class PhysicsSimulation(Simulation):
         world = self.world
         position = world.position[0]
         under = np.where(active, self._flat_cells(np.nan_to_num(self._pose[:, :2])), position)
+        closed = world.flags(WALL | MOVER)
         moved = np.flatnonzero(under != position)
         # a cell can hold one robot (bodies are wider than a cell, but a big cell could hold two centres)
         while len(moved):
             entered = under[moved]
-            free = (world.code[entered] & (WALL | MOVER)) == 0
+            free = ~closed[entered]
             others = np.setdiff1d(np.arange(len(position)), moved)
             taken = np.isin(entered, position[others])
             _, first = np.unique(entered, return_index=True)
@@ -250,18 +279,11 @@ class PhysicsSimulation(Simulation):
                 break
             under[moved[~ok]] = position[moved[~ok]]
             moved = moved[ok]
-        old = world.points[0, 0, moved]
+        old = world.robot_rc[0, moved]
         new = np.stack([under[moved] // world.padded_width - 1, under[moved] % world.padded_width - 1], axis=1)
         sign = np.sign(new - old)
         headings = ACTION_OF_STEP[(sign[:, 0] + 1) * 3 + (sign[:, 1] + 1)]
         return moved, under[moved], headings
-
-    def _mark_trail(self, visited: IntArr) -> None:
-        """Pheromone on the cells the centres crossed this step, except those robots stand on."""
-        world = self.world
-        if len(visited):
-            cells = visited[(world.code[visited] & ROBOT) == 0]
-            world.deposit[cells] = world.t[0]
 
     def _near_cells(self, points: FloatArr, reach: float) -> tuple[IntArr, BoolArr]:
         """Global flat cells ``(P, K)`` around each point and which of them (on the grid)
@@ -283,7 +305,7 @@ class PhysicsSimulation(Simulation):
     def _body_cells(self, target: FloatArr) -> BoolArr:
         """``(C,)`` cells within ``body_gap_mm`` of a robot body now or at its target."""
         world = self.world
-        blocked = np.zeros(world.code.size, dtype=bool)
+        blocked = np.zeros(world.cells_per_grid, dtype=bool)
         inside = self.arena.in_space
         if inside.any():
             centres = np.concatenate([self._pose[inside, :2], target[inside]])
@@ -299,12 +321,12 @@ class PhysicsSimulation(Simulation):
         if not waiting.any():
             return blocked
         gap = self.config.physics.body_gap_mm
-        starts = self._centre(world.points[2, 0])
+        starts = self._centre(world.start_rc[0])
         pose, inside = self._pose, self.arena.in_space
         distance = np.hypot(starts[:, None, 0] - pose[None, :, 0], starts[:, None, 1] - pose[None, :, 1])
         near_body = ((distance < 2 * RADIUS + gap) & inside[None, :]).any(axis=1)
         flat, near = self._near_cells(starts, RADIUS + gap)
-        near_mover = (((world.code[flat] & MOVER) != 0) & near).any(axis=1)
+        near_mover = (world.flags(MOVER, flat) & near).any(axis=1)
         blocked[0] = waiting & (near_body | near_mover)
         return blocked
 
@@ -312,17 +334,15 @@ class PhysicsSimulation(Simulation):
     def _observe(self) -> npt.NDArray[np.float32]:
         """Observations with the obstacle, robot and pheromone channels from the sensors."""
         world, arena, pc = self.world, self.arena, self.config.physics
-        obs = self.observer.observe(world)
         pose = arena.read()
         self._pose = pose
-        self._path_starts(pose)
         sensing = np.flatnonzero(arena.in_space)
         if not len(sensing):
-            return obs
+            return self.observer.observe(world)
         started = time.perf_counter()
         centres = pose[sensing, :2]
         angles = ray_angles(pose[sensing, 2])
-        occupied = (self._boxes | ((world.code & MOVER) != 0)).reshape(world.padded_height, world.padded_width)
+        occupied = (self._boxes | world.flags(MOVER)).reshape(world.padded_height, world.padded_width)
         distance, hit_robot = cast_rays(centres, angles, occupied, self.cell, self.ellipses)
         value = ir_readings(distance, self.noise_rng if pc.ir_noise else None)
         obstacle, robot = sense_cells(angles, value, hit_robot, self.obstacle_mm, self.robot_mm)
@@ -330,12 +350,7 @@ class PhysicsSimulation(Simulation):
         levels, true_levels = ground_levels(
             centres, world.pheromone()[0], world.levels, self.cell, self.noise_rng if pc.ground_noise else None
         )
-        sl = self.layout.slices
-        view = obs[0, sensing]
-        view[:, sl["obstacle"]] = obstacle
-        view[:, sl["robot"]] = robot
-        view[:, sl["pheromone"]] = levels
-        obs[0, sensing] = view
+        obs = self.observer.observe(world, SensedCells(sensing, obstacle, robot, levels))
         sensed_at = time.perf_counter()
         self.seconds["sensors"] += sensed_at - started
         if pc.sensor_truth:
@@ -376,16 +391,23 @@ class PhysicsSimulation(Simulation):
         return out
 
     # ------------------------------------------------------------------ metrics
+    def done(self) -> npt.NDArray[np.bool_]:
+        return self.scoring.done()
+
+    def state(self, b: int = 0) -> npt.NDArray[np.int16]:
+        return self.world.paper_state(b)
+
     def episode_metrics(self, b: int) -> dict[str, Any]:
-        self.path_length[0] = self.path_mm / self.cell  # the bodies' paths, in cells, for the base metrics
-        metrics = super().episode_metrics(b)
+        """The grid's metrics over the bodies' paths (in cells), with ``collisions`` the
+        contacts, and ``PHYSICS_METRICS``."""
+        metrics = self.scoring.episode_metrics(b)
         errors, checked = self.sensor_errors, np.maximum(self.sensor_checked, 1)
         metrics.update(
             collisions=int(self.obstacle_contacts.sum()) + self.robot_contacts,
             obstacle_contacts=int(self.obstacle_contacts.sum()),
             robot_contacts=int(self.robot_contacts),
             sim_seconds=float(self.sim_seconds),
-            path_length_mm=float(self.path_mm.sum()),
+            path_length_mm=float(self.scoring.path_length[b].sum() * self.cell),
             sensor_error_rate=float(errors.sum() / checked.sum()),
             ir_error_rate=float(errors[0] / checked[0]),
             ground_error_rate=float(errors[1] / checked[1]),
@@ -393,7 +415,16 @@ class PhysicsSimulation(Simulation):
         )
         return metrics
 
-    def render_rgb(self, rays: bool | None = None) -> npt.NDArray[np.uint8]:
+    def extra_infos(self, robots: npt.NDArray[np.int64]) -> dict[str, list[Any]]:
+        """``pose`` and ``true_cells`` of ``robots`` (see ``info_keys``)."""
+        waiting = (self.world.status[0, robots] == WAITING).tolist()
+        poses = self._pose[robots, :3].tolist()
+        return {
+            "pose": [None if w else tuple(p) for w, p in zip(waiting, poses)],
+            "true_cells": self.true_cells[robots].tolist(),
+        }
+
+    def render_rgb(self, b: int = 0, rays: bool | None = None) -> npt.NDArray[np.uint8]:
         """An RGB frame: cells, trail and bodies; with the IR rays when ``rays`` (default: the
         config's ``render_rays``)."""
         pose = self._pose

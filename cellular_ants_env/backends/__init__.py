@@ -1,0 +1,134 @@
+"""Simulation backends: the ``Backend`` protocol and the registry of backends by name.
+
+A backend steps ``B`` environments of one size over integer agent indices: it owns the CA
+world (the single source of truth observations are built from), builds the observations,
+scores each step and keeps each episode's metrics. The env layer (:mod:`cellular_ants_env.env`)
+talks to a backend through this protocol alone, so a new backend is a new package under
+``backends/`` and one line in ``BACKENDS``:
+
+* ``"grid"`` (:mod:`cellular_ants_env.backends.grid`): the paper's cellular automaton, any batch size;
+* ``"physics"`` (:mod:`cellular_ants_env.backends.physics`): e-puck bodies in pymunk with
+  simulated IR and ground sensors, one environment per backend.
+
+Backends are imported only when one is made, so the physics backend loads pymunk only when asked for.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar, Final, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from cellular_ants_env.errors import check_choice
+
+if TYPE_CHECKING:  # the config imports the physics options from this package: no import cycle at run time
+    from cellular_ants_env.config import EnvConfig
+    from cellular_ants_env.core.scenario import Scenario
+    from cellular_ants_env.core.world import World
+    from cellular_ants_env.layout import ObservationLayout
+
+#: Backend name -> ``"module:class"`` of its implementation.
+BACKENDS: Final[dict[str, str]] = {
+    "grid": "cellular_ants_env.backends.grid.backend:GridBackend",
+    "physics": "cellular_ants_env.backends.physics.backend:PhysicsBackend",
+}
+#: The backend names, in registry order.
+BACKEND_NAMES: Final[tuple[str, ...]] = tuple(BACKENDS)
+
+
+@dataclass
+class StepResult:
+    """Per-robot arrays ``(B, N)`` from one step (``truncated`` and ``done`` are ``(B,)``)."""
+
+    observations: npt.NDArray[np.float32]  # (B, N, D)
+    rewards: npt.NDArray[np.float64]
+    terminated: npt.NDArray[np.bool_]  # arrived this step
+    truncated: npt.NDArray[np.bool_]
+    done: npt.NDArray[np.bool_]  # (B,) all arrived or truncated
+    collided: npt.NDArray[np.bool_]
+
+
+class Backend(Protocol):
+    """What the env layer needs of a backend (``B`` environments, ``N`` robots each).
+
+    Attributes:
+        name: the registry name.
+        batched: whether one backend can hold more than one environment (``B > 1``).
+        metric_names: the keys of :meth:`episode_metrics`.
+        info_keys: the keys :meth:`extra_infos` adds to every agent's info.
+        world: the CA world (read-only for everything but the backend).
+        layout: the observation layout.
+        max_cycles: ``(B,)`` steps before each environment's episode is truncated.
+    """
+
+    name: ClassVar[str]
+    batched: ClassVar[bool]
+    metric_names: tuple[str, ...]
+    info_keys: tuple[str, ...]
+    world: World
+    layout: ObservationLayout
+    max_cycles: npt.NDArray[np.int64]
+
+    @property
+    def batch(self) -> int: ...
+
+    @property
+    def n_robots(self) -> int: ...
+
+    def reseed(self, rng: np.random.Generator) -> None:
+        """Draw the backend's own randomness (e.g. sensor noise) for the next episodes from ``rng``."""
+        ...
+
+    def reset(self, scenarios: list[Scenario]) -> npt.NDArray[np.float32]:
+        """Lay out ``scenarios`` (one per environment); the first observations ``(B, N, D)``."""
+        ...
+
+    def reset_envs(self, envs: list[int], scenarios: list[Scenario]) -> npt.NDArray[np.float32]:
+        """New episodes in environments ``envs`` only; all observations ``(B, N, D)``."""
+        ...
+
+    def step(self, actions: npt.NDArray[np.int64]) -> StepResult:
+        """One step of every environment with validated ``(B, N)`` actions in 0..8."""
+        ...
+
+    def done(self) -> npt.NDArray[np.bool_]:
+        """``(B,)`` whether each episode is over."""
+        ...
+
+    def state(self, b: int = 0) -> npt.NDArray[np.int16]:
+        """``(H, W)`` grid of environment ``b`` in the paper's cell codes."""
+        ...
+
+    def episode_metrics(self, b: int) -> dict[str, Any]:
+        """Metrics of environment ``b``'s episode so far (keys ``metric_names``)."""
+        ...
+
+    def extra_infos(self, robots: npt.NDArray[np.int64]) -> dict[str, list[Any]]:
+        """Backend-specific info values of ``robots`` of environment 0: key -> one value per robot."""
+        ...
+
+    def render_rgb(self, b: int = 0) -> npt.NDArray[np.uint8]:
+        """An RGB frame of environment ``b``."""
+        ...
+
+
+def backend_class(name: str) -> type[Backend]:
+    """The class registered as backend ``name`` (imported now)."""
+    check_choice("backend", name, BACKEND_NAMES)
+    module, _, attr = BACKENDS[name].partition(":")
+    cls: type[Backend] = getattr(importlib.import_module(module), attr)
+    return cls
+
+
+def make_backend(name: str, scenarios: list[Scenario], config: EnvConfig) -> Backend:
+    """Backend ``name`` over ``scenarios`` (one per environment)."""
+    cls = backend_class(name)
+    if len(scenarios) > 1 and not cls.batched:
+        raise ValueError(f"backend {name!r} runs one environment at a time, got {len(scenarios)} scenarios")
+    return cls(scenarios, config)  # type: ignore[call-arg]
+
+
+__all__ = ["BACKENDS", "BACKEND_NAMES", "Backend", "StepResult", "backend_class", "make_backend"]
