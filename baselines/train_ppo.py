@@ -4,7 +4,7 @@
         --total-steps 5000000 --out baselines/runs/ppo_seed0 [--resume]
 
 Trains on the training seeds of a procedural family (a new map per environment and episode).
-Every ``checkpoint_every_steps`` it writes ``checkpoint.zip`` (atomically, with ``meta.json``
+Every ``checkpoint_every_steps`` it writes ``checkpoint.zip`` (atomically, with ``checkpoint.json``
 beside it: the config, seed, steps, package and library versions); every ``eval.every_steps``
 it evaluates the deterministic policy on held-out maps, appends the result to ``curve.jsonl``
 and keeps the best as ``best.zip`` (chosen on held-out maps, so report the final checkpoint on

@@ -15,10 +15,8 @@ from pathlib import Path
 import cellular_ants_env
 from cellular_ants_env.cli import print_record
 from cellular_ants_env.files import write_text
-from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
+from cellular_ants_env.policies.registry import POLICIES
 from cellular_ants_env.rollout import EpisodeRecord, rollout
-
-POLICIES = {"ca_rules": CARulePolicy, "greedy": GreedyPolicy, "random": RandomPolicy}
 
 
 def run_episode(scenario: str, policy_name: str, seed: int) -> tuple[EpisodeRecord, str]:

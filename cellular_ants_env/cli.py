@@ -17,7 +17,8 @@ import numpy as np
 import cellular_ants_env
 from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.evaluation.protocol import get_suite, suite_names
-from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, POLICIES, evaluate, policy_factory
+from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate, policy_factory
+from cellular_ants_env.policies.registry import POLICIES
 
 
 def record_frames(scenario: str, policy: str, seed: int, backend: str = "grid") -> tuple[list[np.ndarray], Any]:

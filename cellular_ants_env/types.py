@@ -1,8 +1,14 @@
-"""Shared vocabulary: the action table, cell-state codes and array aliases.
+"""Shared vocabulary: the direction tables, cell-state codes and array aliases.
 
-Everything here is plain data (stdlib and numpy). The env, the CA-rule policy and the
-renderer all read the same ``MOVES`` table, so an action index means the same move
-everywhere.
+Everything here is plain data (stdlib and numpy). The env, the CA-rule policy, the sensors
+and the renderer all read these tables, so a direction means the same everywhere.
+
+**Directions** have one index: the action index ``a`` (0 the robot's own cell / stay, then
+N, NE, E, SE, S, SW, W, NW, clockwise from north), with ``MOVES[a] = (d_row, d_col)``. The CA
+rules' *ring* is the same order without the own cell (ring ``k`` = action ``k + 1``, so a turn
+of 45 degrees is ``k ± 1 mod 8``). **Cells** of a Moore patch are laid out row-major in the
+observation (``MOORE``, own cell at 4); ``MOORE_OF_ACTION`` and ``ACTION_OF_MOORE`` convert,
+and ``moore_index`` gives the patch index of an offset.
 
 Coordinates are ``(row, col)`` with row 0 at the top of the map; "north" is row - 1 and
 "east" is col + 1. "Left" and "right" in the formation are west and east in map terms.
@@ -38,15 +44,23 @@ MOORE: Final[npt.NDArray[np.int64]] = np.array([(dr, dc) for dr in (-1, 0, 1) fo
 MOORE.setflags(write=False)
 
 #: ``MOORE_OF_ACTION[a]`` is the index in the Moore patch of the cell action ``a`` moves to.
-MOORE_OF_ACTION: Final[npt.NDArray[np.int64]] = np.array(
-    [int((MOVES[a, 0] + 1) * 3 + (MOVES[a, 1] + 1)) for a in range(N_ACTIONS)], dtype=np.int64
-)
+MOORE_OF_ACTION: Final[npt.NDArray[np.int64]] = (MOVES[:, 0] + 1) * 3 + (MOVES[:, 1] + 1)
 MOORE_OF_ACTION.setflags(write=False)
 
-#: ``ACTION_OF_STEP[(d_row + 1) * 3 + (d_col + 1)]`` is the action moving by ``(d_row, d_col)``.
-ACTION_OF_STEP: Final[npt.NDArray[np.int64]] = np.zeros(9, dtype=np.int64)
-ACTION_OF_STEP[(MOVES[:, 0] + 1) * 3 + (MOVES[:, 1] + 1)] = np.arange(N_ACTIONS)
-ACTION_OF_STEP.setflags(write=False)
+
+def moore_index(offset: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    """Moore-patch index ``(d_row + 1) * 3 + (d_col + 1)`` of ``(..., 2)`` offsets in -1..1."""
+    return (offset[..., 0] + 1) * 3 + (offset[..., 1] + 1)
+
+
+#: ``ACTION_OF_MOORE[m]`` is the action moving to Moore cell ``m`` (0 for the own cell), so
+#: ``ACTION_OF_MOORE[moore_index(step)]`` is the action moving by ``step``.
+ACTION_OF_MOORE: Final[npt.NDArray[np.int64]] = np.zeros(9, dtype=np.int64)
+ACTION_OF_MOORE[moore_index(MOVES)] = np.arange(N_ACTIONS)
+ACTION_OF_MOORE.setflags(write=False)
+#: ``RING_OF_MOORE[m]`` is the ring index of Moore cell ``m`` (-1 for the own cell).
+RING_OF_MOORE: Final[npt.NDArray[np.int64]] = ACTION_OF_MOORE - 1
+RING_OF_MOORE.setflags(write=False)
 
 #: Robot status codes.
 WAITING: Final[int] = 0

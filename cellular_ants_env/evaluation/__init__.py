@@ -9,7 +9,8 @@ None), ``suite``, ``scenario``, ``seed``, ``backend``, the scenario's ``params``
 
 from cellular_ants_env.evaluation.log import EpisodeLog
 from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, Suite, get_suite, suites
-from cellular_ants_env.evaluation.runner import POLICIES, evaluate, policy_factory, run_episode
+from cellular_ants_env.evaluation.runner import evaluate, policy_factory, run_episode
+from cellular_ants_env.policies.registry import POLICIES
 
 __all__ = [
     "POLICIES",

@@ -18,28 +18,13 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.errors import check_choice, check_int
 from cellular_ants_env.evaluation.protocol import METRICS, PROTOCOL_VERSION
-from cellular_ants_env.policies import CARulePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.policies.base import BasePolicy
-
-
-#: Policies known by name; a spec ``"package.module:factory"`` names any other (``factory(env,
-#: seed=...)`` returns a policy of the project's protocol).
-def _ppo(env: Any, seed: int | None = None) -> BasePolicy:
-    """The shipped PPO checkpoint (needs the ``[train]`` extra)."""
-    from cellular_ants_env.training.policy import ppo_policy
-
-    return ppo_policy(env, seed=seed)
-
-
-POLICIES: dict[str, Callable[..., BasePolicy]] = {
-    "random": RandomPolicy,
-    "greedy": GreedyPolicy,
-    "ca_rules": CARulePolicy,
-    "ppo": _ppo,
-}
+from cellular_ants_env.policies.registry import POLICIES
 
 
 def _default_policies() -> tuple[str, ...]:
@@ -57,7 +42,8 @@ DEFAULT_POLICIES = _default_policies()
 
 
 def policy_factory(spec: str) -> Callable[..., BasePolicy]:
-    """The factory a policy spec names (a name of ``POLICIES`` or ``"module:attr"``)."""
+    """The factory a policy spec names: a name of ``POLICIES`` or ``"package.module:factory"``
+    (``factory(env, seed=...)`` returns a policy of the project's protocol)."""
     if spec in POLICIES:
         return POLICIES[spec]
     module, sep, attr = spec.partition(":")
@@ -200,7 +186,8 @@ def evaluate(
     policy_factory(policy)  # fail early on a bad name
     pairs = list(episodes) if episodes is not None else list(product(scenarios, seeds))
     jobs = [(policy, scenario, int(seed), backend, suite, checkpoint) for scenario, seed in pairs]
-    bar = ProgressBar(len(jobs), f"{policy}" + (f" / {suite}" if suite else "")) if progress else None
+    label = f"{policy}" + (f" / {suite}" if suite else "")
+    bar = tqdm(total=len(jobs), desc=label, unit="episode", file=sys.stderr, dynamic_ncols=True) if progress else None
     records: list[dict[str, Any]] = []
 
     def take(record: dict[str, Any]) -> None:
@@ -208,7 +195,7 @@ def evaluate(
         if on_record is not None:
             on_record(record)
         if bar is not None:
-            bar.advance()
+            bar.update()
 
     if workers == 1 or len(jobs) <= 1:
         for job in jobs:
@@ -220,26 +207,3 @@ def evaluate(
     if bar is not None:
         bar.close()
     return records
-
-
-class ProgressBar:
-    """A one-line progress bar on stderr."""
-
-    def __init__(self, total: int, label: str, width: int = 30) -> None:
-        self.total, self.label, self.width, self.done = total, label, width, 0
-        self._draw()
-
-    def advance(self) -> None:
-        self.done += 1
-        self._draw()
-
-    def _draw(self) -> None:
-        if not sys.stderr.isatty() and self.done < self.total:
-            return  # not a terminal: only the final line
-        filled = int(self.width * self.done / max(self.total, 1))
-        sys.stderr.write(f"\r{self.label}: [{'#' * filled}{'.' * (self.width - filled)}] {self.done}/{self.total}")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        sys.stderr.write("\n")
-        sys.stderr.flush()

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.layout import ObservationLayout
-from cellular_ants_env.types import ACTION_OF_STEP, N_ACTIONS
+from cellular_ants_env.types import ACTION_OF_MOORE, N_ACTIONS, moore_index
 
 ObsArray = npt.NDArray[np.float32]
 ActArray = npt.NDArray[np.int64]
@@ -94,4 +94,4 @@ class GreedyPolicy(BasePolicy):
 
     def act_batch(self, obs: ObsArray) -> ActArray:
         step = np.sign(self.layout.get(obs, "to_nest")).astype(np.int64)  # (K, 2)
-        return ACTION_OF_STEP[(step[:, 0] + 1) * 3 + (step[:, 1] + 1)]
+        return ACTION_OF_MOORE[moore_index(step)]

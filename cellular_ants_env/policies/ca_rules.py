@@ -26,11 +26,20 @@ Before moving, a robot stays instead if its target holds a robot, or if a robot 
 west) could move into the same cell; after ``patience`` such yields in a row to a robot only
 heard of (``seen_patience`` to one it sees) it goes anyway, so that two robots waiting for
 each other (e.g. a robot of the next subgroup right behind a blocked one) cannot jam for good.
-The memory per robot is small: the bypass flag, side and hit distance, and the yield count.
+The memory per robot is small (:class:`Memory`): the bypass flag, side, hit distance and the
+wall cell followed, how often the bypass turned back, the yield, jam and mover-wait counts, and
+what the robot saw last step (its obstacle pattern and offset to the nest).
+
+``act_batch`` runs the decision as named stages over all robots at once: :meth:`~CARulePolicy.perceive`
+(the facts of the observation), ``_decide`` (which rule family fires), ``_avoid`` (collision
+avoidance and wall following), ``_aco`` (pheromone following), ``_give_way`` (the yield rule),
+and ``_remember`` (the memory for the next step). Formation control needs no stage of its own:
+it either waits or takes the greedy move.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -52,9 +61,8 @@ from cellular_ants_env.policies.rules import (
     SCAN_TABLE,
     WAIT,
 )
-from cellular_ants_env.types import ACTION_OF_STEP
+from cellular_ants_env.types import RING_OF_MOORE, moore_index
 
-RING_OF_STEP = ACTION_OF_STEP - 1  # (d_row + 1) * 3 + (d_col + 1) -> ring index, -1 for (0, 0)
 #: ``LEXI_BEFORE[k]``: ring cell k comes before the robot in reading order (north, then west).
 LEXI_BEFORE = (RING[:, 0] < 0) | ((RING[:, 0] == 0) & (RING[:, 1] < 0))
 #: ``CONTENDS[t, j]``: a robot on ring cell j, earlier in reading order, could also enter ring cell t.
@@ -73,14 +81,14 @@ MINUS_SIDE = np.stack([RING[:, 0] < 0, RING[:, 1] < 0])
 
 def _earlier_ring() -> npt.NDArray[np.int64]:
     """``EARLIER_RING[m, k]``: ring index, one step earlier, of the cell now at ring k, for the
-    robot's own move ``m`` (as a ``(d_row + 1) * 3 + (d_col + 1)`` index); -1 out of view."""
+    robot's own move ``m`` (as a Moore index, see ``moore_index``); -1 out of view."""
     table = np.full((9, 8), -1, dtype=np.int64)
     for m in range(9):
         move = np.array([m // 3 - 1, m % 3 - 1])
         for k in range(8):
             earlier = RING[k] + move
             if np.abs(earlier).max() == 1:
-                table[m, k] = RING_OF_STEP[(earlier[0] + 1) * 3 + (earlier[1] + 1)]
+                table[m, k] = RING_OF_MOORE[moore_index(earlier)]
     return table
 
 
@@ -97,7 +105,7 @@ def obstacles_changed(
     """
     known = (seen >= 0) & (chebyshev(moved) <= 1)
     step = np.clip(moved, -1, 1)
-    earlier = EARLIER_RING[(step[:, 0] + 1) * 3 + (step[:, 1] + 1)]  # (K, 8)
+    earlier = EARLIER_RING[moore_index(step)]  # (K, 8)
     was_blocked = ((np.maximum(seen, 0)[:, None] >> np.maximum(earlier, 0)) & 1).astype(bool)
     return ((earlier >= 0) & (was_blocked != obstacle)).any(axis=1) & known
 
@@ -112,51 +120,131 @@ def chebyshev(v: npt.NDArray[Any]) -> npt.NDArray[Any]:
     return np.maximum(np.abs(v[:, 0]), np.abs(v[:, 1]))
 
 
-#: Per-robot memory: name -> (dtype, initial value, trailing shape).
-MEMORY_FIELDS: dict[str, tuple[type, Any, tuple[int, ...]]] = {
-    "bypass": (bool, False, ()),  # following a wall
-    "side": (np.int64, 0, ()),  # scan side: 0 clockwise, 1 counter-clockwise
-    "hit": (np.float64, 0.0, ()),  # remaining distance where the bypass began
-    "yields": (np.int64, 0, ()),  # consecutive yields to a robot only heard of
-    "flips": (np.int64, 0, ()),  # times the bypass has turned back
-    "stuck": (np.int64, 0, ()),  # consecutive steps with a robot on the chosen cell
-    "wall": (np.int64, -1, ()),  # ring direction of the wall cell being followed
-    "seen": (np.int64, -1, ()),  # last step's obstacle ring pattern (bits), -1 unknown
-    "last_to_nest": (np.int64, 0, (2,)),  # last step's offset to the nest
-    "waited": (np.int64, 0, ()),  # steps waited at a blocked cell
-}
+BoolArr = npt.NDArray[np.bool_]
+IntArr = npt.NDArray[np.int64]
+FloatArr = npt.NDArray[np.float64]
 
 
+@dataclass
 class Memory:
-    """Per-robot memory, one row per robot (see ``MEMORY_FIELDS``)."""
+    """What each robot remembers from one step to the next, one row per robot.
 
-    bypass: npt.NDArray[np.bool_]
-    side: npt.NDArray[np.int64]
-    hit: npt.NDArray[np.float64]
-    yields: npt.NDArray[np.int64]
-    flips: npt.NDArray[np.int64]
-    stuck: npt.NDArray[np.int64]
-    wall: npt.NDArray[np.int64]
-    seen: npt.NDArray[np.int64]
-    last_to_nest: npt.NDArray[np.int64]
-    waited: npt.NDArray[np.int64]
+    Attributes:
+        bypass: following an obstacle's wall.
+        side: the bypass side: 0 clockwise, 1 counter-clockwise (ring order).
+        hit: remaining distance to the nest where the bypass began (Bug2's hit point).
+        yields: consecutive steps it gave way to a contender.
+        flips: times the current bypass has turned back (capped at ``max_flips``).
+        stuck: consecutive steps a robot stood on the cell it chose.
+        wall: ring direction of the wall cell being followed, -1 none.
+        seen: last step's obstacle ring pattern (bits), -1 unknown.
+        last_to_nest: ``(K, 2)`` last step's offset to the nest.
+        waited: steps waited at a blocked cell for a moving obstacle.
+    """
 
-    def __init__(self, n: int) -> None:
-        self.size = n
-        for name, (dtype, fill, tail) in MEMORY_FIELDS.items():
-            setattr(self, name, np.full((n, *tail), fill, dtype=dtype))
+    bypass: BoolArr
+    side: IntArr
+    hit: FloatArr
+    yields: IntArr
+    flips: IntArr
+    stuck: IntArr
+    wall: IntArr
+    seen: IntArr
+    last_to_nest: IntArr
+    waited: IntArr
+
+    @classmethod
+    def fresh(cls, n: int) -> Memory:
+        """Memory of ``n`` robots that have seen nothing yet."""
+        return cls(
+            bypass=np.zeros(n, dtype=bool),
+            side=np.zeros(n, dtype=np.int64),
+            hit=np.zeros(n, dtype=np.float64),
+            yields=np.zeros(n, dtype=np.int64),
+            flips=np.zeros(n, dtype=np.int64),
+            stuck=np.zeros(n, dtype=np.int64),
+            wall=np.full(n, -1, dtype=np.int64),
+            seen=np.full(n, -1, dtype=np.int64),
+            last_to_nest=np.zeros((n, 2), dtype=np.int64),
+            waited=np.zeros(n, dtype=np.int64),
+        )
+
+    @property
+    def size(self) -> int:
+        return len(self.bypass)
 
     def grow(self, n: int) -> None:
         """Make room for ``n`` robots (new rows start fresh)."""
         if n > self.size:
-            extra = Memory(n - self.size)
-            for name in MEMORY_FIELDS:
-                setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
-            self.size = n
+            extra = Memory.fresh(n - self.size)
+            for f in fields(self):
+                setattr(self, f.name, np.concatenate([getattr(self, f.name), getattr(extra, f.name)]))
+
+    def rows(self, rows: IntArr) -> Memory:
+        """A copy of the memory of robots ``rows``."""
+        return Memory(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+
+    def store(self, rows: IntArr, memory: Memory) -> None:
+        """Write ``memory`` back as the memory of robots ``rows``."""
+        for f in fields(self):
+            getattr(self, f.name)[rows] = getattr(memory, f.name)
+
+
+@dataclass
+class Percept:
+    """What ``K`` robots know this step, read off their observations (see ``CARulePolicy.perceive``).
+
+    Ring arrays are ``(K, 8)`` in ring order; offsets ``(K, 2)`` are ``(d_row, d_col)``.
+    """
+
+    obstacle: BoolArr  # ring cells holding an obstacle
+    robot: BoolArr  # ring cells holding a robot
+    nest: BoolArr  # ring cells that are nest cells
+    pheromone: npt.NDArray[np.float32]  # pheromone level of each ring cell
+    to_nest: IntArr  # offset to the nest
+    to_start: npt.NDArray[np.float32]  # offset to the slot's start
+    line: IntArr  # the straight line start -> nest
+    heading: IntArr  # the last move
+    heading_ring: IntArr  # ring index of the last move, -1 before any
+    active: BoolArr  # (K,) on the grid and not arrived
+    greedy: IntArr  # (K,) ring index of the move toward the nest, -1 at the nest
+    remaining: FloatArr  # (K,) Chebyshev distance to the nest
+    on_line: BoolArr  # (K,) on the straight line start -> nest
+    vertical: BoolArr  # (K,) the line runs north-south
+    travel: IntArr  # unit direction of travel along the line's main axis
+    slot: npt.NDArray[np.float32]  # (K,) slot minus the centre slot
+    mates: tuple[tuple[IntArr, BoolArr], ...]  # (offset, heard) of the left and right neighbour
+
+    @property
+    def greedy_safe(self) -> IntArr:
+        """``greedy`` with -1 read as 0 (for indexing; masked where it matters)."""
+        return np.maximum(self.greedy, 0)
+
+    @property
+    def axis(self) -> IntArr:
+        """The formation axis, along which slots increase (``(K, 2)``)."""
+        return np.where(self.vertical[:, None], [[0, 1]], [[1, 0]])
 
 
 class CARulePolicy(BasePolicy):
-    """The reference scripted agent (see the module docstring)."""
+    """The reference scripted agent (see the module docstring).
+
+    Args:
+        env: the env it acts in (for the observation layout and the agents).
+        seed: seed of the ACO rule's random draws.
+        alpha, beta: exponents of the pheromone and of the heuristic in the ACO rule (Eq. 9.4).
+        sync_distance: within this many cells of the nest formation control comes before the
+            pheromone (ours: every subgroup arrives together); 0 turns that off.
+        wait_margin: a robot waits for a formation neighbour behind it, but not for one within
+            this many cells (it would be in that neighbour's way).
+        patience: steps a robot gives way to a contender it only hears of.
+        seen_patience: steps it gives way to a robot it sees.
+        turn_back: the detour allowed before a bypass that leads away from the nest turns back
+            (doubled at every turn).
+        max_flips: cap of the turn-back count (so the allowed detour stays finite).
+        jam_limit: steps with a robot on the chosen cell before the robot scans around it.
+        mover_wait: steps a blocked robot waits for obstacles that move.
+    """
 
     name = "ca_rules"
 
@@ -168,9 +256,11 @@ class CARulePolicy(BasePolicy):
         alpha: float = 1.0,
         beta: float = 2.0,
         sync_distance: int = 3,
+        wait_margin: int = 2,
         patience: int = 2,
         seen_patience: int = 4,
         turn_back: int = 1,
+        max_flips: int = 16,
         jam_limit: int = 1,
         mover_wait: int = 5,
     ) -> None:
@@ -178,9 +268,11 @@ class CARulePolicy(BasePolicy):
         self.alpha = check_float("alpha", alpha, minimum=0.0)
         self.beta = check_float("beta", beta, minimum=0.0)
         self.sync_distance = check_int("sync_distance", sync_distance, minimum=0)
+        self.wait_margin = check_int("wait_margin", wait_margin, minimum=0)
         self.patience = check_int("patience", patience, minimum=0)
         self.seen_patience = check_int("seen_patience", seen_patience, minimum=0)
         self.turn_back = check_int("turn_back", turn_back, minimum=0)
+        self.max_flips = check_int("max_flips", max_flips, minimum=0, maximum=40)
         self.jam_limit = check_int("jam_limit", jam_limit, minimum=1)
         self.mover_wait = check_int("mover_wait", mover_wait, minimum=0)
         channels = ("obstacle", "robot", "nest", "pheromone")  # the ring cells of each, by name
@@ -189,13 +281,13 @@ class CARulePolicy(BasePolicy):
         )
         self.agents: list[str] = list(getattr(env, "possible_agents", []))
         self._row = {a: i for i, a in enumerate(self.agents)}
-        self.memory = Memory(len(self.agents))
-        #: Rule family that decided each robot's last action (``FAMILY_NAMES``), by memory row.
+        self.memory = Memory.fresh(len(self.agents))
+        #: Rule family that decided each robot's last action (``FAMILY_NAMES`` codes), by memory row.
         self.family = np.zeros(len(self.agents), dtype=np.int64)
 
     def reset(self) -> None:
         super().reset()
-        self.memory = Memory(len(self.agents))
+        self.memory = Memory.fresh(len(self.agents))
         self.family = np.zeros(len(self.agents), dtype=np.int64)
 
     def act(self, observations: dict[str, ObsArray]) -> dict[str, int]:
@@ -217,173 +309,218 @@ class CARulePolicy(BasePolicy):
         if rows is None:
             rows = np.arange(k)
         self.memory.grow(int(rows.max()) + 1 if k else 0)
-        if len(self.family) < len(self.memory.bypass):
-            self.family = np.concatenate([self.family, np.zeros(len(self.memory.bypass) - len(self.family), np.int64)])
+        if len(self.family) < self.memory.size:
+            self.family = np.concatenate([self.family, np.zeros(self.memory.size - len(self.family), np.int64)])
+        mem = self.memory.rows(rows)
+        p = self.perceive(obs)
+        family, decision, candidates, was_bypassing = self._decide(p, mem)
+        target, decision, follow, starting, wait_for_mover = self._avoid(p, mem, decision, was_bypassing)
+        aco = np.flatnonzero(decision == ACO)
+        if len(aco):
+            target[aco] = self._aco(candidates[aco], p.pheromone[aco], p.to_nest[aco])
+        go, yielding = self._give_way(p, mem, target)
+        self._remember(p, mem, target, go, yielding, follow, starting, wait_for_mover)
+        self.memory.store(rows, mem)
+        self.family[rows] = family
+        return np.where(go, target + 1, 0).astype(np.int64)
+
+    def perceive(self, obs: ObsArray) -> Percept:
+        """The facts of observations ``(K, D)`` the rules use."""
+        k = len(obs)
         get = self.layout.get
-        mem = self.memory
-        bypass, side, hit, yields = mem.bypass[rows], mem.side[rows], mem.hit[rows], mem.yields[rows]
-        flips, stuck, wall = mem.flips[rows], mem.stuck[rows], mem.wall[rows]
-        seen, last_to_nest, waited = mem.seen[rows], mem.last_to_nest[rows], mem.waited[rows]
-
         cells = np.take(obs, self._ring_columns, axis=1).reshape(k, 4, 8)  # obstacle, robot, nest, pheromone
-        obstacle, robot, nest = cells[:, 0] > 0.5, cells[:, 1] > 0.5, cells[:, 2] > 0.5  # (K, 8)
-        pheromone = cells[:, 3]
         to_nest = get(obs, "to_nest").astype(np.int64)
-        line = to_nest - get(obs, "to_start").astype(np.int64)  # start -> nest
+        to_start = get(obs, "to_start")
+        line = to_nest - to_start.astype(np.int64)  # start -> nest
         heading = get(obs, "heading").astype(np.int64)
-        active = (get(obs, "waiting")[:, 0] < 0.5) & (get(obs, "arrived")[:, 0] < 0.5)
-        lane = np.arange(k)
-
-        # where the robot wants to go, and where it stands
         step = np.sign(to_nest)
-        greedy = RING_OF_STEP[(step[:, 0] + 1) * 3 + (step[:, 1] + 1)]  # (K,) ring, -1 at the nest
-        greedy_safe = np.maximum(greedy, 0)
-        greedy_blocked = obstacle[lane, greedy_safe]
-        remaining = chebyshev(to_nest).astype(np.float64)
-        offset = -get(obs, "to_start")  # start -> robot
+        offset = -to_start  # start -> robot
         cross = offset[:, 0] * line[:, 1] - offset[:, 1] * line[:, 0]
-        on_line = np.abs(cross) < 0.5 * np.hypot(line[:, 0], line[:, 1])
         vertical = np.abs(line[:, 0]) >= np.abs(line[:, 1])
         travel = np.where(
             vertical[:, None],
             np.stack([np.sign(line[:, 0]), 0 * line[:, 0]], 1),
             np.stack([0 * line[:, 1], np.sign(line[:, 1])], 1),
-        )  # (K, 2) unit
-        axis = np.where(vertical[:, None], [[0, 1]], [[1, 0]])  # formation axis: slots increase
+        )
+        mates = tuple(
+            (get(obs, name).astype(np.int64), get(obs, f"{name}_present")[:, 0] > 0.5) for name in ("left", "right")
+        )
+        return Percept(
+            obstacle=cells[:, 0] > 0.5,
+            robot=cells[:, 1] > 0.5,
+            nest=cells[:, 2] > 0.5,
+            pheromone=cells[:, 3],
+            to_nest=to_nest,
+            to_start=to_start,
+            line=line,
+            heading=heading,
+            heading_ring=RING_OF_MOORE[moore_index(heading)],
+            active=(get(obs, "waiting")[:, 0] < 0.5) & (get(obs, "arrived")[:, 0] < 0.5),
+            greedy=RING_OF_MOORE[moore_index(step)],
+            remaining=chebyshev(to_nest).astype(np.float64),
+            on_line=np.abs(cross) < 0.5 * np.hypot(line[:, 0], line[:, 1]),
+            vertical=vertical,
+            travel=travel,
+            slot=get(obs, "slot_offset")[:, 0],
+            mates=mates,
+        )
 
+    def _decide(self, p: Percept, mem: Memory) -> tuple[IntArr, IntArr, BoolArr, BoolArr]:
+        """Which rule fires (``DECISION_TABLE``): returns the family and decision of each robot
+        (-1 when it is not active), the pheromone candidates and who was bypassing last step.
+        Ends bypasses that are over (updates ``mem.bypass``)."""
+        k = len(p.active)
         # leave a bypass (Bug2): back on the line nearer than the hit point; if the way ahead is
         # blocked there (another obstacle), that is a new hit point
         # a wall out of sight two steps in a row cannot be followed (a moving obstacle went
         # away; round a corner the wall comes back into sight after one step): leave too
-        obstacle_near = obstacle.any(axis=1)
-        lost = ~obstacle_near & (seen == 0)
-        leave = bypass & ((on_line & (remaining < hit)) | lost)
-        was_bypassing = bypass
-        bypass = bypass & ~leave & active
+        obstacle_near = p.obstacle.any(axis=1)
+        lost = ~obstacle_near & (mem.seen == 0)
+        leave = mem.bypass & ((p.on_line & (p.remaining < mem.hit)) | lost)
+        was_bypassing = mem.bypass
+        mem.bypass = mem.bypass & ~leave & p.active
 
-        # facts of the decision table
-        forward = FORWARD[greedy]  # (K, 8): moves toward the nest
-        not_back = NOT_BACK[RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)]]
-        candidates = forward & not_back & (pheromone > 0) & ~robot & ~obstacle
+        forward = FORWARD[p.greedy]  # (K, 8): moves toward the nest
+        not_back = NOT_BACK[p.heading_ring]
+        candidates = forward & not_back & (p.pheromone > 0) & ~p.robot & ~p.obstacle
         pheromone_ahead = candidates.any(axis=1)
-        near_nest = remaining <= self.sync_distance
+        near_nest = p.remaining <= self.sync_distance
         behind = np.zeros(k, dtype=bool)  # a neighbour behind, not so close that we are in its way
-        for name in ("left", "right"):
-            mate = get(obs, name)
-            close = chebyshev(mate) <= 2
-            along = mate[:, 0] * travel[:, 0] + mate[:, 1] * travel[:, 1]
-            behind |= (get(obs, f"{name}_present")[:, 0] > 0.5) & (along < 0) & ~close
-        facts = bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
-        family = np.where(active, FAMILY_TABLE[facts], NONE)
-        decision = np.where(active, DECISION_TABLE[facts], -1)
+        for mate, heard in p.mates:
+            close = chebyshev(mate) <= self.wait_margin
+            along = mate[:, 0] * p.travel[:, 0] + mate[:, 1] * p.travel[:, 1]
+            behind |= heard & (along < 0) & ~close
+        facts = mem.bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
+        family = np.where(p.active, FAMILY_TABLE[facts], NONE)
+        decision = np.where(p.active, DECISION_TABLE[facts], -1)
+        return family, decision, candidates, was_bypassing
 
-        # avoidance: start a bypass where the greedy move is blocked
+    def _avoid(
+        self, p: Percept, mem: Memory, decision: IntArr, was_bypassing: BoolArr
+    ) -> tuple[IntArr, IntArr, BoolArr, BoolArr, BoolArr]:
+        """Collision avoidance: wait for moving obstacles, start a bypass where the greedy move
+        is blocked, turn back a runaway bypass, follow the wall. Returns each robot's target
+        ring cell (-1: stay; the greedy move for formation control), the decision (``WAIT``
+        where it waits for a mover), who follows a wall, who starts a bypass and who waits for
+        a mover. Updates ``mem.bypass``, ``side``, ``hit`` and ``flips``."""
+        lane = np.arange(len(decision))
+        greedy_blocked = p.obstacle[lane, p.greedy_safe]
         # a blocked robot first waits a step and looks again: if the obstacles around it changed
         # while it stood still, they are moving and it keeps waiting (up to ``mover_wait``
         # steps) for them to pass; if not, it bypasses
-        pattern_now = bits(obstacle)
         blocked_here = (decision == GREEDY_OR_BYPASS) & greedy_blocked
-        probe = blocked_here & (waited == 0) & ~was_bypassing  # a fresh hit: look once more
-        changed = np.zeros(k, dtype=bool)
-        looked = np.flatnonzero(blocked_here & (waited > 0))
+        probe = blocked_here & (mem.waited == 0) & ~was_bypassing  # a fresh hit: look once more
+        changed = np.zeros(len(decision), dtype=bool)
+        looked = np.flatnonzero(blocked_here & (mem.waited > 0))
         if len(looked):
-            moved = last_to_nest[looked] - to_nest[looked]
-            changed[looked] = obstacles_changed(obstacle[looked], seen[looked], moved)
-        wait_for_mover = (probe | (blocked_here & changed)) & (waited < self.mover_wait)
+            moved = mem.last_to_nest[looked] - p.to_nest[looked]
+            changed[looked] = obstacles_changed(p.obstacle[looked], mem.seen[looked], moved)
+        wait_for_mover = (probe | (blocked_here & changed)) & (mem.waited < self.mover_wait)
         decision = np.where(wait_for_mover, WAIT, decision)
+
+        # start a bypass on the side of the slot; the centre robot takes the side with more free cells
         starting = (decision == GREEDY_OR_BYPASS) & greedy_blocked
-        slot = get(obs, "slot_offset")[:, 0]
-        toward_plus = slot > 0
-        centre = np.flatnonzero(starting & (slot == 0))  # the centre robot: the side with more free cells
+        toward_plus = p.slot > 0
+        centre = np.flatnonzero(starting & (p.slot == 0))
         if len(centre):
-            up = vertical[centre].astype(np.int64)
-            free_plus = (PLUS_SIDE[up] & ~obstacle[centre]).sum(axis=1)
-            free_minus = (MINUS_SIDE[up] & ~obstacle[centre]).sum(axis=1)
+            up = p.vertical[centre].astype(np.int64)
+            free_plus = (PLUS_SIDE[up] & ~p.obstacle[centre]).sum(axis=1)
+            free_minus = (MINUS_SIDE[up] & ~p.obstacle[centre]).sum(axis=1)
             toward_plus[centre] = free_plus >= free_minus
-        detour = axis * np.where(toward_plus, 1, -1)[:, None]
+        detour = p.axis * np.where(toward_plus, 1, -1)[:, None]
+        step = np.sign(p.to_nest)
         turn = step[:, 0] * detour[:, 1] - step[:, 1] * detour[:, 0]  # > 0: counter-clockwise
         fresh = starting & ~was_bypassing  # a new obstacle; a re-hit keeps its side (Bug2)
-        side = np.where(fresh, (turn > 0).astype(np.int64), side)
-        hit = np.where(starting, remaining, hit)
-        bypass = bypass | starting
+        mem.side = np.where(fresh, (turn > 0).astype(np.int64), mem.side)
+        mem.hit = np.where(starting, p.remaining, mem.hit)
+        mem.bypass = mem.bypass | starting
 
         # a detour that leads ever farther from the nest (e.g. along a wall that joins the grid's
         # edge) turns back: the robot reverses along the wall and bypasses on the other side (the
         # allowed detour doubles at every turn, so some turn finds the way round); a robot jammed
         # head-on in a corridor turns back too, unless it already did
-        runaway = (remaining > hit + self.turn_back * 2**flips) | ((stuck >= self.jam_limit) & (flips == 0))
+        runaway = (p.remaining > mem.hit + self.turn_back * 2**mem.flips) | (
+            (mem.stuck >= self.jam_limit) & (mem.flips == 0)
+        )
         flip = (decision == FOLLOW_WALL) & runaway
-        side = np.where(flip, 1 - side, side)
-        flips = np.where(starting | ~bypass, 0, flips + flip)
+        mem.side = np.where(flip, 1 - mem.side, mem.side)
+        mem.flips = np.where(starting | ~mem.bypass, 0, mem.flips + flip)
 
-        jammed = stuck >= self.jam_limit  # a robot has been on the chosen cell: scan around it too
-        pattern = np.where(jammed, bits(obstacle | robot), pattern_now)
         # wall following is Moore-neighbour tracing: the scan starts at the wall cell remembered
         # from the last step (always adjacent) and turns away from it to the first free cell
         # (when that cell has come free, a moving obstacle or a corner, the scan starts 90 degrees
-        # from the heading toward the wall side instead)
+        # from the heading toward the wall side instead); a robot that has been on the chosen
+        # cell scans around robots too
+        jammed = mem.stuck >= self.jam_limit
+        pattern = np.where(jammed, bits(p.obstacle | p.robot), bits(p.obstacle))
         follow = decision == FOLLOW_WALL
-        wall_blocked = (wall >= 0) & obstacle[lane, np.maximum(wall, 0)]
-        heading_ring = np.maximum(RING_OF_STEP[(heading[:, 0] + 1) * 3 + (heading[:, 1] + 1)], 0)
-        toward_wall = (heading_ring + np.where(side == 0, -2, 2)) % 8
-        moved_before = np.abs(heading).sum(axis=1) > 0
+        wall_blocked = (mem.wall >= 0) & p.obstacle[lane, np.maximum(mem.wall, 0)]
+        toward_wall = (np.maximum(p.heading_ring, 0) + np.where(mem.side == 0, -2, 2)) % 8
+        moved_before = np.abs(p.heading).sum(axis=1) > 0
         scan_start = np.where(
-            follow, np.where(wall_blocked, wall, np.where(moved_before, toward_wall, greedy_safe)), greedy_safe
+            follow,
+            np.where(wall_blocked, mem.wall, np.where(moved_before, toward_wall, p.greedy_safe)),
+            p.greedy_safe,
         )
-        scanned = SCAN_TABLE[pattern, scan_start, side]
-        target = np.where(
-            follow | starting, scanned, np.where((decision == GREEDY) | (decision == GREEDY_OR_BYPASS), greedy, -1)
-        )
+        scanned = SCAN_TABLE[pattern, scan_start, mem.side]
+        greedy_move = (decision == GREEDY) | (decision == GREEDY_OR_BYPASS)
+        target = np.where(follow | starting, scanned, np.where(greedy_move, p.greedy, -1))
+        return target, decision, follow, starting, wait_for_mover
 
-        # pheromone: the ACO transition rule, quantised
-        aco = np.flatnonzero(decision == ACO)
-        if len(aco):
-            target[aco] = self._aco(candidates[aco], pheromone[aco], to_nest[aco])
-
-        # a robot in the way, or a contender earlier in reading order: stay
+    def _give_way(self, p: Percept, mem: Memory, target: IntArr) -> tuple[BoolArr, BoolArr]:
+        """Whether each robot goes to its target, and whether it gives way instead: a robot in
+        the way, or a contender earlier in reading order that it sees (for ``seen_patience``
+        steps) or only hears of (for ``patience`` steps: it may have arrived)."""
+        lane = np.arange(len(target))
         has_target = target >= 0
         t_safe = np.maximum(target, 0)
-        blocked_now = has_target & (robot[lane, t_safe] | obstacle[lane, t_safe])
+        blocked_now = has_target & (p.robot[lane, t_safe] | p.obstacle[lane, t_safe])
         # a robot standing on a nest cell has arrived and will not move: it contends for nothing
-        seen_contender = ((robot & ~nest) & CONTENDS[t_safe]).any(axis=1)
-        heard_contender = np.zeros(k, dtype=bool)  # formation neighbours out of sight
+        seen_contender = ((p.robot & ~p.nest) & CONTENDS[t_safe]).any(axis=1)
+        heard_contender = np.zeros(len(target), dtype=bool)  # formation neighbours out of sight
         move = RING[t_safe]
-        for name in ("left", "right"):
-            mate = get(obs, name).astype(np.int64)
-            present = get(obs, f"{name}_present")[:, 0] > 0.5
+        for mate, heard in p.mates:
             out_of_sight = chebyshev(mate) > 1
             gap = chebyshev(move - mate)
             near_target = (gap <= 1) & (gap > 0)
             earlier = (mate[:, 0] < 0) | ((mate[:, 0] == 0) & (mate[:, 1] < 0))
-            heard_contender |= present & out_of_sight & near_target & earlier
-        # yield to a robot in sight for ``seen_patience`` steps, to one only heard of (it may
-        # have arrived) for ``patience`` steps
+            heard_contender |= heard & out_of_sight & near_target & earlier
         yielding = (
             has_target
             & ~blocked_now
-            & ((seen_contender & (yields < self.seen_patience)) | (heard_contender & (yields < self.patience)))
+            & ((seen_contender & (mem.yields < self.seen_patience)) | (heard_contender & (mem.yields < self.patience)))
         )
-        go = has_target & ~blocked_now & ~yielding
-        actions = np.where(go, target + 1, 0)
+        return has_target & ~blocked_now & ~yielding, yielding
 
-        mem.bypass[rows] = bypass & active
-        mem.side[rows] = side
-        mem.hit[rows] = hit
-        mem.yields[rows] = np.where(yielding, yields + 1, 0)
-        mem.flips[rows] = np.minimum(flips, 16)
-        mem.stuck[rows] = np.where(has_target & robot[lane, t_safe], stuck + 1, 0)
-        mem.seen[rows] = pattern_now
-        mem.last_to_nest[rows] = to_nest
-        mem.waited[rows] = np.where(wait_for_mover, waited + 1, 0)
+    def _remember(
+        self,
+        p: Percept,
+        mem: Memory,
+        target: IntArr,
+        go: BoolArr,
+        yielding: BoolArr,
+        follow: BoolArr,
+        starting: BoolArr,
+        wait_for_mover: BoolArr,
+    ) -> None:
+        """The memory for the next step (see :class:`Memory`)."""
+        lane = np.arange(len(target))
+        has_target = target >= 0
+        t_safe = np.maximum(target, 0)
+        mem.bypass = mem.bypass & p.active
+        mem.yields = np.where(yielding, mem.yields + 1, 0)
+        mem.flips = np.minimum(mem.flips, self.max_flips)
+        mem.stuck = np.where(has_target & p.robot[lane, t_safe], mem.stuck + 1, 0)
+        mem.seen = bits(p.obstacle)
+        mem.last_to_nest = p.to_nest
+        mem.waited = np.where(wait_for_mover, mem.waited + 1, 0)
         # the cell scanned just before the chosen one (blocked, or the best guess) is the wall;
         # seen from the new cell it is a Moore neighbour again
-        turn_dir = np.where(side == 0, 1, -1)
+        turn_dir = np.where(mem.side == 0, 1, -1)
         before = RING[(t_safe - turn_dir) % 8] - RING[t_safe]  # (K, 2), Chebyshev norm 1
-        next_wall = RING_OF_STEP[(before[:, 0] + 1) * 3 + (before[:, 1] + 1)]
+        next_wall = RING_OF_MOORE[moore_index(before)]
         walled = go & (follow | starting)
-        mem.wall[rows] = np.where(bypass & active, np.where(walled, next_wall, np.where(starting, greedy, wall)), -1)
-        self.family[rows] = family
-        return actions.astype(np.int64)
+        mem.wall = np.where(mem.bypass, np.where(walled, next_wall, np.where(starting, p.greedy, mem.wall)), -1)
 
     def _aco(
         self, candidates: npt.NDArray[np.bool_], pheromone: npt.NDArray[np.float32], to_nest: npt.NDArray[np.int64]

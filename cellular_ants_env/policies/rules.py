@@ -30,8 +30,9 @@ RING_NAMES: Final = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 FAMILY_NAMES: Final = ("none", "avoidance", "pheromone", "formation")
 NONE, AVOIDANCE, PHEROMONE, FORMATION = range(4)
 #: What the firing rule does.
-DECISION_NAMES: Final = ("stay", "follow_wall", "greedy_or_bypass", "aco", "wait", "greedy")
-STAY, FOLLOW_WALL, GREEDY_OR_BYPASS, ACO, WAIT, GREEDY = range(6)
+#: (``HOLD``: no rule moves the robot; not to be confused with the action ``types.STAY``.)
+DECISION_NAMES: Final = ("hold", "follow_wall", "greedy_or_bypass", "aco", "wait", "greedy")
+HOLD, FOLLOW_WALL, GREEDY_OR_BYPASS, ACO, WAIT, GREEDY = range(6)
 
 #: Facts, in the order of the pattern strings below.
 DECISION_FACTS: Final = ("bypassing", "obstacle_near", "pheromone_ahead", "near_nest", "neighbour_behind")

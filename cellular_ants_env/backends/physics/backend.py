@@ -35,7 +35,6 @@ from cellular_ants_env.backends.physics.embodiment import MAX_THRESHOLD_MM, reso
 from cellular_ants_env.backends.physics.epuck import IR_RANGE, RADIUS
 from cellular_ants_env.backends.physics.render import render_bodies
 from cellular_ants_env.backends.physics.sensors import (
-    MOORE_STEP,
     NEIGHBOURS,
     cast_rays,
     ground_levels,
@@ -49,7 +48,7 @@ from cellular_ants_env.core.observe import Observer, SensedCells
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import MOVER, WALL, StepOutcome, World
 from cellular_ants_env.layout import ObservationLayout
-from cellular_ants_env.types import ACTION_OF_STEP, ACTIVE, MOVES, WAITING
+from cellular_ants_env.types import ACTION_OF_MOORE, ACTIVE, MOORE, MOVES, WAITING, moore_index
 
 FloatArr = npt.NDArray[np.float64]
 IntArr = npt.NDArray[np.int64]
@@ -282,7 +281,7 @@ class PhysicsBackend:
         old = world.robot_rc[0, moved]
         new = np.stack([under[moved] // world.padded_width - 1, under[moved] % world.padded_width - 1], axis=1)
         sign = np.sign(new - old)
-        headings = ACTION_OF_STEP[(sign[:, 0] + 1) * 3 + (sign[:, 1] + 1)]
+        headings = ACTION_OF_MOORE[moore_index(sign)]
         return moved, under[moved], headings
 
     def _near_cells(self, points: FloatArr, reach: float) -> tuple[IntArr, BoolArr]:
@@ -374,7 +373,7 @@ class PhysicsBackend:
         length = max(obstacle_mm, robot_mm)
         out = np.zeros((len(robots), 9), dtype=np.int64)
         out[:, 4] = 2
-        steps = MOORE_STEP[:, ::-1].astype(np.float64)  # (9, 2) x, y: a diagonal move is sqrt(2) longer
+        steps = MOORE[:, ::-1].astype(np.float64)  # (9, 2) x, y: a diagonal move is sqrt(2) longer
         for k, i in enumerate(robots.tolist()):
             query = pymunk.ShapeFilter(group=i + 1)
             start = centres[k]

@@ -37,8 +37,6 @@ IntArr = npt.NDArray[np.int64]
 
 #: Moore (3x3 row-major) index of the world sector around angle 45 k: E, SE, S, SW, W, NW, N, NE.
 SECTOR_MOORE: Final = np.array([5, 8, 7, 6, 3, 0, 1, 2], dtype=np.int64)
-#: (d_row, d_col) of every Moore index.
-MOORE_STEP: Final = MOORE
 NEIGHBOURS: Final = np.array([0, 1, 2, 3, 5, 6, 7, 8], dtype=np.int64)
 MAX_CANDIDATES: Final[int] = 8
 #: The weakest IR reading taken for a hit: four noise deviations above the no-hit floor.
@@ -381,7 +379,7 @@ def ground_levels(
     middle sensor.
     """
     h, w = pheromone.shape
-    step = MOORE_STEP[:, ::-1].astype(np.float64)  # (9, 2) x, y
+    step = MOORE[:, ::-1].astype(np.float64)  # (9, 2) x, y
     across = np.stack([-step[:, 1], step[:, 0]], axis=1)
     across[4] = (1.0, 0.0)
     across /= np.hypot(across[:, 0], across[:, 1])[:, None]
