@@ -193,7 +193,7 @@ class World:
         self.axis = np.where(horizontal[:, None], [[0, 1]], [[1, 0]]) * np.sign(spread.sum(axis=1, keepdims=True))
         self.t_max = 0
         self._cached_events = -1
-        self._distance_events = -1
+        self._distance_events = (-1, -1)
         self.movers = self._build_movers(scenarios)
         self._paint_movers()
         self.next_release = 0
@@ -522,8 +522,8 @@ class World:
     def geodesic_to_nest(self) -> npt.NDArray[np.float32]:
         """``(B, N)`` geodesic steps from each robot's cell (or start) to its current nest
         (only when the world was built with ``geodesic=True``)."""
-        if self.events != self._distance_events:
+        if (self.events, self.link_events) != self._distance_events:  # a swap changes nest ids too
             robots = np.arange(self.batch)[:, None] * self.n_robots + self.nest_id  # (B, N)
             self._distance_base = robots * self.cells_per_grid - self.grid_base[:, None]
-            self._distance_events = self.events
+            self._distance_events = (self.events, self.link_events)
         return self.nest_distance[self._distance_base + self.position]
