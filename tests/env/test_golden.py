@@ -171,3 +171,71 @@ def test_physics_metrics_on_bodies_are_the_contacts_and_the_bodies_paths() -> No
     assert metrics["path_length_mm"] == pytest.approx(metrics["path_length"] * metrics["cell_mm"])
     assert metrics["sim_seconds"] == 1.5 and metrics["cell_mm"] == 78.0  # 78 mm cells take 1.5 s a step
     assert metrics["steps"] == 1 and metrics["success_rate"] == 0.0
+
+
+def test_the_subgroups_formation_deviation_after_each_step() -> None:
+    env = ascii_env(TWO_LANES, rewards=WEIGHTS)
+    env.reset(seed=0)
+    assert env.formation_deviation() == [0.0]
+    seen = []
+    for moves in ({"robot_0": "S"}, {"robot_0": "S", "robot_1": "E"}, {"robot_0": "SE", "robot_1": "S"}):
+        act(env, **moves)
+        seen.append(env.formation_deviation())
+    assert seen == [[1.0], [2.0], [2.0]]
+    assert env.arrival_steps() == [-1, -1]
+    assert env.simulation.done().tolist() == [False]
+    act(env, robot_0="SW", robot_1="S")
+    assert env.arrival_steps() == [4, -1] and env.formation_deviation() == [2.0]
+
+
+def test_a_subgroup_not_yet_released_has_no_deviation_and_no_pair_counts() -> None:
+    # two subgroups of two on a 4-row map, the second released at step 10
+    env = ascii_env("S.S\n...\n...\nN.N", n_groups=2, rewards=WEIGHTS, release_interval=10)
+    env.reset(seed=0)
+    assert env.formation_deviation() == [0.0, -1.0]
+    for _ in range(3):
+        act(env, robot_0="S", robot_1="S")  # group 0 home together at step 3
+    assert env.formation_deviation() == [0.0, -1.0]
+    for _ in range(6):
+        act(env)  # steps 4..9: no pair counts (group 0 both home, group 1 waiting)
+    act(env)  # step 10: group 1 is released (its pair counts from the next step)
+    act(env, robot_2="S")  # step 11: group 1's pair deviates by 1
+    metrics = env.episode_metrics()
+    assert env.formation_deviation() == [0.0, 1.0]
+    # steps with a counted pair: 1, 2, 3 (deviation 0) and 11 (deviation 1)
+    assert metrics["formation_error"] == pytest.approx(1 / 4)
+
+
+def test_after_a_swap_the_formation_pairs_follow_the_new_slots() -> None:
+    env = ascii_env(CROSSING, rewards={**WEIGHTS, "progress": 0.0, "step": 0.0})
+    env.reset(seed=0)
+    act(env, robot_0="E", robot_1="S")
+    act(env, robot_0="E", robot_1="S")
+    act(env, robot_1="W")
+    act(env, robot_0="SE")  # the swap: robot_1 is slot 0 now, robot_0 slot 1 (robot_1's right neighbour)
+    # robot_1 SW to (3, 1): 1 from its new nest (3, 0); robot_0 stays at (1, 3): 2 from (3, 3)
+    _, rewards, _, _, _ = act(env, robot_1="SW")
+    assert rewards == {"robot_0": -0.25, "robot_1": -0.25}  # one pair (robot_1, robot_0), deviation 1
+    assert env.formation_deviation() == [1.0]
+
+
+def test_metrics_of_an_episode_where_nobody_moves_or_pairs() -> None:
+    env = ascii_env("S\n.\nN", max_steps=3)  # one robot: no formation pair
+    env.reset(seed=0)
+    while env.agents:
+        act(env)
+    metrics = env.episode_metrics()
+    assert metrics["path_efficiency"] == 0.0 and metrics["formation_error"] == 0.0 and metrics["path_length"] == 0.0
+    assert metrics["success_rate"] == 0.0 and metrics["makespan"] == 3 and env.simulation.done().tolist() == [True]
+
+
+def test_a_column_formation_swaps_along_its_own_axis() -> None:
+    # robot_0 from (0, 0) to (0, 3), robot_1 from (3, 0) to (3, 3): slots run down the column
+    env = ascii_env("S..N\n....\n....\nS..N")
+    env.reset(seed=0)
+    act(env, robot_0="S", robot_1="NE")  # (1, 0) and (2, 1)
+    _, _, _, _, infos = act(env, robot_0="S")  # (2, 0): level with robot_1 along the column, no swap
+    assert infos["robot_0"]["slot"] == 0
+    _, _, _, _, infos = act(env, robot_0="S")  # (3, 0): strictly below robot_1: they swap
+    assert (infos["robot_0"]["slot"], infos["robot_0"]["nest"]) == (1, (3, 3))
+    assert env.episode_metrics()["swaps"] == 1

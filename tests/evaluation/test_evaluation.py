@@ -95,6 +95,7 @@ def test_log_refuses_a_corrupt_middle_line(tmp_path: Path) -> None:
         EpisodeLog(path)
 
 
+@pytest.mark.slow
 def test_killed_leaderboard_resumes_with_one_record_per_episode(tmp_path: Path) -> None:
     out = tmp_path / "results"
     cmd = [

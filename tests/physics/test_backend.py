@@ -87,6 +87,7 @@ print(json.dumps([random_episode("paper_rect", 4, 25), ca_episode("webots_dynami
 """
 
 
+@pytest.mark.slow
 def test_same_seed_same_bodies_in_process_and_in_a_fresh_process() -> None:
     first = [random_episode("paper_rect", 4, 25), ca_episode("webots_dynamic", 2)]
     again = [random_episode("paper_rect", 4, 25), ca_episode("webots_dynamic", 2)]
@@ -106,6 +107,7 @@ def test_ca_rules_bring_every_epuck_home_without_touching_an_obstacle(scenario: 
     assert 0.0 <= metrics["sensor_error_rate"] < 0.05
 
 
+@pytest.mark.slow
 def test_no_leak_across_a_thousand_resets() -> None:
     env = physics_env("paper_rect")
     env.reset(seed=0)

@@ -90,6 +90,7 @@ def test_bad_actions_are_rejected() -> None:
         vec.step(np.full(20, 9))
 
 
+@pytest.mark.slow
 def test_ppo_is_deterministic_and_its_checkpoint_reloads(tmp_path: Path) -> None:
     torch = pytest.importorskip("torch")
     from stable_baselines3 import PPO
