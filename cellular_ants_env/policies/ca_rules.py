@@ -177,17 +177,21 @@ class Memory:
         """Make room for ``n`` robots (new rows start fresh)."""
         if n > self.size:
             extra = Memory.fresh(n - self.size)
-            for f in fields(self):
-                setattr(self, f.name, np.concatenate([getattr(self, f.name), getattr(extra, f.name)]))
+            for name in MEMORY_FIELDS:
+                setattr(self, name, np.concatenate([getattr(self, name), getattr(extra, name)]))
 
     def rows(self, rows: IntArr) -> Memory:
         """A copy of the memory of robots ``rows``."""
-        return Memory(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+        return Memory(*[getattr(self, name)[rows] for name in MEMORY_FIELDS])
 
     def store(self, rows: IntArr, memory: Memory) -> None:
         """Write ``memory`` back as the memory of robots ``rows``."""
-        for f in fields(self):
-            getattr(self, f.name)[rows] = getattr(memory, f.name)
+        for name in MEMORY_FIELDS:
+            getattr(self, name)[rows] = getattr(memory, name)
+
+
+#: The fields of ``Memory``, in order.
+MEMORY_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(Memory))
 
 
 @dataclass

@@ -178,9 +178,24 @@ def test_the_shipped_checkpoint_loads_and_acts() -> None:
 
 
 def test_a_checkpoint_of_another_layout_is_refused(tmp_path: Path) -> None:
+    import gymnasium
+    from stable_baselines3 import PPO
+
     from cellular_ants_env.training.policy import PPOPolicy
 
-    with pytest.raises(ValueError, match="is not a file"):
+    other = PPO("MlpPolicy", gymnasium.make("CartPole-v1"), n_steps=16, batch_size=16, device="cpu")
+    other.save(tmp_path / "cartpole.zip")  # observations of shape (4,)
+    env = ca.parallel_env("paper_rect")
+    with pytest.raises(
+        ValueError, match=rf"expects observations of shape \(4,\), this env gives \({env.layout.size},\)"
+    ):
+        PPOPolicy(env, path=tmp_path / "cartpole.zip")
+
+
+def test_a_missing_checkpoint_is_named(tmp_path: Path) -> None:
+    from cellular_ants_env.training.policy import PPOPolicy
+
+    with pytest.raises(ValueError, match="missing.zip' is not a file"):
         PPOPolicy(ca.parallel_env("paper_rect"), path=tmp_path / "missing.zip")
 
 
