@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     print(frame)
     print_record(record)
     if args.json is not None:
-        payload = {"scenario": args.scenario, "policy": args.policy, "seed": args.seed, "episode": record.metrics}
+        payload = {"scenario": args.scenario, "policy": args.policy, "seed": args.seed, "metrics": record.metrics}
         payload["groups"] = record.as_dict()["groups"]
         write_text(args.json, json.dumps(payload, indent=2, sort_keys=True))
         print(f"metrics written to {args.json}")

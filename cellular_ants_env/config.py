@@ -35,6 +35,10 @@ class RewardWeights:
             object.__setattr__(self, f.name, check_float(f"rewards.{f.name}", getattr(self, f.name), minimum=0.0))
 
 
+#: What happens to a robot that reaches its nest (``EnvConfig.on_arrival``).
+ON_ARRIVAL: tuple[str, ...] = ("stay", "leave")
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Options of the environment that are not part of the scenario.
@@ -52,6 +56,12 @@ class EnvConfig:
         slot_swaps: when a robot has crossed its formation neighbour (strictly beyond it along
             the formation axis), the two exchange slots, nests and slot starts, as in the paper's
             formation control; ``False`` keeps every robot's slot and nest fixed.
+        on_arrival: ``"stay"`` (the default): a robot on its nest stays in ``env.agents`` until
+            the episode ends, as an absorbing agent (reward 0, action ignored, not terminated
+            before the end); ``"leave"``: it terminates and leaves ``env.agents`` at once.
+        info_metrics: put the episode metrics in ``infos[agent]["cellular_ants"]`` on the
+            episode's last step (for hand-written loops; a key that appears only at the end
+            breaks libraries that fix the info keys at reset, such as TorchRL and Tianshou).
     """
 
     max_cycles: int | None = None
@@ -60,6 +70,8 @@ class EnvConfig:
     progress: Literal["auto", "geodesic", "chebyshev"] = "auto"
     slot_swaps: bool = True
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    on_arrival: Literal["stay", "leave"] = "stay"
+    info_metrics: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "physics", _options("physics", self.physics, PhysicsConfig))
@@ -70,6 +82,8 @@ class EnvConfig:
             check_int("radio_range", self.radio_range, minimum=1)
         check_choice("progress", self.progress, ("auto", "geodesic", "chebyshev"))
         object.__setattr__(self, "slot_swaps", check_flag("slot_swaps", self.slot_swaps))
+        check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)
+        object.__setattr__(self, "info_metrics", check_flag("info_metrics", self.info_metrics))
 
 
 def _options(name: str, value: Any, kind: type[T]) -> T:

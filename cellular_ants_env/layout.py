@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from cellular_ants_env.types import MOORE_OF_ACTION
+
 FIELD_SIZES: tuple[tuple[str, int], ...] = (
     ("obstacle", 9),
     ("robot", 9),
@@ -104,3 +106,15 @@ class ObservationLayout:
             return obs[..., self.slices[name]]
         except KeyError:
             raise ValueError(f"unknown observation field {name!r}; fields: {', '.join(self.names)}") from None
+
+    def action_masks(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.int8]:
+        """``(K, 9)`` int8 masks of the actions of observations ``(K, D)``, from what each robot
+        sees: 1 where the move would not be refused by an obstacle, the grid's edge or a robot
+        seen at the start of the step (a move can still fail when two robots pick the same
+        cell); stay (action 0) is always 1; a robot waiting or arrived may only stay."""
+        blocked = (self.get(obs, "obstacle") > 0.5) | (self.get(obs, "robot") > 0.5)  # (K, 9) Moore cells
+        masks = (~blocked[:, MOORE_OF_ACTION]).astype(np.int8)  # action order; stay reads the own cell
+        masks[:, 0] = 1
+        idle = (self.get(obs, "waiting")[:, 0] > 0.5) | (self.get(obs, "arrived")[:, 0] > 0.5)
+        masks[idle, 1:] = 0
+        return masks

@@ -78,7 +78,7 @@ def rollout(
         families = reporter.families() if reporter is not None else {}
         for agent, action in actions.items():
             group = groups[index[agent] // size]
-            if reporter is not None and infos[agent]["cell"] is not None and not infos[agent]["arrived"]:
+            if reporter is not None and not infos[agent]["waiting"] and not infos[agent]["arrived"]:
                 family = families[agent]
                 group.families[family] += 1
                 group.communications += family == "formation"

@@ -18,7 +18,7 @@ def test_demo_prints_metrics_and_writes_json(tmp_path: Path, capsys: pytest.Capt
     printed = capsys.readouterr().out
     assert "scenario paper_rect" in printed and "success_rate" in printed
     record = json.loads(out.read_text())
-    assert record["scenario"] == "paper_rect" and 0.0 <= record["episode"]["success_rate"] <= 1.0
+    assert record["scenario"] == "paper_rect" and 0.0 <= record["metrics"]["success_rate"] <= 1.0
     assert not list(out.parent.glob(".*tmp"))  # no temporary file left behind
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, NoReturn
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -36,25 +36,34 @@ class CellularAntsEnv(ParallelEnv):
     * *Agents*: ``robot_0 .. robot_{n-1}``, all present from reset. Robot ``i`` is slot
       ``i % group_size`` (left to right) of group ``i // group_size``. A robot of a later group
       waits off-grid until released (observation field ``waiting`` = 1; its action is
-      ignored, any valid action is accepted). A robot on its nest terminates and stays there
-      as an occupied cell.
+      ignored). A robot on its nest stays there as an occupied cell; with ``on_arrival="stay"``
+      (the default) it also stays in ``env.agents`` until the episode ends, as an absorbing
+      agent (``arrived`` = 1, reward 0, action ignored); with ``on_arrival="leave"`` it
+      terminates and leaves ``env.agents`` on the step it arrives.
     * *Actions*: ``Discrete(9)``: 0 stay, 1 N, 2 NE, 3 E, 4 SE, 5 S, 6 SW, 7 W, 8 NW
       (``cellular_ants_env.MOVES``). A move into an obstacle, the frame, a cell a robot
       occupied at the start of the step, or a cell a lower-index robot also moves into does
       not happen and counts as a collision for that robot (robots that would swap cells both
-      collide). Actions must be given for exactly the live agents (``env.agents``); an action
-      for an unknown or finished agent, or one that is not an integer in 0..8, is an error.
+      collide). Give an action for every agent of ``env.agents``; an action for a robot that
+      has left the episode is accepted and ignored; any integer type is taken; an unknown
+      agent, or a value that is not an integer in 0..8 (a bool, a float), is a ``ValueError``.
     * *Observations*: ``Box`` of ``float32``, fields listed by ``ObservationLayout``
       (``env.layout``): the Moore cells' obstacle, robot, pheromone-level and nest channels,
       heading, offset to the nest, offset from the slot's start, slot offset from the centre,
       the two formation neighbours' offsets (radio), waiting and arrived flags.
     * *Rewards*: per robot, ``RewardWeights``: progress in geodesic steps toward its nest,
       collision penalty, formation penalty, arrival bonus, step cost.
-    * *Termination*: a robot terminates on the step it reaches its nest; all remaining robots
-      are truncated at ``max_cycles`` (default: the ``max_steps`` of the episode's scenario).
-    * *Infos*: ``cell`` (row, col) or None while waiting, ``nest``, ``group``, ``slot``,
-      ``arrived``, ``collided``; on the step an episode ends every returned agent's info also
-      holds ``episode``, the metrics of ``cellular_ants_env.EPISODE_METRICS``.
+    * *Termination*: with ``on_arrival="stay"`` every agent is terminated on the step the
+      last robot reaches its nest, or every agent is truncated at ``max_cycles`` (default: the
+      ``max_steps`` of the episode's scenario); with ``"leave"`` a robot terminates on the step
+      it arrives and the remaining robots are truncated at ``max_cycles``.
+    * *Infos*: the same keys on every step (``INFO_KEYS``), numbers, bools and fixed-shape
+      arrays only: ``cell`` (row, col) int64, (-1, -1) while waiting; ``nest``; ``group``;
+      ``slot``; ``waiting``; ``arrived``; ``collided``; ``action_mask`` (9,) int8, 1 for the
+      moves the robot's own observation allows (``ObservationLayout.action_masks``). The
+      episode's metrics (``cellular_ants_env.EPISODE_METRICS``) come from
+      ``env.episode_metrics()``; ``info_metrics=True`` also puts them in
+      ``infos[agent]["cellular_ants"]`` on the last step.
     * *State*: ``state()`` is the ``(H, W)`` int16 grid in the paper's cell codes
       (``cellular_ants_env.types.paper_cell_codes``).
     * *Backends* (``cellular_ants_env.backends.BACKENDS``): ``"grid"`` (the CA, the default)
@@ -64,7 +73,7 @@ class CellularAntsEnv(ParallelEnv):
       pheromone channels come from 36 simulated IR rays and ground sensors. Same agents,
       spaces, layout and metrics; a move that hits something is stopped by the physics, and
       ``collided``/``collisions`` count pymunk contacts (``obstacle_contacts``,
-      ``robot_contacts``). Infos add ``pose`` and ``true_cells``; episode metrics add
+      ``robot_contacts``). Infos add ``pose`` (3,) and ``true_cells`` (9,); episode metrics add
       ``cellular_ants_env.backends.physics.backend.PHYSICS_METRICS`` (simulated seconds, path
       length in mm, sensor error rates, cell length). Options: ``physics={...}`` (``PhysicsConfig``).
     * *Slot swaps* (``slot_swaps=True``, the paper's formation control): after the moves of
@@ -75,7 +84,9 @@ class CellularAntsEnv(ParallelEnv):
       ``swaps``. A policy requests a swap by crossing its neighbour.
     * *Version history*: v0, first release; the physics backend added within v0. v1: a
       scenario given at ``reset(options={"scenario": ...})`` brings its own evaporation period
-      and episode length (v0 kept the first scenario's).
+      and episode length (v0 kept the first scenario's); after a slot swap the progress reward
+      counts toward the new nest; ``on_arrival="stay"`` is the default (v0 removed arrived
+      robots); infos hold numbers and arrays only, with an action mask, and no ``episode``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -159,13 +170,13 @@ class CellularAntsEnv(ParallelEnv):
         self.agents = self.possible_agents[:]
         self._agent_set = set(self.agents)
         self._live = np.arange(len(self.agents))
-        infos = self._infos(self.agents, self._live, np.zeros(len(self.agents), dtype=bool))
+        infos = self._infos(self.agents, self._live, np.zeros(len(self.agents), dtype=bool), obs[0])
         if self.render_mode == "human":
             self.render()
         return dict(zip(self.agents, obs[0])), infos
 
     def step(self, actions: ActionDict) -> tuple[dict[str, Any], ...]:
-        """Apply one action per live agent and advance one CA step."""
+        """Apply one action per agent of ``env.agents`` and advance one CA step (see the spec card)."""
         if not self._reset_done:
             raise RuntimeError("step() called before reset(); call env.reset() first")
         agents = self.agents
@@ -175,23 +186,33 @@ class CellularAntsEnv(ParallelEnv):
         result = self.simulation.step(chosen[None, :])
         live = self._live
         everyone = len(live) == self.simulation.n_robots
-        terminated = result.terminated[0, live]
-        truncated = bool(result.truncated[0])
-        obs = dict(zip(agents, result.observations[0] if everyone else result.observations[0, live]))
+        observations = result.observations[0] if everyone else result.observations[0, live]
+        obs = dict(zip(agents, observations))
         rewards = dict(zip(agents, result.rewards[0, live].tolist()))
-        if result.terminated is self.simulation.world.no_arrival:
-            terminations = dict.fromkeys(agents, False)
+        done = bool(result.done[0])
+        truncated = bool(result.truncated[0])
+        if self.config.on_arrival == "stay":
+            # every robot stays to the end; then all terminate (all home) or all are truncated
+            terminations = dict.fromkeys(agents, done and not truncated)
+            truncations = dict.fromkeys(agents, truncated)
+            arrived_now = None
         else:
-            terminations = dict(zip(agents, terminated.tolist()))
-        truncations = dict.fromkeys(agents, truncated)
-        infos = self._infos(agents, live, result.collided[0, live])
-        if result.done[0]:
-            episode = self.simulation.episode_metrics(0)
-            for info in infos.values():
-                info["episode"] = dict(episode)
+            arrived_now = None
+            if result.terminated is not self.simulation.world.no_arrival:
+                arrived_now = result.terminated[0, live]
+                terminations = dict(zip(agents, arrived_now.tolist()))
+            else:
+                terminations = dict.fromkeys(agents, False)
+            truncations = dict.fromkeys(agents, truncated)
+        infos = self._infos(agents, live, result.collided[0, live], observations)
+        if done:
+            if self.config.info_metrics:
+                metrics = self.simulation.episode_metrics(0)
+                for info in infos.values():
+                    info["cellular_ants"] = dict(metrics)
             self.agents, self._live, self._agent_set = [], live[:0], set()
-        elif True in terminations.values():
-            keep = ~terminated
+        elif arrived_now is not None and arrived_now.any():  # leave: the arrived robots go
+            keep = ~arrived_now
             self._live = live[keep]
             self.agents = [a for a, k in zip(agents, keep.tolist()) if k]
             self._agent_set = set(self.agents)
@@ -200,74 +221,61 @@ class CellularAntsEnv(ParallelEnv):
         return obs, rewards, terminations, truncations, infos
 
     def _actions_array(self, actions: ActionDict, agents: list[str]) -> npt.NDArray[np.int64]:
+        """``(N,)`` actions of every robot (0 for those without one) from the ``actions`` dict."""
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
-        if len(actions) != len(agents) or actions.keys() != self._agent_set:
-            self._explain_keys(actions, agents)
+        if actions.keys() != self._agent_set:
+            self._check_keys(actions, agents)
         values = list(map(actions.__getitem__, agents))
-        kinds = set(map(type, values))
-        if kinds == {int}:  # the common case: plain Python ints
+        if set(map(type, values)) == {int} and min(values) >= 0 and max(values) < N_ACTIONS:  # the common case
             array = np.array(values, dtype=np.int64)
         else:
-            if not all(issubclass(k, (int, np.integer, np.ndarray)) and k is not bool for k in kinds):
-                self._explain_values(values, agents)
-            try:
-                array = np.asarray(values)
-            except ValueError:  # ragged: some value is not a scalar
-                self._explain_values(values, agents)
-            if array.shape != (len(agents),) or array.dtype.kind not in "iu":
-                self._explain_values(values, agents)
-        if array.min() < 0 or array.max() >= N_ACTIONS:
-            self._explain_values(values, agents)
+            array = np.array([_as_action(name, value) for name, value in zip(agents, values)], dtype=np.int64)
         chosen = np.zeros(self.simulation.n_robots, dtype=np.int64)
         chosen[self._live] = array
         return chosen
 
-    def _explain_keys(self, actions: ActionDict, agents: list[str]) -> NoReturn:
-        live = set(agents)
-        for name in actions:
+    def _check_keys(self, actions: ActionDict, agents: list[str]) -> None:
+        """Unknown agents and missing actions are errors; an action for a robot that has left
+        the episode (``on_arrival="leave"``) is checked and ignored."""
+        live = self._agent_set
+        for name, value in actions.items():
             if name not in self._index:
                 raise ValueError(
                     f"actions: unknown agent {name!r}; agents are {self.possible_agents[0]}..{self.possible_agents[-1]}"
                 )
             if name not in live:
-                raise ValueError(f"actions: agent {name!r} has finished this episode; give actions only for env.agents")
+                _as_action(name, value)
         missing = [a for a in agents if a not in actions]
-        raise ValueError(
-            f"actions: missing action for live agent(s) {', '.join(missing)}; give one for every agent in env.agents"
-        )
+        if missing:
+            raise ValueError(
+                f"actions: missing action for agent(s) {', '.join(missing)}; give one for every agent in env.agents"
+            )
 
-    @staticmethod
-    def _explain_values(values: list[Any], agents: list[str]) -> NoReturn:
-        allowed = ", ".join(f"{i} ({name})" for i, name in enumerate(ACTION_NAMES))
-        for name, value in zip(agents, values):
-            ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool) and 0 <= int(value) < N_ACTIONS
-            if not ok and not (
-                isinstance(value, np.ndarray)
-                and value.shape == ()
-                and value.dtype.kind in "iu"
-                and 0 <= int(value) < N_ACTIONS
-            ):
-                raise ValueError(
-                    f"actions[{name!r}] must be an integer in 0..{N_ACTIONS - 1} ({allowed}); got {value!r}"
-                )
-        raise ValueError(f"actions must be integers in 0..{N_ACTIONS - 1} ({allowed})")
-
-    def _infos(self, agents: list[str], live: npt.NDArray[np.int64], collided: npt.NDArray[np.bool_]) -> dict[str, Any]:
+    def _infos(
+        self,
+        agents: list[str],
+        live: npt.NDArray[np.int64],
+        collided: npt.NDArray[np.bool_],
+        observations: npt.NDArray[np.float32],
+    ) -> dict[str, Any]:
+        """The infos of ``agents`` (robots ``live``): the same keys on every step (``INFO_KEYS``
+        and the backend's ``info_keys``), numbers, bools and fixed-shape arrays only."""
         world = self.simulation.world
         if world.events != self._info_events or len(live) != len(self._info_fixed):
             self._cache_info_fields(world, live)
         elif world.link_events != self._info_link_events:
             self._update_swapped_infos(world, live)
-        cells: list[Any] = list(map(self._cell_of.__getitem__, world.position[0, live].tolist()))
+        cells = world.robot_rc[0, live].copy()  # (K, 2), fresh every step
         if self._any_waiting:
-            waiting = (world.status[0, live] == WAITING).tolist()
-            cells = [None if w else c for w, c in zip(waiting, cells)]
+            cells[world.status[0, live] == WAITING] = -1
+        masks = self.layout.action_masks(observations)
         infos = {}
-        for agent, fixed, cell, hit in zip(agents, self._info_fixed, cells, collided.tolist()):
+        for agent, fixed, cell, hit, mask in zip(agents, self._info_fixed, cells, collided.tolist(), masks):
             info = fixed.copy()  # the template has every key already: no resizing
             info["cell"] = cell
             info["collided"] = hit
+            info["action_mask"] = mask
             infos[agent] = info
         if self.simulation.info_keys:
             for key, values in self.simulation.extra_infos(live).items():
@@ -277,15 +285,25 @@ class CellularAntsEnv(ParallelEnv):
 
     def _cache_info_fields(self, world: World, live: npt.NDArray[np.int64]) -> None:
         """Info fields of the live robots that change only on events (release, arrival, swap)."""
-        nests = [tuple(rc) for rc in world.nest_rc[0, live].tolist()]
+        nests = _read_only(world.nest_rc[0, live])
         arrived = (world.status[0, live] == ARRIVED).tolist()
+        waiting = (world.status[0, live] == WAITING).tolist()
         self._info_fixed = [
-            {"cell": None, "nest": nest, "group": group, "slot": slot, "arrived": done, "collided": False}
-            for nest, group, slot, done in zip(
-                nests, world.group[0, live].tolist(), world.slot[0, live].tolist(), arrived
+            {
+                "cell": nest,
+                "nest": nest,
+                "group": group,
+                "slot": slot,
+                "waiting": wait,
+                "arrived": done,
+                "collided": False,
+                "action_mask": _NO_MASK,
+            }
+            for nest, group, slot, wait, done in zip(
+                nests, world.group[0, live].tolist(), world.slot[0, live].tolist(), waiting, arrived
             )
         ]
-        self._any_waiting = bool((world.status[0, live] == WAITING).any())
+        self._any_waiting = any(waiting)
         self._info_events = world.events
         self._info_link_events = world.link_events
 
@@ -297,7 +315,7 @@ class CellularAntsEnv(ParallelEnv):
             if k is not None:
                 fixed = self._info_fixed[k] = dict(self._info_fixed[k])
                 fixed["slot"] = int(world.slot[0, robot])
-                fixed["nest"] = tuple(world.nest_rc[0, robot].tolist())
+                fixed["nest"] = _read_only(world.nest_rc[0, robot])
         self._info_link_events = world.link_events
 
     def state(self) -> npt.NDArray[np.int16]:
@@ -349,3 +367,31 @@ class CellularAntsEnv(ParallelEnv):
         if self._window is not None:
             self._window.close()
             self._window = None
+
+
+#: The info keys of every agent on every step, on every backend (a backend adds its ``info_keys``).
+INFO_KEYS: tuple[str, ...] = ("cell", "nest", "group", "slot", "waiting", "arrived", "collided", "action_mask")
+_NO_MASK = np.zeros(N_ACTIONS, dtype=np.int8)
+_NO_MASK.setflags(write=False)
+_ALLOWED_ACTIONS = ", ".join(f"{i} ({name})" for i, name in enumerate(ACTION_NAMES))
+
+
+def _read_only(array: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+    """A read-only copy of ``array`` (info values cached across steps cannot be changed under us)."""
+    out = np.array(array, dtype=np.int64)
+    out.setflags(write=False)
+    return out
+
+
+def _as_action(name: str, value: Any) -> int:
+    """``value`` as an action index, or a ``ValueError`` naming the agent and the allowed values.
+    Any integer type is taken (Python, numpy signed or unsigned, a 0-d integer array); bools,
+    floats and anything else are refused."""
+    if isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind in "iu":
+        value = value[()]
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)) and 0 <= value < N_ACTIONS:
+        return int(value)
+    raise ValueError(
+        f"actions[{name!r}] must be an integer in 0..{N_ACTIONS - 1} ({_ALLOWED_ACTIONS}); "
+        f"got {value!r} ({type(value).__name__})"
+    )

@@ -30,7 +30,7 @@ from cellular_ants_env.backends import BACKEND_NAMES, backend_class, make_backen
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
 from cellular_ants_env.errors import check_choice, check_int
-from cellular_ants_env.types import ACTIVE, MOORE_OF_ACTION, N_ACTIONS
+from cellular_ants_env.types import N_ACTIONS
 
 
 class CellularAntsVecEnv(VecEnv):
@@ -54,6 +54,11 @@ class CellularAntsVecEnv(VecEnv):
                 f"evaluate on it with parallel_env(..., backend={backend!r})"
             )
         config, scenario_overrides = parse_options(max_cycles, overrides)
+        if config.on_arrival != "stay":
+            raise ValueError(
+                f"on_arrival: every robot of CellularAntsVecEnv keeps its slot until its episode ends "
+                f"(allowed: 'stay'); got {config.on_arrival!r}"
+            )
         self.source = ScenarioSource.of(scenario, scenario_overrides)
         self._rng = np.random.default_rng(seed)
         self.scenarios = [self.source.draw(self._rng) for _ in range(self.n_envs)]
@@ -143,13 +148,8 @@ class CellularAntsVecEnv(VecEnv):
 
     # ------------------------------------------------------------------ helpers
     def action_masks(self) -> npt.NDArray[np.bool_]:
-        """``(num_envs, 9)`` legal actions for sb3-contrib's MaskablePPO: stay, and moves into
-        Moore cells that hold neither an obstacle nor a robot (robots not on the grid: stay)."""
+        """``(num_envs, 9)`` legal actions for sb3-contrib's MaskablePPO: the same masks as the
+        ParallelEnv's ``infos[agent]["action_mask"]`` (``ObservationLayout.action_masks``)."""
         if self._obs is None:
             raise RuntimeError("action_masks() called before reset()")
-        blocked = (self.layout.get(self._obs, "obstacle") > 0.5) | (self.layout.get(self._obs, "robot") > 0.5)
-        masks = ~blocked[:, MOORE_OF_ACTION]  # (slots, 9); stay maps to the own cell: fix below
-        masks[:, 0] = True
-        active = (self.sim.world.status == ACTIVE).reshape(-1)
-        masks[~active, 1:] = False
-        return masks
+        return self.layout.action_masks(self._obs).astype(bool)

@@ -9,26 +9,50 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parall
 
 import cellular_ants_env as ca
 from cellular_ants_env.backends.scoring import EPISODE_METRICS
+from cellular_ants_env.env.parallel import INFO_KEYS
 
 SCENARIOS = ["paper_rect", "paper_dynamic", "moving/1000000"]
+# a small map where random robots reach their nests within a few dozen steps
+SMALL = ca.Scenario.from_ascii("S.S\n...\nN.N", n_groups=2, release_interval=2, max_steps=60)
+MODES = ["stay", "leave"]
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS)
-def test_parallel_api(scenario: str) -> None:
-    parallel_api_test(ca.parallel_env(scenario), num_cycles=200)
+@pytest.mark.parametrize("on_arrival", MODES)
+@pytest.mark.parametrize("scenario", [*SCENARIOS, SMALL])
+def test_parallel_api(scenario: str | ca.Scenario, on_arrival: str) -> None:
+    parallel_api_test(ca.parallel_env(scenario, on_arrival=on_arrival), num_cycles=200)
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS)
-def test_parallel_seed(scenario: str) -> None:
-    parallel_seed_test(lambda: ca.parallel_env(scenario), num_cycles=100)
+@pytest.mark.parametrize("on_arrival", MODES)
+@pytest.mark.parametrize("scenario", [*SCENARIOS, SMALL])
+def test_parallel_seed(scenario: str | ca.Scenario, on_arrival: str) -> None:
+    parallel_seed_test(lambda: ca.parallel_env(scenario, on_arrival=on_arrival), num_cycles=100)
+
+
+@pytest.mark.parametrize("on_arrival", MODES)
+def test_random_robots_on_a_small_map_arrive_in_both_modes(on_arrival: str) -> None:
+    env = ca.parallel_env(SMALL, on_arrival=on_arrival)
+    rng = np.random.default_rng(3)
+    arrivals = 0
+    for seed in range(5):
+        env.reset(seed=seed)
+        while env.agents:
+            _, _, terms, truncs, infos = env.step({a: int(rng.integers(0, 9)) for a in env.agents})
+            everyone = len(terms) == 4
+            assert everyone or on_arrival == "leave"
+            assert all(terms.values()) or not any(terms.values()) or on_arrival == "leave"
+        arrivals += sum(int(t) >= 0 for t in env.arrival_steps())
+    assert arrivals > 0  # the episodes did see arrivals
 
 
 def test_parallel_seed_with_a_family_drawing_maps() -> None:
     parallel_seed_test(lambda: ca.parallel_env("rects"), num_cycles=50)
 
 
-def test_aec_api() -> None:
-    api_test(ca.env("paper_rect"), num_cycles=60)
+@pytest.mark.parametrize("on_arrival", MODES)
+@pytest.mark.parametrize("scenario", ["paper_rect", SMALL])
+def test_aec_api(scenario: str | ca.Scenario, on_arrival: str) -> None:
+    api_test(ca.env(scenario, on_arrival=on_arrival), num_cycles=60)
 
 
 def test_max_cycles() -> None:
@@ -80,19 +104,37 @@ def test_spaces_are_built_once_and_observations_lie_in_them() -> None:
     assert env.state_space.contains(env.state())
 
 
-def test_infos_carry_the_contract_and_the_episode_metrics_at_the_end() -> None:
-    env = ca.parallel_env("paper_rect", max_cycles=5)
-    _, infos = env.reset(seed=0)
-    assert set(infos["robot_0"]) >= {"cell", "nest", "group", "slot", "arrived"}
-    assert infos["robot_0"]["cell"] == (0, 2) and infos["robot_5"]["cell"] is None
+@pytest.mark.parametrize("on_arrival", ["stay", "leave"])
+def test_infos_keep_their_keys_and_types_on_every_step(on_arrival: str) -> None:
+    env = ca.parallel_env("paper_rect", max_cycles=30, on_arrival=on_arrival)
+    obs, infos = env.reset(seed=0)
+    keys = set(INFO_KEYS)
+    assert infos["robot_0"]["cell"].tolist() == [0, 2] and infos["robot_5"]["cell"].tolist() == [-1, -1]
+    assert infos["robot_5"]["waiting"] and not infos["robot_0"]["waiting"]
     assert (infos["robot_7"]["group"], infos["robot_7"]["slot"]) == (1, 2)
-    for _ in range(5):
-        _, _, terms, truncs, infos = env.step(dict.fromkeys(env.agents, 0))
-    assert all(truncs.values()) and not any(terms.values()) and env.agents == []
-    for info in infos.values():
-        assert set(info["episode"]) == set(EPISODE_METRICS)
-    episode = infos["robot_0"]["episode"]
-    assert episode["success_rate"] == 0.0 and episode["makespan"] == 5 and episode["collisions"] == 0
+    rng = np.random.default_rng(0)
+    while True:
+        for agent, info in infos.items():
+            assert set(info) == keys, agent
+            assert all(isinstance(v, (int, float, bool, np.ndarray)) for v in info.values()), info
+            assert info["cell"].shape == info["nest"].shape == (2,) and info["action_mask"].dtype == np.int8
+            assert info["action_mask"].shape == (9,) and info["action_mask"][0] == 1
+            assert np.array_equal(info["action_mask"], env.layout.action_masks(obs[agent][None])[0])
+        if not env.agents:
+            break
+        obs, _, terms, truncs, infos = env.step({a: int(rng.integers(0, 9)) for a in env.agents})
+    assert all(truncs.values()) and not any(terms.values())
+    metrics = env.episode_metrics()
+    assert set(metrics) == set(EPISODE_METRICS) and metrics["makespan"] == 30
+
+
+def test_info_metrics_puts_the_metrics_in_the_last_infos() -> None:
+    env = ca.parallel_env("paper_rect", max_cycles=3, info_metrics=True)
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, _, _, infos = env.step(dict.fromkeys(env.agents, 0))
+    assert all(info["cellular_ants"] == env.episode_metrics() for info in infos.values())
+    assert infos["robot_0"]["cellular_ants"]["makespan"] == 3 and "episode" not in infos["robot_0"]
 
 
 def test_greedy_on_an_empty_map_is_a_perfect_episode() -> None:
@@ -102,8 +144,8 @@ def test_greedy_on_an_empty_map_is_a_perfect_episode() -> None:
     obs, _ = env.reset(seed=0)
     policy = GreedyPolicy(env)
     while env.agents:
-        obs, _, _, _, infos = env.step(policy.act({a: obs[a] for a in env.agents}))
-    episode = next(iter(infos.values()))["episode"]
+        obs, *_ = env.step(policy.act({a: obs[a] for a in env.agents}))
+    episode = env.episode_metrics()
     assert episode == {
         "success_rate": 1.0,
         "success": True,

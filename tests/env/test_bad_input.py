@@ -32,6 +32,11 @@ def all_stay(env: ca.CellularAntsEnv) -> dict[str, Any]:
         (None, r"actions\['robot_3'\].*got None"),
         (np.array([1, 2]), r"actions\['robot_3'\]"),
         (True, r"actions\['robot_3'\].*got True"),
+        (np.bool_(True), r"actions\['robot_3'\].*\(bool"),
+        (np.float32(1.0), r"actions\['robot_3'\].*float32"),
+        (2**63, r"actions\['robot_3'\] must be an integer in 0..8 .*got 9223372036854775808"),
+        (np.uint64(9), r"actions\['robot_3'\].*got np.uint64\(9\)"),
+        (np.array(1.0), r"actions\['robot_3'\]"),
     ],
 )
 def test_bad_action_values(env: ca.CellularAntsEnv, value: Any, message: str) -> None:
@@ -41,10 +46,14 @@ def test_bad_action_values(env: ca.CellularAntsEnv, value: Any, message: str) ->
         env.step(actions)
 
 
-def test_numpy_integer_actions_are_accepted(env: ca.CellularAntsEnv) -> None:
-    actions = {a: np.int64(5) for a in env.agents}
-    actions["robot_0"] = np.array(3)
-    env.step(actions)
+def test_any_integer_type_is_an_action(env: ca.CellularAntsEnv) -> None:
+    actions: dict[str, Any] = {a: np.int64(5) for a in env.agents}
+    actions["robot_0"] = np.array(3)  # a 0-d array
+    actions["robot_1"] = np.uint64(3)  # unsigned, mixed with signed
+    actions["robot_2"] = np.int8(4)
+    actions["robot_3"] = 5
+    _, _, _, _, infos = env.step(actions)
+    assert infos["robot_0"]["cell"].tolist() == [0, 3] and infos["robot_1"]["cell"].tolist() == [0, 8]
 
 
 def test_unknown_missing_and_finished_agents(env: ca.CellularAntsEnv) -> None:
@@ -54,18 +63,24 @@ def test_unknown_missing_and_finished_agents(env: ca.CellularAntsEnv) -> None:
         env.step(actions)
     actions = all_stay(env)
     del actions["robot_4"]
-    with pytest.raises(ValueError, match="missing action for live agent.*robot_4"):
+    with pytest.raises(ValueError, match="missing action for agent.*robot_4"):
         env.step(actions)
     with pytest.raises(ValueError, match="must be a dict"):
         env.step([0] * 10)  # type: ignore[arg-type]
 
 
-def test_action_for_an_arrived_robot_is_an_error() -> None:
-    env = ca.parallel_env(ca.Scenario.from_ascii("S.\nNS\n.N", n_groups=1))
+@pytest.mark.parametrize("on_arrival", ["stay", "leave"])
+def test_an_action_for_an_arrived_robot_is_checked_and_ignored(on_arrival: str) -> None:
+    env = ca.parallel_env(ca.Scenario.from_ascii("S.\nNS\n.N", n_groups=1), on_arrival=on_arrival)
     env.reset(seed=0)
-    env.step({"robot_0": 5, "robot_1": 0})
-    with pytest.raises(ValueError, match="'robot_0' has finished this episode"):
-        env.step({"robot_0": 0, "robot_1": 0})
+    env.step({"robot_0": 5, "robot_1": 0})  # robot_0 onto its nest
+    assert env.agents == (["robot_0", "robot_1"] if on_arrival == "stay" else ["robot_1"])
+    _, rewards, _, _, infos = env.step({"robot_0": 3, "robot_1": 0})  # ignored: robot_0 stays home
+    assert infos["robot_1"]["cell"].tolist() == [1, 1] and env.world.robot_rc[0, 0].tolist() == [1, 0]
+    if on_arrival == "stay":
+        assert rewards["robot_0"] == 0.0 and infos["robot_0"]["action_mask"].tolist() == [1] + [0] * 8
+    with pytest.raises(ValueError, match=r"actions\['robot_0'\] must be an integer in 0..8"):
+        env.step({"robot_0": 11, "robot_1": 0})  # still checked
 
 
 def test_step_before_reset_and_after_the_end() -> None:
@@ -96,6 +111,8 @@ def test_step_before_reset_and_after_the_end() -> None:
         ({"rewards": {"progress": float("nan")}}, "rewards.progress must be a finite number"),
         ({"speed": 3}, "unknown option.*speed.*allowed: levels"),
         ({"progress": "manhattan"}, "progress must be one of 'auto', 'geodesic', 'chebyshev'"),
+        ({"on_arrival": "vanish"}, "on_arrival must be one of 'stay', 'leave'; got 'vanish'"),
+        ({"info_metrics": 1}, "info_metrics must be one of True, False; got 1"),
         ({"scenario": "paper_circle"}, "unknown scenario 'paper_circle'; allowed: paper_rect"),
         ({"scenario": 7}, "scenario must be a preset name"),
     ],

@@ -33,7 +33,7 @@ def record_episode(scenario: str, seed: int) -> dict[str, Any]:
         out = env.step(actions)
         steps.append([{a: o.tolist() for a, o in out[0].items()}, *out[1:]])
         states.append(env.state().tolist())
-    return json.loads(json.dumps({"steps": steps, "states": states}))
+    return json.loads(json.dumps({"steps": steps, "states": states}, default=lambda a: np.asarray(a).tolist()))
 
 
 def test_same_seed_same_episode_in_process() -> None:

@@ -42,17 +42,16 @@ def test_every_reward_term_and_metric_of_a_two_robot_episode() -> None:
         ({"robot_0": "SE", "robot_1": "S"}, {"robot_0": 0.375, "robot_1": 0.375}),
         # 4: r0 SW onto its nest: progress 1 + arrival 4; r1 S to (2,2); 0 / 2, deviation 2
         ({"robot_0": "SW", "robot_1": "S"}, {"robot_0": 4.375, "robot_1": 0.375}),
-        # 5: r0 has arrived (no longer an agent); r1 S to (3,2); 0 / 1: the pair still counts, deviation 1
-        ({"robot_1": "S"}, {"robot_1": 0.625}),
+        # 5: r0 has arrived (an absorbing agent: reward 0); r1 S to (3,2); 0 / 1: the pair still counts
+        ({"robot_1": "S"}, {"robot_0": 0.0, "robot_1": 0.625}),
         # 6: r1 onto its nest; deviation 0
-        ({"robot_1": "S"}, {"robot_1": 4.875}),
+        ({"robot_1": "S"}, {"robot_0": 0.0, "robot_1": 4.875}),
     ]
     for k, (moves, expected) in enumerate(steps, start=1):
-        _, rewards, terminations, truncations, infos = act(env, **moves)
+        _, rewards, terminations, truncations, _ = act(env, **moves)
         assert rewards == expected, f"step {k}"
         assert not any(truncations.values())
-    assert terminations == {"robot_1": True} and not env.agents
-    assert infos["robot_1"]["episode"] == env.episode_metrics()
+    assert terminations == {"robot_0": True, "robot_1": True} and not env.agents
     metrics = env.episode_metrics()
     travelled = (2 + 2 * math.sqrt(2)) + 4  # r0: S, S, SE, SW; r1: S x 4 (the failed move is no path)
     assert metrics == {
@@ -76,7 +75,7 @@ def test_a_truncated_episode_counts_what_arrived() -> None:
         act(env, robot_0="S")  # r0 home at step 4, r1 never moves
     _, rewards, _, truncations, _ = act(env)
     # r1 stays 4 from its nest and r0 is home (0): the pair still counts, deviation 4
-    assert truncations == {"robot_1": True} and rewards == {"robot_1": -0.125 - 0.25 * 4}
+    assert truncations == {"robot_0": True, "robot_1": True} and rewards == {"robot_0": 0.0, "robot_1": -1.125}
     metrics = env.episode_metrics()
     assert metrics["success_rate"] == 0.5 and metrics["success"] is False
     assert metrics["makespan"] == 5  # the steps run, when not every robot arrived
@@ -129,8 +128,8 @@ def test_a_slot_swap_is_no_progress_and_progress_then_counts_to_the_new_nest() -
     # r0 would gain 1 (3 -> 2) and r1 lose 1 (1 -> 2): a new nest is not progress, both get 0
     _, rewards, _, _, infos = act(env, robot_0="SE")
     assert rewards == {"robot_0": 0.0, "robot_1": 0.0}
-    assert (infos["robot_0"]["slot"], infos["robot_0"]["nest"]) == (1, (3, 3))
-    assert (infos["robot_1"]["slot"], infos["robot_1"]["nest"]) == (0, (3, 0))
+    assert (infos["robot_0"]["slot"], infos["robot_0"]["nest"].tolist()) == (1, [3, 3])
+    assert (infos["robot_1"]["slot"], infos["robot_1"]["nest"].tolist()) == (0, [3, 0])
     # from now on progress is measured to the new nests
     _, rewards, _, _, _ = act(env, robot_0="S", robot_1="SW")
     assert rewards == {"robot_0": 1.0, "robot_1": 1.0}
@@ -237,5 +236,5 @@ def test_a_column_formation_swaps_along_its_own_axis() -> None:
     _, _, _, _, infos = act(env, robot_0="S")  # (2, 0): level with robot_1 along the column, no swap
     assert infos["robot_0"]["slot"] == 0
     _, _, _, _, infos = act(env, robot_0="S")  # (3, 0): strictly below robot_1: they swap
-    assert (infos["robot_0"]["slot"], infos["robot_0"]["nest"]) == (1, (3, 3))
+    assert (infos["robot_0"]["slot"], infos["robot_0"]["nest"].tolist()) == (1, [3, 3])
     assert env.episode_metrics()["swaps"] == 1

@@ -28,13 +28,23 @@ def physics_env(scenario: str = "paper_rect", **kwargs: Any) -> ca.CellularAntsE
     return ca.parallel_env(scenario, backend="physics", **kwargs)
 
 
-def test_parallel_api_and_seed_tests() -> None:
-    parallel_api_test(physics_env(max_cycles=40), num_cycles=40)
-    parallel_seed_test(lambda: physics_env("paper_dynamic", max_cycles=30), num_cycles=30)
+@pytest.mark.parametrize("on_arrival", ["stay", "leave"])
+def test_parallel_api_and_seed_tests(on_arrival: str) -> None:
+    parallel_api_test(physics_env(max_cycles=40, on_arrival=on_arrival), num_cycles=40)
+    parallel_seed_test(lambda: physics_env("paper_dynamic", max_cycles=30, on_arrival=on_arrival), num_cycles=30)
 
 
-def test_aec_form_on_bodies() -> None:
-    api_test(ca.env("paper_rect", backend="physics", max_cycles=15), num_cycles=15)
+@pytest.mark.parametrize("on_arrival", ["stay", "leave"])
+def test_aec_form_on_bodies(on_arrival: str) -> None:
+    api_test(ca.env("paper_rect", backend="physics", max_cycles=15, on_arrival=on_arrival), num_cycles=15)
+
+
+@pytest.mark.parametrize("on_arrival", ["stay", "leave"])
+def test_the_ca_rules_bring_bodies_home_in_both_modes(on_arrival: str) -> None:
+    env = physics_env("webots_rect", on_arrival=on_arrival)
+    record = rollout(env, CARulePolicy(env, seed=0), 0)
+    assert record.metrics["success"] and record.metrics["obstacle_contacts"] == 0
+    assert all(t > 0 for g in record.groups for t in g.arrival_steps)
 
 
 def test_the_vector_env_says_it_batches_the_grid_only() -> None:
@@ -57,7 +67,7 @@ def test_spaces_and_layout_are_the_grid_backends() -> None:
         assert o.dtype == np.float32 and body.observation_space(agent).contains(o)
     pose, true = infos["robot_0"]["pose"], infos["robot_0"]["true_cells"]
     assert len(pose) == 3 and len(true) == 9 and true[4] == 2
-    assert infos["robot_5"]["pose"] is None  # waiting off the arena
+    assert infos["robot_5"]["pose"].tolist() == [-1.0, -1.0, 0.0] and infos["robot_5"]["waiting"]  # off the arena
 
 
 def random_episode(scenario: str, seed: int, steps: int) -> dict[str, Any]:

@@ -73,7 +73,7 @@ class PhysicsBackend:
     name: ClassVar[str] = "physics"
     batched: ClassVar[bool] = False
     metric_names: tuple[str, ...] = EPISODE_METRICS + PHYSICS_METRICS
-    #: ``pose``: (x mm, y mm, angle) of the body, None while waiting; ``true_cells``: the Moore
+    #: ``pose``: (x mm, y mm, angle) of the body, (-1, -1, 0) while waiting; ``true_cells``: the Moore
     #: states the sensors should have read (0 free, 1 obstacle, 2 robot).
     info_keys: tuple[str, ...] = ("pose", "true_cells")
 
@@ -415,13 +415,11 @@ class PhysicsBackend:
         return metrics
 
     def extra_infos(self, robots: npt.NDArray[np.int64]) -> dict[str, list[Any]]:
-        """``pose`` and ``true_cells`` of ``robots`` (see ``info_keys``)."""
-        waiting = (self.world.status[0, robots] == WAITING).tolist()
-        poses = self._pose[robots, :3].tolist()
-        return {
-            "pose": [None if w else tuple(p) for w, p in zip(waiting, poses)],
-            "true_cells": self.true_cells[robots].tolist(),
-        }
+        """``pose`` and ``true_cells`` of ``robots`` (see ``info_keys``): fresh arrays of
+        shape (3,) float64 ((-1, -1, 0) while waiting, like the cell) and (9,) int64."""
+        poses = self._pose[robots, :3].copy()
+        poses[self.world.status[0, robots] == WAITING] = (-1.0, -1.0, 0.0)
+        return {"pose": list(poses), "true_cells": list(self.true_cells[robots].copy())}
 
     def render_rgb(self, b: int = 0, rays: bool | None = None) -> npt.NDArray[np.uint8]:
         """An RGB frame: cells, trail and bodies; with the IR rays when ``rays`` (default: the
