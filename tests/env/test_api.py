@@ -37,7 +37,7 @@ def test_random_robots_on_a_small_map_arrive_in_both_modes(on_arrival: str) -> N
     for seed in range(5):
         env.reset(seed=seed)
         while env.agents:
-            _, _, terms, truncs, infos = env.step({a: int(rng.integers(0, 9)) for a in env.agents})
+            _, _, terms, _, _ = env.step({a: int(rng.integers(0, 9)) for a in env.agents})
             everyone = len(terms) == 4
             assert everyone or on_arrival == "leave"
             assert all(terms.values()) or not any(terms.values()) or on_arrival == "leave"
