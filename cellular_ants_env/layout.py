@@ -70,6 +70,7 @@ class ObservationLayout:
     levels: int
     group_size: int
     slices: dict[str, slice] = field(init=False, repr=False, compare=False)
+    _blockers: npt.NDArray[np.float32] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         slices, start = {}, 0
@@ -77,6 +78,14 @@ class ObservationLayout:
             slices[name] = slice(start, start + size)
             start += size
         object.__setattr__(self, "slices", slices)
+        # action_masks: move k (1..8) is blocked by the obstacle and robot flags of its cell and by
+        # the waiting and arrived flags (all 0/1), so one product of the observations counts them
+        blockers = np.zeros((start, 8), dtype=np.float32)
+        moves = MOORE_OF_ACTION[1:]
+        blockers[slices["obstacle"].start + moves, np.arange(8)] = 1.0
+        blockers[slices["robot"].start + moves, np.arange(8)] = 1.0
+        blockers[[slices["waiting"].start, slices["arrived"].start], :] = 1.0
+        object.__setattr__(self, "_blockers", blockers)
 
     @property
     def size(self) -> int:
@@ -112,9 +121,7 @@ class ObservationLayout:
         sees: 1 where the move would not be refused by an obstacle, the grid's edge or a robot
         seen at the start of the step (a move can still fail when two robots pick the same
         cell); stay (action 0) is always 1; a robot waiting or arrived may only stay."""
-        blocked = (self.get(obs, "obstacle") > 0.5) | (self.get(obs, "robot") > 0.5)  # (K, 9) Moore cells
-        masks = (~blocked[:, MOORE_OF_ACTION]).astype(np.int8)  # action order; stay reads the own cell
-        masks[:, 0] = 1
-        idle = (self.get(obs, "waiting")[:, 0] > 0.5) | (self.get(obs, "arrived")[:, 0] > 0.5)
-        masks[idle, 1:] = 0
+        blockers = obs @ self._blockers  # (K, 8): obstacles, robots and idle flags against each move
+        masks = np.ones((len(obs), 9), dtype=np.int8)
+        np.less(blockers, 0.5, out=masks[:, 1:], casting="unsafe")
         return masks

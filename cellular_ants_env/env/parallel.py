@@ -266,9 +266,10 @@ class CellularAntsEnv(ParallelEnv):
             self._cache_info_fields(world, live)
         elif world.link_events != self._info_link_events:
             self._update_swapped_infos(world, live)
-        cells = world.robot_rc[0, live].copy()  # (K, 2), fresh every step
-        if self._any_waiting:
-            cells[world.status[0, live] == WAITING] = -1
+        everyone = len(live) == world.n_robots
+        cells = world.robot_rc[0].copy() if everyone else world.robot_rc[0, live]  # (K, 2), fresh every step
+        if len(self._waiting_rows):
+            cells[self._waiting_rows] = -1
         masks = self.layout.action_masks(observations)
         infos = {}
         for agent, fixed, cell, hit, mask in zip(agents, self._info_fixed, cells, collided.tolist(), masks):
@@ -303,7 +304,7 @@ class CellularAntsEnv(ParallelEnv):
                 nests, world.group[0, live].tolist(), world.slot[0, live].tolist(), waiting, arrived
             )
         ]
-        self._any_waiting = any(waiting)
+        self._waiting_rows = np.flatnonzero(waiting)  # rows of the live robots still waiting
         self._info_events = world.events
         self._info_link_events = world.link_events
 

@@ -13,6 +13,10 @@ Protocol ``2``:
 | ``webots`` | physics | ``webots_rect``, ``webots_circle``, ``webots_dynamic``, seeds 0..9 (30) |
 | ``paper_physics`` | physics | the three ``paper_*`` presets, seeds 0..4 (15) |
 
+Episodes run with ``on_arrival="leave"``: a policy is shown the robots still on their way, as in
+protocols 1 and 2 (``ON_ARRIVAL``), so a policy that draws random numbers per observation draws
+the same stream whatever the env's default.
+
 ``quick`` keeps 3 seeds per paper scenario, 10 maps per family, 2 seeds per Webots scenario
 and 1 per paper scenario on the physics backend. Version history: ``1``, the grid suites only
 (the ``paper`` suite then drew every preset, which were the three ``paper_*`` ones).
@@ -26,6 +30,8 @@ from cellular_ants_env.errors import check_choice
 from cellular_ants_env.scenarios import FAMILIES
 
 PROTOCOL_VERSION = "2"
+#: The env's ``on_arrival`` in every episode of the protocol.
+ON_ARRIVAL = "leave"
 PAPER_PRESETS = ("paper_rect", "paper_ellipse", "paper_dynamic")
 WEBOTS_PRESETS = ("webots_rect", "webots_circle", "webots_dynamic")
 

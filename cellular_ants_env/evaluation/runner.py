@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.errors import check_choice, check_int
-from cellular_ants_env.evaluation.protocol import METRICS, PROTOCOL_VERSION
+from cellular_ants_env.evaluation.protocol import METRICS, ON_ARRIVAL, PROTOCOL_VERSION
 from cellular_ants_env.policies.base import BasePolicy
 from cellular_ants_env.policies.registry import POLICIES
 
@@ -111,7 +111,7 @@ def run_episode(
     import cellular_ants_env
     from cellular_ants_env.rollout import rollout
 
-    env = cellular_ants_env.parallel_env(scenario, backend=backend)
+    env = cellular_ants_env.parallel_env(scenario, backend=backend, on_arrival=ON_ARRIVAL)
     record = rollout(env, policy_factory(policy)(env, seed=seed), seed)
     s = env.scenario
     metrics = dict(record.metrics)
