@@ -92,7 +92,7 @@ def tianshou_rate(steps: int) -> float:
     algorithm = MultiAgentOffPolicyAlgorithm(
         algorithms=[MARLRandomDiscreteMaskedOffPolicyAlgorithm(env.action_space) for _ in env.agents], env=env
     )
-    collector = Collector(algorithm, DummyVectorEnv([make]), VectorReplayBuffer(steps * ROBOTS + 10, 1))
+    collector: Any = Collector(algorithm, DummyVectorEnv([make]), VectorReplayBuffer(steps * ROBOTS + 10, 1))
     collector.reset()
     start = time.perf_counter()
     stats = collector.collect(n_step=steps * ROBOTS)  # one collector step is one robot's turn

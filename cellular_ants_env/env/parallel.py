@@ -125,7 +125,7 @@ class CellularAntsEnv(ParallelEnv):
         self.layout: ObservationLayout = self.simulation.layout
         low, high = self.layout.bounds()
         self.observation_spaces = {a: spaces.Box(low, high, dtype=np.float32) for a in self.possible_agents}
-        self.action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
+        self.action_spaces: dict[str, spaces.Space[Any]] = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
         codes = paper_cell_codes(n, self.scenario.levels)
         self.state_space = spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
         self._live = np.zeros(0, dtype=np.int64)
@@ -144,7 +144,8 @@ class CellularAntsEnv(ParallelEnv):
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]
 
-    def action_space(self, agent: str) -> spaces.Discrete:
+    def action_space(self, agent: str) -> spaces.Space[Any]:
+        """``Discrete(9)`` for every agent (the same object on every call)."""
         return self.action_spaces[agent]
 
     # ------------------------------------------------------------------ API

@@ -26,7 +26,7 @@ def collect_one_episode(scenario: Any) -> tuple[Any, Any]:
     algorithm = MultiAgentOffPolicyAlgorithm(algorithms=algorithms, env=env)
     collector = Collector(algorithm, DummyVectorEnv([make]), VectorReplayBuffer(5000, 1))
     collector.reset()
-    np.random.seed(0)  # Tianshou's random policy draws from numpy's global generator
+    np.random.seed(0)  # noqa: NPY002 (Tianshou's random policy draws from numpy's global generator)
     return collector.collect(n_episode=1), collector.buffer
 
 
