@@ -9,7 +9,9 @@ beside it: the config, seed, steps, package and library versions); every ``eval.
 it evaluates the deterministic policy on held-out maps, appends the result to ``curve.jsonl``
 and keeps the best as ``best.zip`` (chosen on held-out maps, so report the final checkpoint on
 them, not this one). ``--resume`` continues from ``checkpoint.zip`` without
-losing it. Needs the ``[train]`` extra.
+losing it: it loads the checkpoint with SB3's own loader, which unpickles and so executes code
+from the file; resume only your own runs (evaluation never does this: see
+``cellular_ants_env/training/checkpoint.py``). Needs the ``[train]`` extra.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from cellular_ants_env.evaluation.runner import provenance
 from cellular_ants_env.files import atomic_path, write_text
+from cellular_ants_env.training.checkpoint import layout_record
 from cellular_ants_env.training.vec_env import CellularAntsVecEnv
 
 
@@ -70,7 +73,13 @@ class Progress(BaseCallback):  # type: ignore[misc]
         self.deadline: float | None = None
 
     def meta(self) -> dict[str, Any]:
-        return {"config": self.config, "seed": self.seed, "steps": int(self.num_timesteps), **provenance()}
+        return {
+            "config": self.config,
+            "seed": self.seed,
+            "steps": int(self.num_timesteps),
+            "observation_layout": layout_record(),  # read by the safe loader (training/checkpoint.py)
+            **provenance(),
+        }
 
     def _on_training_start(self) -> None:
         self.next_eval = (self.num_timesteps // self.config["eval"]["every_steps"] + 1) * self.config["eval"][

@@ -17,7 +17,7 @@ import numpy as np
 import cellular_ants_env
 from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.evaluation.protocol import get_suite, suite_names
-from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate, policy_factory
+from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate, file_hash, policy_factory
 from cellular_ants_env.policies.registry import POLICIES
 
 
@@ -69,6 +69,10 @@ def print_record(record: Any) -> None:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    policy, checkpoint = args.policy, None
+    if args.checkpoint is not None:
+        policy, checkpoint = f"checkpoint:{args.checkpoint}", file_hash(args.checkpoint)
+    policy_factory(policy)  # a bad name or checkpoint fails before anything runs or is written
     if args.scenario:
         episodes = [(args.scenario, seed) for seed in range(args.seed, args.seed + args.episodes)]
         suite, backend = None, args.backend
@@ -83,12 +87,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         log = EpisodeLog(args.out)
         on_record = log.append
     records = evaluate(
-        args.policy,
+        policy,
         [],
         episodes=episodes,
         backend=backend,
         workers=args.workers,
         suite=suite,
+        checkpoint=checkpoint,
         progress=not args.no_progress,
         on_record=on_record,
     )
@@ -96,7 +101,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     collisions = sum(r["metrics"]["collisions"] for r in records)
     ratio = np.median([r["metrics"]["makespan_ratio"] for r in records])
     print(
-        f"{args.policy}: {len(records)} episodes, success {success:.3f}, collisions {collisions}, "
+        f"{policy}: {len(records)} episodes, success {success:.3f}, collisions {collisions}, "
         f"median makespan / lower bound {ratio:.2f}"
     )
     if log is not None:
@@ -138,16 +143,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_render(args: argparse.Namespace) -> int:
     from cellular_ants_env.render.video import save_animation
 
-    scenario, policy, seed = args.scenario, args.policy, args.seed
+    scenario, policy, seed, backend = args.scenario, args.policy or "ca_rules", args.seed, args.backend
     if args.episode is not None:
-        lines = [json.loads(x) for x in Path(args.episode).read_text().splitlines() if x.strip()]
-        if not 0 <= args.index < len(lines):
-            raise ValueError(f"--index must be in 0..{len(lines) - 1} for {args.episode}, got {args.index}")
-        chosen = lines[args.index]
-        scenario, policy, seed = chosen["scenario"], chosen["policy"], int(chosen["seed"])
-        backend = chosen.get("backend", "grid")
-    else:
-        backend = args.backend
+        scenario, logged, seed, backend = logged_episode(args.episode, args.index)
+        if args.policy is None:
+            policy = logged
     frames, record = record_frames(scenario, policy, seed, backend)
     path = save_animation(args.out, frames, fps=args.fps)
     success = record.metrics["success"]
@@ -155,10 +155,37 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def logged_episode(log: Path, index: int) -> tuple[str, str, int, str]:
+    """``(scenario, policy, seed, backend)`` of record ``index`` of a JSON-lines episode log.
+
+    A log is data from anyone: a record may name only a built-in policy (``POLICIES``), and
+    nothing in it is imported; any other policy must be given on the command line."""
+    lines = [x for x in Path(log).read_text().splitlines() if x.strip()]
+    if not 0 <= index < len(lines):
+        raise ValueError(f"--index must be in 0..{len(lines) - 1} for {log}, got {index}")
+    try:
+        record = json.loads(lines[index])
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{log}: record {index} is not JSON ({err.msg})") from None
+    fields = {"scenario": str, "policy": str, "seed": int}
+    if not isinstance(record, dict) or any(not isinstance(record.get(k), t) for k, t in fields.items()):
+        raise ValueError(f"{log}: record {index} needs scenario (text), policy (text) and seed (integer)")
+    policy = record["policy"]
+    if policy not in POLICIES:
+        raise ValueError(
+            f"{log}: record {index} names policy {policy!r}, which is not a built-in policy "
+            f"({', '.join(POLICIES)}); a 'package.module:factory' policy runs only when you give it with --policy"
+        )
+    backend = record.get("backend", "grid")
+    if backend not in BACKEND_NAMES:
+        raise ValueError(f"{log}: record {index} names backend {backend!r}; allowed: {', '.join(BACKEND_NAMES)}")
+    return record["scenario"], policy, record["seed"], backend
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cellular-ants", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    policies = f"{', '.join(POLICIES)} or 'package.module:factory'"
+    policies = f"{', '.join(POLICIES)}, 'checkpoint:PATH' or 'package.module:factory'"
 
     demo = sub.add_parser(
         "demo", help="run the paper's rectangle scenario with the CA rules, print metrics, write a GIF"
@@ -174,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="evaluate a policy on a protocol suite or a scenario")
     ev.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
+    ev.add_argument("--checkpoint", default=None, help="an SB3 PPO checkpoint (.zip) to evaluate instead of --policy")
     target = ev.add_mutually_exclusive_group()
     target.add_argument("--suite", default="paper", help=f"protocol suite: {', '.join(suite_names())} (default paper)")
     target.add_argument("--scenario", help="a scenario instead of a suite")
@@ -209,7 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     render = sub.add_parser("render", help="render a scenario's episode (or a logged one) to GIF or MP4")
     render.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
-    render.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
+    render.add_argument(
+        "--policy", default=None, help=f"policy: {policies} (default ca_rules, or the logged one with --episode)"
+    )
     render.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     render.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend (default grid)")
     render.add_argument("--episode", type=Path, help="a JSON-lines log: render its record number --index")

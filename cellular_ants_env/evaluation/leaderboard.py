@@ -15,7 +15,13 @@ from typing import Any
 
 from cellular_ants_env.evaluation.log import EpisodeLog, record_key
 from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, suites
-from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate, file_hash, policy_factory
+from cellular_ants_env.evaluation.runner import (
+    CHECKPOINT_PREFIX,
+    DEFAULT_POLICIES,
+    evaluate,
+    file_hash,
+    policy_factory,
+)
 from cellular_ants_env.evaluation.stats import aggregate, label, normalise
 from cellular_ants_env.files import write_text
 
@@ -41,16 +47,11 @@ def run_leaderboard(
     log = EpisodeLog(out / "episodes.jsonl")
     entries: list[tuple[str, str | None]] = [(p, None) for p in policies]
     for path in checkpoints:
-        if not Path(path).is_file():
-            raise ValueError(f"checkpoint {path!r} is not a file")
-        entries.append((f"checkpoint:{path}", file_hash(path)))
+        policy = f"{CHECKPOINT_PREFIX}{path}"
+        policy_factory(policy)  # loads it safely and checks it fits, before anything is written
+        entries.append((policy, file_hash(path)))
     wanted: set[tuple[Any, ...]] = set()
     for policy, checkpoint in entries:
-        if checkpoint is not None:
-            raise ValueError(
-                "learned checkpoints are loaded by the training extra, which this version does not have yet; "
-                "name a policy factory instead ('package.module:factory')"
-            )
         for suite in suites(quick):
             keys = {
                 (PROTOCOL_VERSION, policy, checkpoint, suite.name, sc, seed, suite.backend): (sc, seed)

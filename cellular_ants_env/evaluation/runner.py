@@ -41,14 +41,23 @@ def _default_policies() -> tuple[str, ...]:
 DEFAULT_POLICIES = _default_policies()
 
 
+#: A policy spec ``"checkpoint:PATH"`` loads a learned checkpoint through the safe loader.
+CHECKPOINT_PREFIX = "checkpoint:"
+
+
 def policy_factory(spec: str) -> Callable[..., BasePolicy]:
-    """The factory a policy spec names: a name of ``POLICIES`` or ``"package.module:factory"``
+    """The factory a policy spec names: a name of ``POLICIES``, ``"checkpoint:PATH"`` (an SB3
+    checkpoint, loaded without running code from it) or ``"package.module:factory"``
     (``factory(env, seed=...)`` returns a policy of the project's protocol)."""
     if spec in POLICIES:
         return POLICIES[spec]
+    if spec.startswith(CHECKPOINT_PREFIX):
+        return checkpoint_factory(spec[len(CHECKPOINT_PREFIX) :])
     module, sep, attr = spec.partition(":")
     if not sep:
-        raise ValueError(f"unknown policy {spec!r}; allowed: {', '.join(POLICIES)} or 'package.module:factory'")
+        raise ValueError(
+            f"unknown policy {spec!r}; allowed: {', '.join(POLICIES)}, 'checkpoint:PATH' or 'package.module:factory'"
+        )
     try:
         factory = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError) as err:
@@ -56,6 +65,22 @@ def policy_factory(spec: str) -> Callable[..., BasePolicy]:
     if not callable(factory):
         raise ValueError(f"policy {spec!r} is not callable")
     return factory
+
+
+def checkpoint_factory(path: str | Path) -> Callable[..., BasePolicy]:
+    """A factory of the policy in checkpoint ``path``, checked now (it loads, it fits the env's
+    observation layout and actions); each worker loads it again, safely."""
+    from cellular_ants_env.layout import ObservationLayout
+    from cellular_ants_env.training.checkpoint import read_checkpoint
+
+    read_checkpoint(path).check_fits(ObservationLayout(1, 1, 1, 1))  # the layout's fields do not depend on sizes
+
+    def make(env: Any, seed: int | None = None) -> BasePolicy:
+        from cellular_ants_env.training.policy import PPOPolicy
+
+        return PPOPolicy(env, seed=seed, path=path)
+
+    return make
 
 
 def file_hash(path: str | Path) -> str:

@@ -1,8 +1,10 @@
 """A trained stable-baselines3 model as a policy of the project's protocol.
 
 ``PPOPolicy(env)`` loads the shipped checkpoint (``training/checkpoints/ppo.zip``);
-``PPOPolicy(env, path=...)`` another one; ``PPOPolicy(env, model=...)`` wraps a model in memory.
-Actions are the model's deterministic ones. Needs the ``[train]`` extra.
+``PPOPolicy(env, path=...)`` another one, through the safe loader of
+:mod:`cellular_ants_env.training.checkpoint` (no code from the file runs);
+``PPOPolicy(env, model=...)`` wraps an SB3 model in memory. Actions are the deterministic ones.
+Needs the ``[train]`` extra.
 """
 
 from __future__ import annotations
@@ -22,24 +24,29 @@ class PPOPolicy(BasePolicy):
 
     def __init__(self, env: Any, seed: int | None = None, *, path: str | Path | None = None, model: Any = None) -> None:
         super().__init__(env, seed)
-        if model is None:
-            checkpoint = Path(path) if path is not None else SHIPPED
-            if not checkpoint.is_file():
-                raise ValueError(f"PPO checkpoint {str(checkpoint)!r} is not a file")
-            try:
-                from stable_baselines3 import PPO
-            except ImportError:
-                raise ImportError("PPOPolicy needs stable-baselines3: pip install 'cellular-ants-env[train]'") from None
-            model = PPO.load(checkpoint, device="cpu")
-        expected = self.layout.size
-        got = model.observation_space.shape
-        if got != (expected,):
-            raise ValueError(f"the checkpoint expects observations of shape {got}, this env gives ({expected},)")
         self.model = model
+        if model is None:
+            import torch
+
+            from cellular_ants_env.training.checkpoint import read_checkpoint
+
+            network = read_checkpoint(path if path is not None else SHIPPED)
+            network.check_fits(self.layout)
+            self._net = network.module()
+            self._torch = torch
+        else:
+            expected = self.layout.size
+            got = model.observation_space.shape
+            if got != (expected,):
+                raise ValueError(f"the model expects observations of shape {got}, this env gives ({expected},)")
 
     def act_batch(self, obs: ObsArray) -> ActArray:
-        actions, _ = self.model.predict(obs, deterministic=True)
-        return actions.astype("int64").reshape(-1)
+        if self.model is not None:
+            actions, _ = self.model.predict(obs, deterministic=True)
+            return actions.astype("int64").reshape(-1)
+        with self._torch.no_grad():
+            logits = self._net(self._torch.as_tensor(obs, dtype=self._torch.float32))
+        return logits.argmax(dim=-1).numpy().astype("int64").reshape(-1)
 
 
 def ppo_policy(env: Any, seed: int | None = None) -> PPOPolicy:

@@ -187,7 +187,7 @@ def test_a_checkpoint_of_another_layout_is_refused(tmp_path: Path) -> None:
     other.save(tmp_path / "cartpole.zip")  # observations of shape (4,)
     env = ca.parallel_env("paper_rect")
     with pytest.raises(
-        ValueError, match=rf"expects observations of shape \(4,\), this env gives \({env.layout.size},\)"
+        ValueError, match=r"observation layout is 4 values; this env.s is obstacle 9, robot 9"
     ):
         PPOPolicy(env, path=tmp_path / "cartpole.zip")
 

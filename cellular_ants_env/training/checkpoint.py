@@ -1,0 +1,209 @@
+"""Load a learned policy from a checkpoint file without running any code from it.
+
+A leaderboard ranks files other people send in, so loading one for evaluation never unpickles:
+
+* the network's weights are read from the SB3 zip's ``policy.pth`` with
+  ``torch.load(..., weights_only=True)`` (tensors only);
+* its architecture comes from the weights' shapes and from plain JSON: the zip's ``data`` entry
+  is JSON (its pickled values are never decoded; only the readable ``_shape`` and ``n`` of the
+  spaces and a plain ``policy_kwargs`` are read) and, when present, the ``.json`` file that
+  ``baselines/train_ppo.py`` writes beside the checkpoint (with the observation layout);
+* the MLP is built here (SB3's ``MlpPolicy`` actor: linear layers with ``tanh`` between them,
+  then the action layer; the deterministic action is the arg-max).
+
+Anything else (not a zip, other entries, a custom activation or network class, pickled
+objects in the weights, another observation layout or action space) is refused with a
+``CheckpointError`` naming the file and what is wrong. Needs torch (the ``[train]`` extra).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from cellular_ants_env.layout import FIELD_SIZES, ObservationLayout
+from cellular_ants_env.types import N_ACTIONS
+
+#: The actor's weights in an SB3 ``MlpPolicy`` state dict: hidden layer k and the action layer.
+HIDDEN = re.compile(r"mlp_extractor\.policy_net\.(\d+)\.(weight|bias)")
+ACTION = re.compile(r"action_net\.(weight|bias)")
+#: Other weights of an actor-critic MLP policy (the critic), which acting does not need.
+CRITIC = re.compile(r"(mlp_extractor\.value_net\.\d+|value_net)\.(weight|bias)")
+#: Largest checkpoint read (a policy for our observations is well under 1 MB).
+MAX_BYTES = 256 * 2**20
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be loaded safely or does not fit the env."""
+
+
+@dataclass(frozen=True)
+class PolicyNetwork:
+    """An MLP actor read from a checkpoint: ``act`` gives the deterministic actions."""
+
+    path: str
+    weights: tuple[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]], ...]  # hidden layers, then actions
+    observation_size: int
+    n_actions: int
+    layout: tuple[tuple[str, int], ...] | None  # from the JSON beside the weights, when there is one
+
+    def module(self) -> Any:
+        """The network as a torch module (linear layers with tanh between, no final activation)."""
+        import torch
+
+        layers: list[Any] = []
+        for k, (w, b) in enumerate(self.weights):
+            linear = torch.nn.Linear(w.shape[1], w.shape[0])
+            with torch.no_grad():
+                linear.weight.copy_(torch.from_numpy(w))
+                linear.bias.copy_(torch.from_numpy(b))
+            layers.append(linear)
+            if k < len(self.weights) - 1:
+                layers.append(torch.nn.Tanh())
+        return torch.nn.Sequential(*layers).eval()
+
+    def check_fits(self, layout: ObservationLayout) -> None:
+        """Refuse unless the checkpoint reads ``layout``'s observations and acts in ``Discrete(9)``."""
+        ours = tuple((name, size) for name, size in FIELD_SIZES)
+        if self.observation_size != layout.size or (self.layout is not None and self.layout != ours):
+            theirs = self.layout if self.layout is not None else f"{self.observation_size} values"
+            raise CheckpointError(
+                f"checkpoint {self.path}: its observation layout is {_describe(theirs)}; "
+                f"this env's is {_describe(ours)} ({layout.size} values)"
+            )
+        if self.n_actions != N_ACTIONS:
+            raise CheckpointError(
+                f"checkpoint {self.path}: it has {self.n_actions} actions; "
+                f"this env's action space is Discrete({N_ACTIONS})"
+            )
+
+
+def _describe(layout: Any) -> str:
+    if isinstance(layout, str):
+        return layout
+    return ", ".join(f"{name} {size}" for name, size in layout)
+
+
+def read_checkpoint(path: str | Path) -> PolicyNetwork:
+    """The actor of an SB3 PPO checkpoint (see the module docstring); never unpickles."""
+    import torch
+
+    path = Path(path)
+    where = f"checkpoint {str(path)!r}"
+    if not path.is_file():
+        raise CheckpointError(f"{where} is not a file")
+    if path.stat().st_size > MAX_BYTES:
+        raise CheckpointError(f"{where} has {path.stat().st_size} bytes; at most {MAX_BYTES} are read")
+    try:
+        archive = zipfile.ZipFile(path)
+    except zipfile.BadZipFile:
+        raise CheckpointError(f"{where} is not a zip file (an SB3 checkpoint is one)") from None
+    with archive:
+        names = set(archive.namelist())
+        if "policy.pth" not in names or "data" not in names:
+            raise CheckpointError(f"{where} has no 'policy.pth' and 'data' entries (not an SB3 checkpoint)")
+        try:
+            state = torch.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
+        except Exception as err:  # weights_only refuses anything but tensors and plain containers
+            raise CheckpointError(
+                f"{where}: 'policy.pth' holds more than weights ({type(err).__name__}: {err})"
+            ) from None
+        try:
+            data = json.loads(archive.read("data"))
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise CheckpointError(f"{where}: its 'data' entry is not JSON") from None
+    if not isinstance(state, dict) or not isinstance(data, dict):
+        raise CheckpointError(f"{where}: 'policy.pth' or 'data' is not a mapping")
+    _check_policy_kwargs(where, data.get("policy_kwargs"))
+    weights = _actor_weights(where, state)
+    observation_size = weights[0][0].shape[1]
+    n_actions = weights[-1][0].shape[0]
+    _check_spaces(where, data, observation_size, n_actions)
+    return PolicyNetwork(str(path), weights, observation_size, n_actions, _layout_beside(path))
+
+
+def _check_policy_kwargs(where: str, kwargs: Any) -> None:
+    """Only a plain ``net_arch`` (the default tanh activation, SB3's default MLP); anything
+    serialised by pickle would need code to read."""
+    if kwargs is None:
+        return
+    if not isinstance(kwargs, dict) or ":serialized:" in kwargs:
+        raise CheckpointError(
+            f"{where}: its policy_kwargs are not plain JSON (a custom activation or network class); "
+            "only MLP policies with SB3's default tanh activation are loaded"
+        )
+    unknown = sorted(set(kwargs) - {"net_arch"})
+    if unknown:
+        raise CheckpointError(f"{where}: policy_kwargs {', '.join(unknown)} are not supported; allowed: net_arch")
+
+
+def _actor_weights(
+    where: str, state: dict[str, Any]
+) -> tuple[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]], ...]:
+    hidden: dict[int, dict[str, Any]] = {}
+    action: dict[str, Any] = {}
+    for key, value in state.items():
+        if (m := HIDDEN.fullmatch(key)) is not None:
+            hidden.setdefault(int(m.group(1)), {})[m.group(2)] = value
+        elif (m := ACTION.fullmatch(key)) is not None:
+            action[m.group(1)] = value
+        elif CRITIC.fullmatch(key) is None:
+            raise CheckpointError(f"{where}: weight {key!r} is not part of an MLP actor-critic policy")
+    indices = sorted(hidden)
+    if not indices or indices != list(range(0, 2 * len(indices), 2)) or set(action) != {"weight", "bias"}:
+        raise CheckpointError(f"{where}: its weights are not an MLP actor (hidden layers {indices}, action layer)")
+    layers = [(hidden[k].get("weight"), hidden[k].get("bias")) for k in indices] + [(action["weight"], action["bias"])]
+    out: list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]] = []
+    width = None
+    for w, b in layers:
+        if w is None or b is None or w.ndim != 2 or b.ndim != 1 or w.shape[0] != b.shape[0]:
+            raise CheckpointError(f"{where}: a layer's weight and bias do not fit each other")
+        if width is not None and w.shape[1] != width:
+            raise CheckpointError(f"{where}: a layer takes {w.shape[1]} inputs after a layer of {width}")
+        width = w.shape[0]
+        out.append((w.detach().numpy().astype(np.float32), b.detach().numpy().astype(np.float32)))
+    return tuple(out)
+
+
+def _check_spaces(where: str, data: dict[str, Any], observation_size: int, n_actions: int) -> None:
+    """The spaces' readable fields (never their pickled values) must agree with the weights."""
+    obs, act = data.get("observation_space"), data.get("action_space")
+    shape = str(obs.get("_shape")).replace(" ", "") if isinstance(obs, dict) and "_shape" in obs else None
+    if shape is not None and shape not in (f"[{observation_size}]", f"({observation_size},)"):
+        raise CheckpointError(
+            f"{where}: its observation space has shape {shape}, its weights read {observation_size} values"
+        )
+    count = str(act.get("n")) if isinstance(act, dict) and "n" in act else None
+    if count is not None and count != str(n_actions):
+        raise CheckpointError(f"{where}: its action space has {count} actions, its weights give {n_actions}")
+
+
+def _layout_beside(path: Path) -> tuple[tuple[str, int], ...] | None:
+    """The observation layout recorded in the ``.json`` beside the checkpoint, if any."""
+    meta = path.with_suffix(".json")
+    if not meta.is_file():
+        return None
+    try:
+        layout = json.loads(meta.read_text()).get("observation_layout")
+    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError):
+        raise CheckpointError(f"checkpoint metadata {str(meta)!r} is not a JSON object") from None
+    if layout is None:
+        return None
+    if not isinstance(layout, list) or not all(
+        isinstance(f, list) and len(f) == 2 and isinstance(f[0], str) and isinstance(f[1], int) for f in layout
+    ):
+        raise CheckpointError(f"checkpoint metadata {str(meta)!r}: observation_layout must be [[field, size], ...]")
+    return tuple((name, size) for name, size in layout)
+
+
+def layout_record() -> list[list[Any]]:
+    """The observation layout as the JSON beside a checkpoint records it."""
+    return [[name, size] for name, size in FIELD_SIZES]
