@@ -212,6 +212,7 @@ class PhysicsBackend:
         idx = arena.inside  # only the robots in the space are read and driven
         goal, driving = target[idx], active[idx]
         pose = self._pose[idx]
+        last = self._last_xy[idx]  # where each path was last measured
         travelled = np.zeros(len(idx))
         seen = []
         for s in range(self.substeps):
@@ -220,22 +221,19 @@ class PhysicsBackend:
                     pose = arena.read_inside()
                     if not np.isfinite(pose).all():
                         self._read_checked(s)  # raises, naming the robot
-                    travelled += self._odometer(idx, pose[:, :2])
+                    travelled += np.hypot(pose[:, 0] - last[:, 0], pose[:, 1] - last[:, 1])
+                    last = pose[:, :2]
                     if s % (2 * self.control_every) == 0:  # at most a few mm apart: every cell crossed
                         seen.append(self._flat_cells(pose[:, :2]))
                 v, omega = drive_commands(pose, goal, driving)
                 arena.drive_inside(np.cos(pose[:, 2]) * v, np.sin(pose[:, 2]) * v, omega)
             arena.step(self.dt)
         self._pose = self._read_checked(self.substeps)
-        travelled += self._odometer(idx, self._pose[idx, :2])
+        end = self._pose[idx, :2]
+        travelled += np.hypot(end[:, 0] - last[:, 0], end[:, 1] - last[:, 1])
+        self._last_xy[idx] = end
         visited = np.unique(np.concatenate(seen)) if seen else np.zeros(0, dtype=np.int64)
         return visited, idx, travelled
-
-    def _odometer(self, robots: IntArr, xy: FloatArr) -> FloatArr:
-        """Distance (mm) from where each of ``robots`` was last measured to ``xy`` ``(R, 2)``."""
-        last = self._last_xy[robots]
-        self._last_xy[robots] = xy
-        return np.hypot(xy[:, 0] - last[:, 0], xy[:, 1] - last[:, 1])
 
     def _read_checked(self, substep: int) -> FloatArr:
         """The bodies' state; a non-finite pose or velocity raises, naming the robot and step."""
