@@ -105,6 +105,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         f"median makespan / lower bound {ratio:.2f}"
     )
     if log is not None:
+        log.close()
         print(f"records appended to {args.out}")
     return 0
 
@@ -182,6 +183,27 @@ def logged_episode(log: Path, index: int) -> tuple[str, str, int, str]:
     return record["scenario"], policy, record["seed"], backend
 
 
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
+
+
+def animation_path(text: str) -> Path:
+    """An argparse type: a path the animation writer takes (checked before any episode runs)."""
+    from cellular_ants_env.render.video import FORMATS
+
+    path = Path(text)
+    if path.suffix.lower() not in FORMATS:
+        raise argparse.ArgumentTypeError(f"must end in one of {', '.join(FORMATS)}, got {text!r}")
+    return path
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cellular-ants", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -194,8 +216,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
     demo.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     demo.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend (default grid)")
-    demo.add_argument("--gif", type=Path, default=Path("cellular_ants_demo.gif"), help="animation path (.gif or .mp4)")
-    demo.add_argument("--fps", type=int, default=5, help="frames per second (default 5)")
+    demo.add_argument(
+        "--gif", type=animation_path, default=Path("cellular_ants_demo.gif"), help="animation path (.gif or .mp4)"
+    )
+    demo.add_argument("--fps", type=positive_int, default=5, help="frames per second (default 5)")
     demo.add_argument("--no-gif", action="store_true", help="do not write the animation")
     demo.set_defaults(func=cmd_demo)
 
@@ -207,9 +231,9 @@ def build_parser() -> argparse.ArgumentParser:
     target.add_argument("--scenario", help="a scenario instead of a suite")
     ev.add_argument("--seed", type=int, default=0, help="first seed with --scenario (default 0)")
     ev.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend with --scenario (default grid)")
-    ev.add_argument("--episodes", type=int, default=10, help="episodes with --scenario (default 10)")
+    ev.add_argument("--episodes", type=positive_int, default=10, help="episodes with --scenario (default 10)")
     ev.add_argument("--quick", action="store_true", help="the quick version of the suite")
-    ev.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    ev.add_argument("--workers", type=positive_int, default=1, help="worker processes (default 1)")
     ev.add_argument("--out", type=Path, help="append the records to this JSON-lines file")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
@@ -223,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     lb.add_argument("--checkpoint", nargs="*", default=[], help="checkpoint files to rank as well")
     lb.add_argument("--quick", action="store_true", help="quick protocol (under two minutes)")
-    lb.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    lb.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")
     lb.add_argument("--out", type=Path, default=Path("benchmarks/results"), help="output folder")
     lb.add_argument("--no-progress", action="store_true", help="no progress bar")
     lb.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
@@ -231,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="throughput of the ParallelEnv API with random actions")
     bench.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
-    bench.add_argument("--steps", type=int, default=20_000, help="env steps (default 20000)")
+    bench.add_argument("--steps", type=positive_int, default=20_000, help="env steps (default 20000)")
     bench.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     bench.set_defaults(func=cmd_bench)
 
@@ -244,8 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend (default grid)")
     render.add_argument("--episode", type=Path, help="a JSON-lines log: render its record number --index")
     render.add_argument("--index", type=int, default=0, help="record number in --episode (default 0)")
-    render.add_argument("--out", type=Path, default=Path("episode.gif"), help="output (.gif or .mp4)")
-    render.add_argument("--fps", type=int, default=5, help="frames per second (default 5)")
+    render.add_argument("--out", type=animation_path, default=Path("episode.gif"), help="output (.gif or .mp4)")
+    render.add_argument("--fps", type=positive_int, default=5, help="frames per second (default 5)")
     render.set_defaults(func=cmd_render)
     return parser
 

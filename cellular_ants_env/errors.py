@@ -47,6 +47,9 @@ def check_positive_float(name: str, value: Any) -> float:
 def check_choice(name: str, value: Any, allowed: Iterable[Any]) -> Any:
     """Return ``value`` if it is one of ``allowed`` or raise, listing the allowed values."""
     options = tuple(allowed)
+    if all(isinstance(o, str) for o in options) and not isinstance(value, str):
+        listed = ", ".join(repr(o) for o in options)
+        raise ValueError(f"{name} must be one of {listed}; got {value!r} ({type(value).__name__})")
     if value not in options:
         listed = ", ".join(repr(o) for o in options)
         raise ValueError(f"{name} must be one of {listed}; got {value!r}")

@@ -10,6 +10,7 @@ slot ``j`` of group ``g``. Slots are numbered left to right (west to east) on th
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -69,6 +70,8 @@ class Scenario:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ValueError(f"Scenario.name must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.description, str):
+            raise ValueError(f"Scenario.description must be a string, got {self.description!r}")
         check_int("Scenario.height", self.height, minimum=1)
         check_int("Scenario.width", self.width, minimum=1)
         check_int("Scenario.levels", self.levels, minimum=1)
@@ -263,23 +266,21 @@ class Scenario:
         passed to the constructor.
         """
         check_int("n_groups", n_groups, minimum=1)
-        rows = [line.strip() for line in text.strip("\n").splitlines()]
-        rows = [row for row in rows if row]
-        if not rows:
-            raise ValueError("from_ascii: text holds no map rows")
-        width = len(rows[0])
-        cells: dict[str, list[Cell]] = {"#": [], "S": [], "N": []}
-        for r, row in enumerate(rows):
-            if len(row) != width:
-                raise ValueError(
-                    f"from_ascii: row {r} has {len(row)} characters, row 0 has {width}; all rows must be as long"
-                )
-            for c, ch in enumerate(row):
-                if ch not in ASCII_CHARS:
-                    allowed = ", ".join(f"{k!r} ({v})" for k, v in ASCII_CHARS.items())
-                    raise ValueError(f"from_ascii: character {ch!r} at row {r}, col {c}; allowed: {allowed}")
-                if ch != ".":
-                    cells[ch].append((r, c))
+        rows = _map_rows(text)
+        height, width = len(rows), len(rows[0])
+        try:
+            data = "".join(rows).encode("ascii")
+        except UnicodeEncodeError as err:
+            r, c = divmod(err.start, width)
+            raise ValueError(_bad_char(rows[r][c], r, c)) from None
+        grid = np.frombuffer(data, dtype=np.uint8).reshape(height, width)  # linear in the map's size
+        bad = np.argwhere(~_ASCII_ALLOWED[grid])
+        if len(bad):
+            r, c = (int(v) for v in bad[0])
+            raise ValueError(_bad_char(rows[r][c], r, c))
+        cells: dict[str, list[Cell]] = {
+            ch: [(int(r), int(c)) for r, c in np.argwhere(grid == ord(ch)).tolist()] for ch in "#SN"
+        }
         by_slot = lambda cell: (cell[1], cell[0])  # noqa: E731  (left to right)
         starts = sorted(cells["S"], key=by_slot)
         nests0 = sorted(cells["N"], key=by_slot)
@@ -289,7 +290,6 @@ class Scenario:
                 f"at least one); got {len(starts)} 'S' and {len(nests0)} 'N'"
             )
         back = _backward_step(starts, nests0)
-        height = len(rows)
         nests: list[tuple[Cell, ...]] = []
         for g in range(n_groups):
             group = tuple((r + g * back[0], c + g * back[1]) for r, c in nests0)
@@ -322,6 +322,45 @@ class Scenario:
             for r, c in group:
                 grid[r, c] = "N" if g == 0 else "n"
         return "\n".join("".join(row) for row in grid)
+
+
+#: ``_ASCII_ALLOWED[byte]``: the byte is a map character of ``ASCII_CHARS``.
+_ASCII_ALLOWED = np.zeros(256, dtype=bool)
+_ASCII_ALLOWED[[ord(ch) for ch in ASCII_CHARS]] = True
+
+
+def _bad_char(ch: str, r: int, c: int) -> str:
+    allowed = ", ".join(f"{k!r} ({v})" for k, v in ASCII_CHARS.items())
+    return f"from_ascii: character {ch!r} at row {r}, col {c}; allowed: {allowed}"
+
+
+def _map_rows(text: str) -> list[str]:
+    """The rows of an ASCII map: blank lines before and after it and an indentation shared by
+    every row are dropped; a blank line inside it, a row indented unlike the others, or rows of
+    unequal length are errors naming the line."""
+    if not isinstance(text, str):
+        raise ValueError(f"from_ascii: text must be a str, got {type(text).__name__}")
+    lines = textwrap.dedent(text).split("\n")
+    filled = [i for i, line in enumerate(lines) if line.strip()]
+    if not filled:
+        raise ValueError("from_ascii: text holds no map rows")
+    rows = []
+    for i in range(filled[0], filled[-1] + 1):
+        row = lines[i].rstrip()
+        if not row:
+            raise ValueError(f"from_ascii: line {i + 1} is blank inside the map; a map's rows must follow each other")
+        if row[0].isspace():
+            raise ValueError(
+                f"from_ascii: line {i + 1} starts with white space the other rows do not have (its cells would "
+                "shift); indent every row alike, or none"
+            )
+        rows.append(row)
+    for r, row in enumerate(rows):
+        if len(row) != len(rows[0]):
+            raise ValueError(
+                f"from_ascii: row {r} has {len(row)} characters, row 0 has {len(rows[0])}; all rows must be as long"
+            )
+    return rows
 
 
 def _backward_step(starts: list[Cell], nests: list[Cell]) -> Cell:

@@ -156,7 +156,11 @@ class CellularAntsEnv(ParallelEnv):
         to draw a training map). ``options={"scenario": ...}`` switches to another scenario
         of the same size and team (a preset name, ``"<family>/<seed>"`` or a ``Scenario``)."""
         if seed is not None:
+            if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}")
             self._rng = np.random.default_rng(seed)
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
         options = dict(options or {})  # other keys are ignored (PettingZoo's checks send some)
         scenario = self.scenario
         if "scenario" in options:

@@ -44,37 +44,44 @@ def run_leaderboard(
     out = Path(out)
     for spec in policies:
         policy_factory(spec)
-    log = EpisodeLog(out / "episodes.jsonl")
     entries: list[tuple[str, str | None]] = [(p, None) for p in policies]
     for path in checkpoints:
         policy = f"{CHECKPOINT_PREFIX}{path}"
         policy_factory(policy)  # loads it safely and checks it fits, before anything is written
         entries.append((policy, file_hash(path)))
     wanted: set[tuple[Any, ...]] = set()
-    for policy, checkpoint in entries:
-        for suite in suites(quick):
-            keys = {
-                (PROTOCOL_VERSION, policy, checkpoint, suite.name, sc, seed, suite.backend): (sc, seed)
-                for sc, seed in suite.episodes
-            }
-            wanted.update(keys)
-            todo = [pair for key, pair in keys.items() if key not in log]
-            if todo:
-                evaluate(
-                    policy,
-                    [],
-                    episodes=todo,
-                    backend=suite.backend,
-                    workers=workers,
-                    suite=suite.name,
-                    checkpoint=checkpoint,
-                    progress=progress,
-                    on_record=log.append,
-                )
-    records = [r for r in log.records if record_key(r) in wanted]
+    with EpisodeLog(out / "episodes.jsonl") as log:  # one writer at a time
+        for policy, checkpoint in entries:
+            for suite in suites(quick):
+                keys = {
+                    (PROTOCOL_VERSION, policy, checkpoint, suite.name, sc, seed, suite.backend): (sc, seed)
+                    for sc, seed in suite.episodes
+                }
+                wanted.update(keys)
+                todo = [pair for key, pair in keys.items() if key not in log]
+                if todo:
+                    evaluate(
+                        policy,
+                        [],
+                        episodes=todo,
+                        backend=suite.backend,
+                        workers=workers,
+                        suite=suite.name,
+                        checkpoint=checkpoint,
+                        progress=progress,
+                        on_record=log.append,
+                    )
+        records = [r for r in log.records if record_key(r) in wanted]
+        notes = []
+        if log.duplicates:
+            notes.append(f"{log.duplicates} duplicate record(s) in episodes.jsonl were counted once.")
+        if log.set_aside:
+            notes.append(f"{log.set_aside} torn line(s) were set aside in episodes.jsonl.corrupt.")
     rows = aggregate(records)
-    write_text(out / "LEADERBOARD.md", markdown_table(rows))
+    write_text(out / "LEADERBOARD.md", markdown_table(rows) + "".join(f"\n{n}\n" for n in notes))
     write_text(out / "LEADERBOARD.csv", csv_table(rows))
+    for note in notes:
+        print(note)
     if plots:
         from cellular_ants_env.evaluation.plots import write_plots
 

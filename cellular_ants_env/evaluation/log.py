@@ -1,66 +1,173 @@
 """The per-episode log: JSON lines, appended so that a kill at any moment loses at most the
-episode in flight, and read back so that a rerun resumes without duplicating records.
+episode in flight, read back so that a rerun resumes without duplicating records.
 
-Each record is written with one ``write`` of a whole line, flushed and synced. A torn last line
-(a kill during that write) is cut off when the log is opened again.
+Guarantees:
+
+* **One writer at a time.** An ``EpisodeLog`` holds an exclusive lock (``fcntl.flock``) on the
+  file from opening to ``close()`` (or the end of the process); a second writer waits up to
+  ``lock_timeout`` seconds, then gets a ``LogError`` saying another process writes the log.
+* **Nothing lost.** Each record is one ``write`` of a whole line, flushed and synced. When the
+  log is opened, a last record that is complete but lacks its newline (a kill between the two)
+  gets the newline; an unparsable last fragment (a kill during the write) is moved to
+  ``<log>.corrupt``, never dropped. ``set_aside`` counts those lines.
+* **Nothing counted twice.** Records are read back de-duplicated by their key (``KEY_FIELDS``;
+  the first one wins), ``duplicates`` counts the others, and a record already logged is not
+  appended again.
+* **Bad input is refused before any episode runs**: a path that is no regular file, a folder
+  that cannot be written, a line that is no record (not JSON, not an object, no metrics, a
+  string where a number belongs) is a ``LogError`` naming the file and the line.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import time
+from numbers import Real
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 #: The fields that identify an episode across reruns.
 KEY_FIELDS = ("protocol", "policy", "checkpoint", "suite", "scenario", "seed", "backend")
+#: Seconds a writer waits for another process's lock by default.
+LOCK_TIMEOUT = 10.0
+
+
+class LogError(ValueError):
+    """An episode log that cannot be read or written as it is (the message names the file)."""
 
 
 def record_key(record: dict[str, Any]) -> tuple[Any, ...]:
     return tuple(record.get(field) for field in KEY_FIELDS)
 
 
-class EpisodeLog:
-    """Append-only JSON-lines file of episode records."""
+def check_record(record: Any, where: str) -> dict[str, Any]:
+    """``record`` if it is an episode record (an object with the key fields and numeric
+    metrics), else a ``LogError`` naming ``where``."""
+    if not isinstance(record, dict):
+        raise LogError(f"{where} is not a record (a JSON object), got a {type(record).__name__}")
+    missing = [f for f in ("protocol", "policy", "scenario", "seed", "metrics") if f not in record]
+    if missing:
+        raise LogError(f"{where} has no {', '.join(missing)}")
+    metrics = record["metrics"]
+    if not isinstance(metrics, dict):
+        raise LogError(f"{where}: metrics must be an object, got a {type(metrics).__name__}")
+    for name, value in metrics.items():
+        if not isinstance(value, (Real, bool)):
+            raise LogError(f"{where}: metric {name!r} must be a number, got {value!r}")
+    if isinstance(record["seed"], bool) or not isinstance(record["seed"], int):
+        raise LogError(f"{where}: seed must be an integer, got {record['seed']!r}")
+    return record
 
-    def __init__(self, path: str | Path) -> None:
+
+class EpisodeLog:
+    """Append-only JSON-lines file of episode records, locked for one writer (see the module
+    docstring). Use as a context manager, or call ``close()``, to release the lock."""
+
+    def __init__(self, path: str | Path, lock_timeout: float = LOCK_TIMEOUT) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.exists() and not self.path.is_file():
+            raise LogError(f"episode log {str(self.path)!r} is not a regular file")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._handle: IO[bytes] | None = open(self.path, "a+b")
+        except OSError as err:
+            raise LogError(f"episode log {str(self.path)!r} cannot be written: {err.strerror or err}") from None
+        self._lock(lock_timeout)
+        self.set_aside = 0
+        self.duplicates = 0
         self.records: list[dict[str, Any]] = self._load()
         self._keys = {record_key(r) for r in self.records}
 
+    def _lock(self, timeout: float) -> None:
+        assert self._handle is not None
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                fcntl.flock(self._handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    self.close()
+                    raise LogError(
+                        f"episode log {str(self.path)!r} is being written by another process (waited {timeout:g} s); "
+                        "let it finish or write to another folder"
+                    ) from None
+                time.sleep(0.05)
+
     def _load(self) -> list[dict[str, Any]]:
-        if not self.path.exists():
-            return []
         data = self.path.read_bytes()
-        end = data.rfind(b"\n") + 1  # everything after the last newline is a torn write
-        if end < len(data):
-            with open(self.path, "r+b") as handle:
-                handle.truncate(end)
-                handle.flush()
-                os.fsync(handle.fileno())
-        records = []
+        end = data.rfind(b"\n") + 1
+        if end < len(data):  # a last line without its newline
+            self._repair(data[end:])
+            data = self.path.read_bytes()
+            end = len(data)
+        records: list[dict[str, Any]] = []
+        seen: set[tuple[Any, ...]] = set()
         for number, line in enumerate(data[:end].splitlines(), start=1):
             if not line.strip():
                 continue
+            where = f"{self.path}: line {number}"
             try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError as err:
-                raise ValueError(f"{self.path}: line {number} is not a JSON record ({err}); fix or remove it") from None
+                record = check_record(json.loads(line), where)
+            except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as err:
+                raise LogError(f"{where} is not a JSON record ({type(err).__name__}); fix or remove it") from None
+            key = record_key(record)
+            if key in seen:
+                self.duplicates += 1
+                continue
+            seen.add(key)
+            records.append(record)
         return records
+
+    def _repair(self, tail: bytes) -> None:
+        """A last line without its newline: complete, it gets the newline; else it moves to
+        ``<log>.corrupt`` and is cut from the log."""
+        assert self._handle is not None
+        try:
+            check_record(json.loads(tail), "the last line")
+            self._write(b"\n")
+            return
+        except (ValueError, RecursionError):
+            pass
+        with open(self.path.with_name(self.path.name + ".corrupt"), "ab") as corrupt:
+            corrupt.write(tail + b"\n")
+            corrupt.flush()
+            os.fsync(corrupt.fileno())
+        self._handle.truncate(self.path.stat().st_size - len(tail))
+        self._handle.flush()
+        os.fsync(self._handle.fileno())
+        self.set_aside += 1
+
+    def _write(self, data: bytes) -> None:
+        assert self._handle is not None
+        self._handle.write(data)
+        self._handle.flush()
+        os.fsync(self._handle.fileno())
 
     def __contains__(self, key: tuple[Any, ...]) -> bool:
         return key in self._keys
 
     def append(self, record: dict[str, Any]) -> None:
         """Append one record (a duplicate of a logged episode is skipped)."""
+        if self._handle is None:
+            raise LogError(f"episode log {str(self.path)!r} is closed")
         key = record_key(record)
         if key in self._keys:
             return
-        line = (json.dumps(record, sort_keys=True) + "\n").encode()
-        with open(self.path, "ab") as handle:
-            handle.write(line)
-            handle.flush()
-            os.fsync(handle.fileno())
+        self._write((json.dumps(record, sort_keys=True) + "\n").encode())
         self.records.append(record)
         self._keys.add(key)
+
+    def close(self) -> None:
+        """Release the lock (records already appended are on disk)."""
+        if self._handle is not None:
+            self._handle.close()
+            self._handle = None
+
+    def __enter__(self) -> EpisodeLog:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

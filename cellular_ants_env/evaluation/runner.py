@@ -6,11 +6,16 @@ number of workers, and come back in the order of the episodes asked for.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import importlib
+import os
 import platform
+import signal
 import subprocess
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
@@ -176,6 +181,32 @@ def run_episode(
     }
 
 
+def die_with_parent(parent: int) -> None:
+    """In a worker process: exit when process ``parent`` dies (even by SIGKILL), so no worker is
+    left running, adopted by init. Linux's ``prctl(PR_SET_PDEATHSIG)`` asks the kernel for a
+    SIGTERM; elsewhere (and as a guard) a thread checks the parent every half second."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # it died before the request took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+#: ``prctl`` option: the signal a process gets when its parent dies.
+PR_SET_PDEATHSIG = 1
+
+
 def _run_job(job: tuple[str, str, int, str, str | None, str | None]) -> dict[str, Any]:
     return run_episode(*job)
 
@@ -226,7 +257,7 @@ def evaluate(
         for job in jobs:
             take(_run_job(job))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
             for record in pool.map(_run_job, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
                 take(record)
     if bar is not None:

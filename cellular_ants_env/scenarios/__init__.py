@@ -33,8 +33,8 @@ def get_scenario(name: str) -> Scenario:
         return open_grid(height, width, robots)
     family, sep, seed = name.partition("/")
     if sep and family in FAMILIES:
-        if not seed.isdigit():
-            raise ValueError(f"scenario {name!r}: the seed after '/' must be a non-negative integer")
+        if not (seed.isascii() and seed.isdigit()):  # str.isdigit also takes '²' and Arabic-Indic digits
+            raise ValueError(f"scenario {name!r}: the seed after '/' must be a non-negative integer (digits 0-9)")
         return FAMILIES[family].make(int(seed))
     if name in FAMILIES:
         raise ValueError(

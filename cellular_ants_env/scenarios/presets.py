@@ -74,7 +74,7 @@ PRESETS = {
 }
 
 
-OPEN_GRID_PATTERN = r"open_(\d+)x(\d+)_r(\d+)"
+OPEN_GRID_PATTERN = r"open_([0-9]+)x([0-9]+)_r([0-9]+)"
 
 
 def open_grid(height: int, width: int, n_robots: int) -> Scenario:

@@ -78,11 +78,13 @@ def test_log_cuts_a_torn_line_and_never_duplicates(tmp_path: Path) -> None:
     for r in records:
         log.append(r)
     log.append(records[0])  # a duplicate is skipped
+    log.close()  # one writer at a time: the lock goes with close()
     with open(path, "ab") as handle:
         handle.write(b'{"policy": "greedy", "scen')  # killed during a write
     again = EpisodeLog(path)
-    assert len(again.records) == 2
+    assert len(again.records) == 2 and again.set_aside == 1
     assert path.read_bytes().endswith(b"\n")
+    assert (tmp_path / "episodes.jsonl.corrupt").read_bytes() == b'{"policy": "greedy", "scen\n'
     again.append(evaluate("greedy", ["paper_rect"], seeds=[2])[0])
     lines = path.read_text().splitlines()
     assert len(lines) == 3 and all(json.loads(x) for x in lines)
@@ -90,7 +92,8 @@ def test_log_cuts_a_torn_line_and_never_duplicates(tmp_path: Path) -> None:
 
 def test_log_refuses_a_corrupt_middle_line(tmp_path: Path) -> None:
     path = tmp_path / "episodes.jsonl"
-    path.write_text('{"a": 1}\nnot json\n{"b": 2}\n')
+    good = evaluate("greedy", ["paper_rect"], seeds=[0])[0]
+    path.write_text(json.dumps(good) + "\nnot json\n" + json.dumps(good) + "\n")
     with pytest.raises(ValueError, match="line 2 is not a JSON record"):
         EpisodeLog(path)
 
@@ -190,7 +193,7 @@ def test_cli_commands_on_tiny_settings(tmp_path: Path, capsys: pytest.CaptureFix
         (["demo", "--scenario", "paper_triangle"], "unknown scenario 'paper_triangle'; allowed: paper_rect"),
         (["evaluate", "--policy", "genius"], "unknown policy 'genius'; allowed: random, greedy, ca_rules"),
         (["evaluate", "--suite", "all"], "suite must be one of 'paper', 'rects'"),
-        (["render", "--out", "film.avi"], "must end in one of .gif, .mp4"),
+        (["render", "--out", "film.avi"], "--out: must end in one of .gif, .mp4"),
     ],
 )
 def test_cli_errors_list_the_valid_names(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:

@@ -97,6 +97,12 @@ class PhysicsBackend:
     def batch(self) -> int:
         return 1
 
+    def __getstate__(self) -> dict[str, Any]:
+        raise TypeError(
+            "an env on the physics backend cannot be pickled or deep-copied (its pymunk space holds C data); "
+            "make a new env with the same arguments and reset it with the same seed instead"
+        )
+
     @property
     def n_robots(self) -> int:
         return self.world.n_robots

@@ -1,0 +1,93 @@
+"""Bad input at the public entry points gets an error naming the field, before any work."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+from typing import Any
+
+import numpy as np
+import pytest
+
+import cellular_ants_env as ca
+from cellular_ants_env.cli import main
+
+
+@pytest.mark.parametrize("seed", [True, -1, "1", 2.0, np.bool_(False)])
+def test_reset_takes_only_non_negative_integer_seeds(seed: Any) -> None:
+    env = ca.parallel_env("paper_rect")
+    with pytest.raises(ValueError, match="seed must be a non-negative integer or None"):
+        env.reset(seed=seed)
+    env.reset(seed=np.int64(3))  # numpy integers are fine
+
+
+def test_a_choice_given_as_an_array_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"progress must be one of 'auto', 'geodesic', 'chebyshev'; got array"):
+        ca.parallel_env("paper_rect", progress=np.array(["auto"]))
+
+
+@pytest.mark.parametrize("name", ["mixed/²", "mixed/١٢", "rects/-1", "open_١٠x١٠_r1"])
+def test_scenario_names_take_ascii_digits_only(name: str) -> None:
+    with pytest.raises(ValueError, match="seed after '/' must be a non-negative integer|unknown scenario"):
+        ca.get_scenario(name)
+
+
+def test_a_description_must_be_text() -> None:
+    with pytest.raises(ValueError, match="Scenario.description must be a string, got 5"):
+        ca.Scenario.from_ascii("S\n.\nN", description=5)
+
+
+def test_a_blank_line_inside_a_map_is_an_error_naming_it() -> None:
+    with pytest.raises(ValueError, match="line 3 is blank inside the map"):
+        ca.Scenario.from_ascii("S.S\n...\n\n...\nN.N")
+
+
+def test_a_row_indented_unlike_the_others_is_an_error_naming_it() -> None:
+    with pytest.raises(ValueError, match="line 2 starts with white space"):
+        ca.Scenario.from_ascii("S.S\n ...\n...\nN.N")
+
+
+def test_a_map_indented_as_a_whole_and_blank_lines_around_it_are_fine() -> None:
+    indented = ca.Scenario.from_ascii("\n\n    S.S\n    .#.\n    N.N\n\n")
+    plain = ca.Scenario.from_ascii("S.S\n.#.\nN.N")
+    assert indented.to_ascii() == plain.to_ascii() and indented.height == 3
+
+
+def test_a_large_map_parses_to_the_same_cells() -> None:
+    rng = np.random.default_rng(0)
+    grid = np.where(rng.random((600, 700)) < 0.1, "#", ".")
+    grid[0, 1], grid[0, 5], grid[-1, 1], grid[-1, 5] = "S", "S", "N", "N"
+    scenario = ca.Scenario.from_ascii("\n".join("".join(row) for row in grid), n_groups=1)
+    assert scenario.to_ascii().split("\n") == ["".join(row) for row in grid]
+    with pytest.raises(ValueError, match=r"character 'x' at row 599, col 699"):
+        grid[-1, -1] = "x"
+        ca.Scenario.from_ascii("\n".join("".join(row) for row in grid), n_groups=1)
+
+
+def test_the_physics_env_says_it_cannot_be_pickled_and_the_grid_env_can() -> None:
+    env = ca.parallel_env("paper_rect", backend="physics")
+    env.reset(seed=0)
+    for attempt in (pickle.dumps, copy.deepcopy):
+        with pytest.raises(TypeError, match="cannot be pickled or deep-copied.*make a new env"):
+            attempt(env)
+    grid = ca.parallel_env("paper_rect")
+    grid.reset(seed=0)
+    assert np.array_equal(pickle.loads(pickle.dumps(grid)).state(), grid.state())
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["bench", "--steps", "0"], "--steps: must be an integer >= 1, got 0"),
+        (["evaluate", "--scenario", "paper_rect", "--episodes", "0"], "--episodes: must be an integer >= 1"),
+        (["render", "--out", "x.txt"], "--out: must end in one of .gif, .mp4"),
+        (["demo", "--fps", "-2"], "--fps: must be an integer >= 1"),
+    ],
+)
+def test_cli_arguments_are_checked_before_anything_runs(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and message in err and "Traceback" not in err
