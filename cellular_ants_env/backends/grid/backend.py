@@ -14,43 +14,19 @@ import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.backends import StepResult
-from cellular_ants_env.backends.scoring import EPISODE_METRICS, Scoring
-from cellular_ants_env.config import EnvConfig
-from cellular_ants_env.core.observe import Observer
+from cellular_ants_env.backends.base import CABackend
+from cellular_ants_env.backends.scoring import EPISODE_METRICS
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.core.world import World
-from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.render.frames import render_rgb
 
 
-class GridBackend:
+class GridBackend(CABackend):
     """``B`` environments of one size on the CA grid (see the module docstring)."""
 
     name: ClassVar[str] = "grid"
     batched: ClassVar[bool] = True
     metric_names: tuple[str, ...] = EPISODE_METRICS
     info_keys: tuple[str, ...] = ()
-
-    def __init__(self, scenarios: list[Scenario], config: EnvConfig) -> None:
-        self.config = config
-        first = scenarios[0]
-        self.layout = ObservationLayout(first.height, first.width, first.levels, first.group_size)
-        geodesic = config.progress == "geodesic" or (config.progress == "auto" and first.geodesic_affordable)
-        self.world = World(scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps)
-        self.observer = Observer(self.world, self.layout, config.radio_range)
-        self.scoring = Scoring(self.world, config)
-
-    @property
-    def batch(self) -> int:
-        return self.world.batch
-
-    @property
-    def n_robots(self) -> int:
-        return self.world.n_robots
-
-    @property
-    def max_cycles(self) -> npt.NDArray[np.int64]:
-        return self.scoring.max_cycles
 
     def reseed(self, rng: np.random.Generator) -> None:
         """The grid has no randomness of its own."""
@@ -75,17 +51,8 @@ class GridBackend:
         obs = self.observer.observe(self.world)
         return StepResult(obs, rewards, outcome.arrived_now, truncated, done, outcome.collided)
 
-    def done(self) -> npt.NDArray[np.bool_]:
-        return self.scoring.done()
-
     def episode_metrics(self, b: int) -> dict[str, Any]:
         return self.scoring.episode_metrics(b)
 
-    def extra_infos(self, robots: npt.NDArray[np.int64]) -> dict[str, list[Any]]:
-        return {}
-
     def render_rgb(self, b: int = 0) -> npt.NDArray[np.uint8]:
         return render_rgb(self.world, b)
-
-    def state(self, b: int = 0) -> npt.NDArray[np.int16]:
-        return self.world.paper_state(b)

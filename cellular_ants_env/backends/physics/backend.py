@@ -29,6 +29,7 @@ import numpy.typing as npt
 import pymunk
 
 from cellular_ants_env.backends import StepResult
+from cellular_ants_env.backends.base import CABackend
 from cellular_ants_env.backends.physics.arena import CAT_ROBOT, Arena
 from cellular_ants_env.backends.physics.drive import drive_commands
 from cellular_ants_env.backends.physics.embodiment import MAX_THRESHOLD_MM, resolve_cell_mm, static_geometry
@@ -42,12 +43,11 @@ from cellular_ants_env.backends.physics.sensors import (
     ray_angles,
     sense_cells,
 )
-from cellular_ants_env.backends.scoring import EPISODE_METRICS, Scoring
+from cellular_ants_env.backends.scoring import EPISODE_METRICS
 from cellular_ants_env.config import EnvConfig
-from cellular_ants_env.core.observe import Observer, SensedCells
+from cellular_ants_env.core.observe import SensedCells
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.core.world import MOVER, WALL, StepOutcome, World
-from cellular_ants_env.layout import ObservationLayout
+from cellular_ants_env.core.world import MOVER, WALL, StepOutcome
 from cellular_ants_env.types import ACTION_OF_MOORE, ACTIVE, MOORE, MOVES, WAITING, moore_index
 
 FloatArr = npt.NDArray[np.float64]
@@ -67,7 +67,7 @@ PHYSICS_METRICS: Final[tuple[str, ...]] = (
 )
 
 
-class PhysicsBackend:
+class PhysicsBackend(CABackend):
     """One environment on e-puck bodies (see the module docstring)."""
 
     name: ClassVar[str] = "physics"
@@ -80,36 +80,18 @@ class PhysicsBackend:
     def __init__(self, scenarios: list[Scenario], config: EnvConfig) -> None:
         if len(scenarios) != 1:
             raise ValueError(f"the physics backend runs one environment at a time, got {len(scenarios)} scenarios")
-        self.config = config
-        first = scenarios[0]
-        self.layout = ObservationLayout(first.height, first.width, first.levels, first.group_size)
-        geodesic = config.progress == "geodesic" or (config.progress == "auto" and first.geodesic_affordable)
-        self.world = World(scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps)
-        self.observer = Observer(self.world, self.layout, config.radio_range)
-        self.scoring = Scoring(self.world, config)
+        super().__init__(scenarios, config)
         self.noise_rng = np.random.default_rng(0)
         #: wall-clock seconds spent in the drive and physics substeps, the sensors, and the
         #: ground truth of the sensor error rate (for benchmarks; never reset by ``reset``)
         self.seconds = {"physics": 0.0, "sensors": 0.0, "truth": 0.0}
         self._start()
 
-    @property
-    def batch(self) -> int:
-        return 1
-
     def __getstate__(self) -> dict[str, Any]:
         raise TypeError(
             "an env on the physics backend cannot be pickled or deep-copied (its pymunk space holds C data); "
             "make a new env with the same arguments and reset it with the same seed instead"
         )
-
-    @property
-    def n_robots(self) -> int:
-        return self.world.n_robots
-
-    @property
-    def max_cycles(self) -> npt.NDArray[np.int64]:
-        return self.scoring.max_cycles
 
     # ------------------------------------------------------------------ reset
     def reseed(self, rng: np.random.Generator) -> None:
@@ -394,12 +376,6 @@ class PhysicsBackend:
         return out
 
     # ------------------------------------------------------------------ metrics
-    def done(self) -> npt.NDArray[np.bool_]:
-        return self.scoring.done()
-
-    def state(self, b: int = 0) -> npt.NDArray[np.int16]:
-        return self.world.paper_state(b)
-
     def episode_metrics(self, b: int) -> dict[str, Any]:
         """The grid's metrics over the bodies' paths (in cells), with ``collisions`` the
         contacts, and ``PHYSICS_METRICS``."""
