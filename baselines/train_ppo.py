@@ -82,6 +82,7 @@ class Progress(BaseCallback):  # type: ignore[misc]
         }
 
     def _on_training_start(self) -> None:
+        self.first_step = self.num_timesteps
         self.next_eval = (self.num_timesteps // self.config["eval"]["every_steps"] + 1) * self.config["eval"][
             "every_steps"
         ]
@@ -95,12 +96,15 @@ class Progress(BaseCallback):  # type: ignore[misc]
 
     def _on_step(self) -> bool:
         done = self.num_timesteps
-        percent = int(100 * done / self.total)
+        # this run's share: with --resume, SB3 adds --total-steps to the checkpoint's steps
+        percent = max(0, min(100, int(100 * (done - self.first_step) / max(self.total, 1))))
         if percent != self.shown:  # the progress bar moves by whole percents
             self.shown = percent
-            rate = done / max(time.time() - self.started, 1e-9)
+            rate = (done - self.first_step) / max(time.time() - self.started, 1e-9)
             bar = "#" * (percent // 4)
-            sys.stderr.write(f"\r[{bar:<25}] {done:,}/{self.total:,} steps, {rate:,.0f} steps/s")
+            sys.stderr.write(
+                f"\r[{bar:<25}] {done - self.first_step:,}/{self.total:,} steps of this run, {rate:,.0f} steps/s"
+            )
             sys.stderr.flush()
         if self.deadline is not None and time.time() > self.deadline:
             sys.stderr.write("\n  time budget reached\n")
@@ -126,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", type=Path, default=Path(__file__).with_name("ppo_config.json"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--total-steps", type=int, default=5_000_000, help="agent-steps (default 5M)")
+    parser.add_argument(
+        "--total-steps", type=int, default=5_000_000, help="agent-steps of this run (default 5M; with --resume, more)"
+    )
     parser.add_argument("--out", type=Path, default=Path("baselines/runs/ppo"))
     parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.zip")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")

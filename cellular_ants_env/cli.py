@@ -277,6 +277,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    for name in ("steps", "fps", "episodes", "workers"):  # argparse hands '--opt=--' over as a list, untyped
+        value = getattr(args, name, 1)
+        if isinstance(value, bool) or not isinstance(value, int):
+            parser.error(f"argument --{name}: must be an integer >= 1, got {value!r}")
     try:
         result: int = args.func(args)
     except (ValueError, ImportError, FileNotFoundError) as err:

@@ -7,7 +7,8 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Literal, TypeVar
 
 from cellular_ants_env.backends.physics.config import PhysicsConfig
-from cellular_ants_env.errors import check_choice, check_flag, check_float, check_int
+from cellular_ants_env.core.scenario import MAX_SIDE, MAX_STEPS
+from cellular_ants_env.errors import check_choice, check_flag, check_float, check_int, check_positive_float
 
 T = TypeVar("T")
 
@@ -62,6 +63,8 @@ class EnvConfig:
         info_metrics: put the episode metrics in ``infos[agent]["cellular_ants"]`` on the
             episode's last step (for hand-written loops; a key that appears only at the end
             breaks libraries that fix the info keys at reset, such as TorchRL and Tianshou).
+        memory_budget: GiB the simulation's arrays may take (``backends.base.estimate_bytes``);
+            a bigger scenario is refused before anything is allocated.
     """
 
     max_cycles: int | None = None
@@ -72,14 +75,16 @@ class EnvConfig:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     on_arrival: Literal["stay", "leave"] = "stay"
     info_metrics: bool = False
+    memory_budget: float = 4.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "physics", _options("physics", self.physics, PhysicsConfig))
         object.__setattr__(self, "rewards", _options("rewards", self.rewards, RewardWeights))
         if self.max_cycles is not None:
-            check_int("max_cycles", self.max_cycles, minimum=1)
+            check_int("max_cycles", self.max_cycles, minimum=1, maximum=MAX_STEPS)
         if self.radio_range is not None:
-            check_int("radio_range", self.radio_range, minimum=1)
+            check_int("radio_range", self.radio_range, minimum=1, maximum=MAX_SIDE)
+        object.__setattr__(self, "memory_budget", check_positive_float("memory_budget", self.memory_budget))
         check_choice("progress", self.progress, ("auto", "geodesic", "chebyshev"))
         object.__setattr__(self, "slot_swaps", check_flag("slot_swaps", self.slot_swaps))
         check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)

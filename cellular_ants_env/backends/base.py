@@ -16,6 +16,18 @@ from cellular_ants_env.core.world import World
 from cellular_ants_env.layout import ObservationLayout
 
 
+def estimate_bytes(scenarios: list[Scenario], geodesic: bool) -> int:
+    """Bytes the simulation of ``scenarios`` needs, about: per padded cell its code, last deposit
+    and move-claim scratch (13 bytes) and, with geodesic progress, a distance per robot (4 bytes
+    each), plus the observations (51 floats per robot)."""
+    first = scenarios[0]
+    cells = (first.height + 2) * (first.width + 2)
+    per_env = cells * 13 + first.n_robots * 51 * 4
+    if geodesic:
+        per_env += first.n_robots * cells * 4
+    return len(scenarios) * per_env
+
+
 class CABackend:
     """The CA parts of a backend over ``scenarios`` (one per environment)."""
 
@@ -24,6 +36,14 @@ class CABackend:
         first = scenarios[0]
         self.layout = ObservationLayout(first.height, first.width, first.levels, first.group_size)
         geodesic = config.progress == "geodesic" or (config.progress == "auto" and first.geodesic_affordable)
+        need = estimate_bytes(scenarios, geodesic)
+        if need > config.memory_budget * 2**30:
+            hint = ", or progress='chebyshev'" if geodesic else ""
+            raise ValueError(
+                f"scenario {first.name!r} ({len(scenarios)} x {first.height} x {first.width} cells, {first.n_robots} "
+                f"robots) needs about {need / 2**30:.1f} GiB, more than memory_budget={config.memory_budget:g} GiB; "
+                f"allowed: raise memory_budget{hint}"
+            )
         self.world = World(scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps)
         self.observer = Observer(self.world, self.layout, config.radio_range)
         self.scoring = Scoring(self.world, config)

@@ -32,6 +32,16 @@ PAPER_PARAMS: dict[str, int] = {
 
 ASCII_CHARS = {".": "free", "#": "obstacle", "S": "start", "N": "nest"}
 
+#: Upper bounds of a scenario, checked before anything is allocated. The paper's maps are 21 x 25
+#: (Webots 70 x 70); the scaling runs go to 512 x 512 and 10,000 robots.
+MAX_SIDE = 2048  # rows or columns
+MAX_ROBOTS = 100_000
+MAX_LEVELS = 1000  # and robots + levels + 2 must fit the int16 state codes
+MAX_EVAPORATION_PERIOD = 10_000
+MAX_STEPS = 10_000_000
+#: The pheromone table has levels x evaporation_period entries at most this many.
+MAX_PHEROMONE_TABLE = 1_000_000
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -72,16 +82,29 @@ class Scenario:
             raise ValueError(f"Scenario.name must be a non-empty string, got {self.name!r}")
         if not isinstance(self.description, str):
             raise ValueError(f"Scenario.description must be a string, got {self.description!r}")
-        check_int("Scenario.height", self.height, minimum=1)
-        check_int("Scenario.width", self.width, minimum=1)
-        check_int("Scenario.levels", self.levels, minimum=1)
-        check_int("Scenario.evaporation_period", self.evaporation_period, minimum=1)
-        check_int("Scenario.max_steps", self.max_steps, minimum=1)
+        check_int("Scenario.height", self.height, minimum=1, maximum=MAX_SIDE)
+        check_int("Scenario.width", self.width, minimum=1, maximum=MAX_SIDE)
+        check_int("Scenario.levels", self.levels, minimum=1, maximum=MAX_LEVELS)
+        check_int("Scenario.evaporation_period", self.evaporation_period, minimum=1, maximum=MAX_EVAPORATION_PERIOD)
+        if self.levels * self.evaporation_period > MAX_PHEROMONE_TABLE:
+            raise ValueError(
+                f"Scenario.levels x evaporation_period = {self.levels * self.evaporation_period} is more than "
+                f"{MAX_PHEROMONE_TABLE:,} (a cell keeps its pheromone that many steps); allowed: at most that"
+            )
+        check_int("Scenario.max_steps", self.max_steps, minimum=1, maximum=MAX_STEPS)
         check_int("Scenario.release_interval", self.release_interval, minimum=0)
         for attr in ("starts", "nests", "obstacles", "obstacle_cells", "moving_obstacles"):
             object.__setattr__(self, attr, _as_tuple(attr, getattr(self, attr)))
         if len(self.starts) == 0:
             raise ValueError("Scenario.starts must hold at least one start cell, got none")
+        robots = len(self.starts) * len(self.nests)
+        if robots > MAX_ROBOTS:
+            raise ValueError(f"Scenario: {robots} robots is more than allowed ({MAX_ROBOTS:,})")
+        if robots + self.levels + 2 > np.iinfo(np.int16).max:
+            raise ValueError(
+                f"Scenario.levels={self.levels} with {robots} robots needs state codes up to "
+                f"{robots + self.levels + 2}; the int16 state allows robots + levels + 2 <= {np.iinfo(np.int16).max}"
+            )
         if len(self.nests) == 0:
             raise ValueError("Scenario.nests must hold the nests of at least one group, got none")
         object.__setattr__(self, "starts", tuple(self._cell(f"starts[{j}]", c) for j, c in enumerate(self.starts)))

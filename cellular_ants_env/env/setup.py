@@ -14,7 +14,16 @@ from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.scenarios import FAMILIES, Family, get_scenario
 
 SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
-CONFIG_OVERRIDES = ("radio_range", "rewards", "progress", "slot_swaps", "physics", "on_arrival", "info_metrics")
+CONFIG_OVERRIDES = (
+    "radio_range",
+    "rewards",
+    "progress",
+    "slot_swaps",
+    "physics",
+    "on_arrival",
+    "info_metrics",
+    "memory_budget",
+)
 
 
 def parse_options(max_cycles: int | None, overrides: dict[str, Any]) -> tuple[EnvConfig, dict[str, Any]]:
@@ -33,6 +42,7 @@ def parse_options(max_cycles: int | None, overrides: dict[str, Any]) -> tuple[En
         physics=overrides.get("physics", PhysicsConfig()),
         on_arrival=overrides.get("on_arrival", "stay"),
         info_metrics=overrides.get("info_metrics", False),
+        memory_budget=overrides.get("memory_budget", 4.0),
     )
     return config, {k: overrides[k] for k in SCENARIO_OVERRIDES if k in overrides}
 

@@ -84,6 +84,12 @@ def open_grid(height: int, width: int, n_robots: int) -> Scenario:
     least one free cell between neighbours (at most ``width // 2`` per row), and their nests
     mirror the starts in the bottom rows.
     """
+    from cellular_ants_env.core.scenario import MAX_ROBOTS, MAX_SIDE
+    from cellular_ants_env.errors import check_int
+
+    check_int("open grid height", height, minimum=1, maximum=MAX_SIDE)  # before anything is allocated
+    check_int("open grid width", width, minimum=1, maximum=MAX_SIDE)
+    check_int("open grid robots", n_robots, minimum=1, maximum=MAX_ROBOTS)
     per_row = max(1, min(n_robots, width // 2))
     rows = -(-n_robots // per_row)
     if 2 * rows >= height:

@@ -85,8 +85,14 @@ class CellularAntsVecEnv(VecEnv):
         return self._obs.copy()
 
     def step_async(self, actions: npt.ArrayLike) -> None:
-        array = np.asarray(actions)
-        if array.size != self.num_envs or (array.dtype.kind not in "iu" and not np.all(np.mod(array, 1) == 0)):
+        try:
+            array = np.asarray(actions)
+        except (ValueError, TypeError):
+            array = np.asarray(actions, dtype=object)
+        integral = array.dtype.kind in "iu" or (
+            array.dtype.kind == "f" and bool(np.isfinite(array).all()) and bool((np.mod(array, 1) == 0).all())
+        )
+        if array.size != self.num_envs or not integral:
             raise ValueError(
                 f"actions must hold {self.num_envs} integers in 0..{N_ACTIONS - 1} (one per slot), "
                 f"got shape {array.shape} and dtype {array.dtype}"

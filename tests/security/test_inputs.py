@@ -91,3 +91,58 @@ def test_cli_arguments_are_checked_before_anything_runs(
         main(argv)
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"scenario": "open_100000x100000_r1"}, "open grid height must be <= 2048, got 100000"),
+        ({"scenario": "open_5000x5000_r1"}, "open grid height must be <= 2048, got 5000"),
+        ({"scenario": "open_64x64_r200000"}, "open grid robots must be <= 100000"),
+        ({"levels": 2**31}, "Scenario.levels must be <= 1000"),
+        ({"levels": 1000, "evaporation_period": 10_001}, "Scenario.evaporation_period must be <= 10000"),
+        ({"levels": 1000, "evaporation_period": 1001}, "levels x evaporation_period = 1001000 is more than"),
+        ({"max_steps": 10**8}, "Scenario.max_steps must be <= 10000000"),
+        ({"max_cycles": 10**8}, "max_cycles must be <= 10000000"),
+        ({"radio_range": 10**6}, "radio_range must be <= 2048"),
+        ({"physics": {"step_seconds": 1e6}}, r"physics.step_seconds must be <= 60, got 1e\+06"),
+        ({"physics": {"cell_mm": 1e6}}, r"physics.cell_mm must be <= 1000, got 1e\+06"),
+        ({"physics": {"control_period": 1e9}}, r"physics.control_period must be <= 0.1, got 1e\+09"),
+        ({"memory_budget": 0}, "memory_budget must be > 0"),
+    ],
+)
+def test_sizes_and_durations_have_upper_bounds_named_in_the_error(kwargs: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        ca.parallel_env(**kwargs)
+
+
+def test_levels_must_fit_the_int16_state_codes() -> None:
+    rows = ["S" * 2 + "." * 998] + ["." * 1000] * 3 + ["N" * 2 + "." * 998]
+    big_team = ca.Scenario.from_ascii("\n".join(rows), n_groups=1)
+    assert big_team.n_robots == 2
+    with pytest.raises(ValueError, match=r"Scenario.levels must be <= 1000"):
+        ca.Scenario.from_ascii("\n".join(rows), n_groups=1, levels=32760)
+
+
+def test_a_scenario_over_the_memory_budget_is_refused_before_it_is_built() -> None:
+    with pytest.raises(ValueError, match=r"needs about .* GiB, more than memory_budget=0.001 GiB; allowed: raise"):
+        ca.parallel_env("open_512x512_r100", memory_budget=0.001)
+    with pytest.raises(ValueError, match=r"needs about 9.8 GiB.*or progress='chebyshev'"):
+        ca.parallel_env("open_512x512_r10000", progress="geodesic")  # a distance field per robot: 10,000 x 514^2 x 4 B
+    ca.parallel_env("open_256x256_r1000")  # "auto" falls back to Chebyshev distances: fits
+
+
+@pytest.mark.parametrize(
+    "actions",
+    [np.ones(20, dtype=bool), ["N"] * 20, [None] * 20, np.full(20, np.nan), np.full(20, 1.5), np.zeros(19, int)],
+)
+def test_the_vector_env_refuses_actions_that_are_no_integers(actions: Any) -> None:
+    pytest.importorskip("stable_baselines3")
+    from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+
+    vec = CellularAntsVecEnv("paper_rect", n_envs=2, seed=0)
+    vec.reset()
+    with pytest.raises(ValueError, match=r"actions must hold 20 integers in 0..8 \(one per slot\)"):
+        vec.step_async(actions)
+    vec.step_async(np.zeros(20, dtype=np.uint8))  # any integer dtype; SB3 also sends whole floats
+    vec.step_async(np.full(20, 3.0))

@@ -113,7 +113,7 @@ def test_ppo_is_deterministic_and_its_checkpoint_reloads(tmp_path: Path) -> None
     assert np.array_equal(first.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
 
 
-def test_training_script_smoke_and_resume(tmp_path: Path) -> None:
+def test_training_script_smoke_and_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     import json
     import sys
 
@@ -149,8 +149,13 @@ def test_training_script_smoke_and_resume(tmp_path: Path) -> None:
     curve = [json.loads(x) for x in (out / "curve.jsonl").read_text().splitlines()]
     assert curve and 0.0 <= curve[-1]["robots_home"] <= 1.0
     assert (out / "best.zip").exists()
+    capsys.readouterr()
     assert train_ppo.main(["--config", str(path), "--total-steps", "1280", "--out", str(out), "--resume"]) == 0
     assert json.loads((out / "checkpoint.json").read_text())["steps"] >= 2560  # continued, not restarted
+    bars = [part for part in capsys.readouterr().err.split("\r") if part.startswith("[")]
+    assert bars and all(part.index("]") == 26 for part in bars)  # the bar of this run: 25 places, no overflow
+    assert "1,280/1,280 steps of this run" in bars[-1]
+    assert json.loads((out / "checkpoint.json").read_text())["observation_layout"][0] == ["obstacle", 9]
 
     from stable_baselines3 import PPO
 

@@ -7,6 +7,19 @@ from dataclasses import dataclass
 
 from cellular_ants_env.errors import check_flag, check_float
 
+#: Upper bounds of the physics options: a cell of a metre, a CA step of a minute, the drive
+#: controller at least ten times a second (the e-puck's Webots controllers run every 32 ms).
+MAX_CELL_MM = 1000.0
+MAX_STEP_SECONDS = 60.0
+MAX_CONTROL_PERIOD = 0.1
+
+
+def _bounded(name: str, value: object, minimum: float, maximum: float) -> float:
+    number = check_float(name, value, minimum=minimum)
+    if number > maximum:
+        raise ValueError(f"{name} must be <= {maximum:g}, got {number:g} (allowed: {minimum:g}..{maximum:g})")
+    return number
+
 
 @dataclass(frozen=True)
 class PhysicsConfig:
@@ -52,7 +65,7 @@ class PhysicsConfig:
 
     def __post_init__(self) -> None:
         if self.cell_mm is not None:
-            object.__setattr__(self, "cell_mm", check_float("physics.cell_mm", self.cell_mm, minimum=10.0))
+            object.__setattr__(self, "cell_mm", _bounded("physics.cell_mm", self.cell_mm, 10.0, MAX_CELL_MM))
         for name in ("ir_threshold_mm", "robot_threshold_mm"):
             value = getattr(self, name)
             if value is not None:
@@ -60,10 +73,10 @@ class PhysicsConfig:
         object.__setattr__(self, "dt", check_float("physics.dt", self.dt, minimum=1e-4))
         if self.dt > 0.05:
             raise ValueError(f"physics.dt must be <= 0.05 s for a stable drive, got {self.dt}")
-        period = check_float("physics.control_period", self.control_period, minimum=self.dt)
+        period = _bounded("physics.control_period", self.control_period, self.dt, MAX_CONTROL_PERIOD)
         object.__setattr__(self, "control_period", period)
         if self.step_seconds is not None:
-            seconds = check_float("physics.step_seconds", self.step_seconds, minimum=self.dt)
+            seconds = _bounded("physics.step_seconds", self.step_seconds, self.dt, MAX_STEP_SECONDS)
             object.__setattr__(self, "step_seconds", seconds)
         object.__setattr__(self, "body_gap_mm", check_float("physics.body_gap_mm", self.body_gap_mm, minimum=0.0))
         for name in ("ir_noise", "ground_noise", "sensor_truth", "render_rays"):
