@@ -10,7 +10,7 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -161,6 +161,8 @@ def logged_episode(log: Path, index: int) -> tuple[str, str, int, str]:
 
     A log is data from anyone: a record may name only a built-in policy (``POLICIES``), and
     nothing in it is imported; any other policy must be given on the command line."""
+    if not Path(log).is_file():
+        raise ValueError(f"--episode {str(log)!r} is not a regular file")
     lines = [x for x in Path(log).read_text().splitlines() if x.strip()]
     if not 0 <= index < len(lines):
         raise ValueError(f"--index must be in 0..{len(lines) - 1} for {log}, got {index}")
@@ -204,8 +206,15 @@ def animation_path(text: str) -> Path:
     return path
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Expected errors are one line on stderr and exit status 2 (no usage dump, no traceback)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="cellular-ants", description=__doc__)
+    parser = OneLineParser(prog="cellular-ants", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     policies = f"{', '.join(POLICIES)}, 'checkpoint:PATH' or 'package.module:factory'"
 
@@ -283,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"argument --{name}: must be an integer >= 1, got {value!r}")
     try:
         result: int = args.func(args)
-    except (ValueError, ImportError, FileNotFoundError) as err:
+    except (ValueError, ImportError, OSError) as err:
         parser.error(f"{args.command}: {err}")
     return result
 

@@ -146,3 +146,21 @@ def test_the_vector_env_refuses_actions_that_are_no_integers(actions: Any) -> No
         vec.step_async(actions)
     vec.step_async(np.zeros(20, dtype=np.uint8))  # any integer dtype; SB3 also sends whole floats
     vec.step_async(np.full(20, 3.0))
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["bench", "--steps", "0"],
+        ["evaluate", "--policy", "nobody"],
+        ["leaderboard", "--out", "/dev/zero/x", "--quick"],
+        ["render", "--episode", "/dev/null/x"],
+        ["render", "--episode", "/dev/zero"],
+    ],
+)
+def test_cli_errors_are_one_line_on_stderr(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    captured = capsys.readouterr()
+    assert exit_info.value.code == 2 and captured.out == ""
+    assert len(captured.err.strip().splitlines()) == 1 and "error:" in captured.err
