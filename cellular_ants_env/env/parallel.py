@@ -196,19 +196,16 @@ class CellularAntsEnv(ParallelEnv):
         rewards = dict(zip(agents, result.rewards[0, live].tolist()))
         done = bool(result.done[0])
         truncated = bool(result.truncated[0])
+        truncations = dict.fromkeys(agents, truncated)
+        arrived_now = None  # with "leave": the robots that arrived this step, who leave
         if self.config.on_arrival == "stay":
             # every robot stays to the end; then all terminate (all home) or all are truncated
             terminations = dict.fromkeys(agents, done and not truncated)
-            truncations = dict.fromkeys(agents, truncated)
-            arrived_now = None
+        elif result.terminated is not self.simulation.world.no_arrival:
+            arrived_now = result.terminated[0, live]
+            terminations = dict(zip(agents, arrived_now.tolist()))
         else:
-            arrived_now = None
-            if result.terminated is not self.simulation.world.no_arrival:
-                arrived_now = result.terminated[0, live]
-                terminations = dict(zip(agents, arrived_now.tolist()))
-            else:
-                terminations = dict.fromkeys(agents, False)
-            truncations = dict.fromkeys(agents, truncated)
+            terminations = dict.fromkeys(agents, False)
         infos = self._infos(agents, live, result.collided[0, live], observations)
         if done:
             if self.config.info_metrics:
