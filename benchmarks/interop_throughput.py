@@ -42,31 +42,28 @@ def parallel_env_rate(steps: int) -> float:
     return 1.0 / api_seconds_per_step(SCENARIO, steps, 0)
 
 
-def vec_env_rate(steps: int) -> float:
-    from cellular_ants_env.training.vec_env import CellularAntsVecEnv
-
-    vec = CellularAntsVecEnv(SCENARIO, n_envs=16, seed=0)
+def stepped_rate(vec: Any, envs: int, steps: int) -> float:
+    """Env-steps/s of an SB3-style vector env of ``envs`` environments, random actions."""
     vec.reset()
     actions = np.random.default_rng(0).integers(0, 9, size=(64, vec.num_envs))
-    rounds = max(1, steps // 16)
+    rounds = max(1, steps // envs)
     start = time.perf_counter()
     for k in range(rounds):
         vec.step(actions[k % 64])
-    return rounds * 16 / (time.perf_counter() - start)
+    return rounds * envs / (time.perf_counter() - start)
+
+
+def vec_env_rate(steps: int) -> float:
+    from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+
+    return stepped_rate(CellularAntsVecEnv(SCENARIO, n_envs=16, seed=0), 16, steps)
 
 
 def supersuit_rate(steps: int) -> float:
     import supersuit as ss
 
     vec = ss.pettingzoo_env_to_vec_env_v1(ca.parallel_env(SCENARIO))
-    vec = ss.concat_vec_envs_v1(vec, 2, num_cpus=0, base_class="stable_baselines3")
-    vec.reset()
-    actions = np.random.default_rng(0).integers(0, 9, size=(64, vec.num_envs))
-    rounds = max(1, steps // 2)
-    start = time.perf_counter()
-    for k in range(rounds):
-        vec.step(actions[k % 64])
-    return rounds * 2 / (time.perf_counter() - start)
+    return stepped_rate(ss.concat_vec_envs_v1(vec, 2, num_cpus=0, base_class="stable_baselines3"), 2, steps)
 
 
 def torchrl_rate(steps: int) -> float:
