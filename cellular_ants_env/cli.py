@@ -17,7 +17,13 @@ import numpy as np
 import cellular_ants_env
 from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.evaluation.protocol import get_suite, suite_names
-from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate, file_hash, policy_factory
+from cellular_ants_env.evaluation.runner import (
+    CHECKPOINT_PREFIX,
+    DEFAULT_POLICIES,
+    evaluate,
+    file_hash,
+    policy_factory,
+)
 from cellular_ants_env.policies.registry import POLICIES
 
 
@@ -71,7 +77,7 @@ def print_record(record: Any) -> None:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     policy, checkpoint = args.policy, None
     if args.checkpoint is not None:
-        policy, checkpoint = f"checkpoint:{args.checkpoint}", file_hash(args.checkpoint)
+        policy, checkpoint = f"{CHECKPOINT_PREFIX}{args.checkpoint}", file_hash(args.checkpoint)
     policy_factory(policy)  # a bad name or checkpoint fails before anything runs or is written
     if args.scenario:
         episodes = [(args.scenario, seed) for seed in range(args.seed, args.seed + args.episodes)]

@@ -163,7 +163,7 @@ class World:
 
         base = self.grid_base[:, None]
         self.coords = np.zeros((3, b, n, 2), dtype=np.int64)
-        self._name_coords()
+        self.robot_rc, self.nest_rc, self.start_rc = self.coords[ROBOT_RC], self.coords[NEST_RC], self.coords[START_RC]
         self.nest_rc[...] = np.stack([s.robot_nests for s in scenarios])
         self.start_rc[...] = np.stack([s.robot_starts for s in scenarios])
         self.robot_rc[...] = self.start_rc
@@ -200,19 +200,9 @@ class World:
         self.release()
         self.events += 1
 
-    def _name_coords(self) -> None:
-        """The named views of ``coords``: ``robot_rc``, ``nest_rc``, ``start_rc``."""
-        self.robot_rc, self.nest_rc, self.start_rc = self.coords[ROBOT_RC], self.coords[NEST_RC], self.coords[START_RC]
-
     def shape(self) -> dict[str, int]:
-        """The world's values of ``SHAPE_FIELDS``."""
-        return {
-            "height": self.height,
-            "width": self.width,
-            "n_robots": self.n_robots,
-            "group_size": self.group_size,
-            "levels": self.levels,
-        }
+        """The world's values of ``SHAPE_FIELDS`` (attributes of the same names)."""
+        return {name: getattr(self, name) for name in SHAPE_FIELDS}
 
     def reset_envs(self, envs: list[int], scenarios: list[Scenario]) -> None:
         """Lay out ``scenarios`` in batch entries ``envs`` at step 0; the others go on as they are."""

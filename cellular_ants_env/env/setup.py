@@ -9,21 +9,13 @@ from typing import Any
 
 import numpy as np
 
-from cellular_ants_env.config import EnvConfig, PhysicsConfig, RewardWeights
+from cellular_ants_env.config import EnvConfig
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.scenarios import FAMILIES, Family, get_scenario
 
 SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
-CONFIG_OVERRIDES = (
-    "radio_range",
-    "rewards",
-    "progress",
-    "slot_swaps",
-    "physics",
-    "on_arrival",
-    "info_metrics",
-    "memory_budget",
-)
+#: The env's own options: every ``EnvConfig`` field but ``max_cycles`` (an argument of its own).
+CONFIG_OVERRIDES = tuple(f.name for f in dataclasses.fields(EnvConfig) if f.name != "max_cycles")
 
 
 def parse_options(max_cycles: int | None, overrides: dict[str, Any]) -> tuple[EnvConfig, dict[str, Any]]:
@@ -33,17 +25,7 @@ def parse_options(max_cycles: int | None, overrides: dict[str, Any]) -> tuple[En
         raise ValueError(
             f"unknown option(s) {', '.join(unknown)}; allowed: {', '.join(SCENARIO_OVERRIDES + CONFIG_OVERRIDES)}"
         )
-    config = EnvConfig(
-        max_cycles=max_cycles,
-        radio_range=overrides.get("radio_range"),
-        rewards=overrides.get("rewards", RewardWeights()),
-        progress=overrides.get("progress", "auto"),
-        slot_swaps=overrides.get("slot_swaps", True),
-        physics=overrides.get("physics", PhysicsConfig()),
-        on_arrival=overrides.get("on_arrival", "stay"),
-        info_metrics=overrides.get("info_metrics", False),
-        memory_budget=overrides.get("memory_budget", 4.0),
-    )
+    config = EnvConfig(max_cycles=max_cycles, **{k: overrides[k] for k in CONFIG_OVERRIDES if k in overrides})
     return config, {k: overrides[k] for k in SCENARIO_OVERRIDES if k in overrides}
 
 

@@ -54,7 +54,7 @@ def check_record(record: Any, where: str) -> dict[str, Any]:
     if not isinstance(metrics, dict):
         raise LogError(f"{where}: metrics must be an object, got a {type(metrics).__name__}")
     for name, value in metrics.items():
-        if not isinstance(value, (Real, bool)):
+        if not isinstance(value, Real):
             raise LogError(f"{where}: metric {name!r} must be a number, got {value!r}")
     if isinstance(record["seed"], bool) or not isinstance(record["seed"], int):
         raise LogError(f"{where}: seed must be an integer, got {record['seed']!r}")

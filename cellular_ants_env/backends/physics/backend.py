@@ -248,12 +248,11 @@ class PhysicsBackend(CABackend):
         world = self.world
         position = world.position[0]
         under = np.where(active, self._flat_cells(np.nan_to_num(self._pose[:, :2])), position)
-        closed = world.flags(WALL | MOVER)
         moved = np.flatnonzero(under != position)
         # a cell can hold one robot (bodies are wider than a cell, but a big cell could hold two centres)
         while len(moved):
             entered = under[moved]
-            free = ~closed[entered]
+            free = ~world.flags(WALL | MOVER, entered)
             others = np.setdiff1d(np.arange(len(position)), moved)
             taken = np.isin(entered, position[others])
             _, first = np.unique(entered, return_index=True)
