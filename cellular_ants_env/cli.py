@@ -16,7 +16,7 @@ import numpy as np
 
 import cellular_ants_env
 from cellular_ants_env.backends import BACKEND_NAMES
-from cellular_ants_env.evaluation.protocol import get_suite, suite_names
+from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, PROTOCOL_VERSIONS, get_suite, suite_names
 from cellular_ants_env.evaluation.runner import (
     CHECKPOINT_PREFIX,
     DEFAULT_POLICIES,
@@ -128,6 +128,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=not args.no_progress,
         plots=not args.no_plots,
+        version=args.protocol,
     )
     print((Path(args.out) / "LEADERBOARD.md").read_text())
     print(f"written to {args.out} in {time.perf_counter() - start:.1f} s")
@@ -266,6 +267,12 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--out", type=Path, default=Path("benchmarks/results"), help="output folder")
     lb.add_argument("--no-progress", action="store_true", help="no progress bar")
     lb.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    lb.add_argument(
+        "--protocol",
+        choices=PROTOCOL_VERSIONS,
+        default=PROTOCOL_VERSION,
+        help=f"protocol version (default {PROTOCOL_VERSION}; earlier ones stay reproducible)",
+    )
     lb.set_defaults(func=cmd_leaderboard)
 
     bench = sub.add_parser("bench", help="throughput of the ParallelEnv API with random actions")

@@ -57,6 +57,12 @@ class EnvConfig:
         slot_swaps: when a robot has crossed its formation neighbour (strictly beyond it along
             the formation axis), the two exchange slots, nests and slot starts, as in the paper's
             formation control; ``False`` keeps every robot's slot and nest fixed.
+        corner_cutting: on the grid a diagonal move may pass between two obstacle cells that
+            touch at a corner (``True``, the default, as in v0 and v1: only the target cell
+            matters); ``False`` refuses such a move (a collision), as a body cannot pass there, and
+            measures the geodesic progress and checks every nest's reachability without it (a map
+            that needs a squeeze is refused at reset). On the physics backend only the progress
+            distance and the check change (bodies never pass there).
         on_arrival: ``"stay"`` (the default): a robot on its nest stays in ``env.agents`` until
             the episode ends, as an absorbing agent (reward 0, action ignored, not terminated
             before the end); ``"leave"``: it terminates and leaves ``env.agents`` at once.
@@ -72,6 +78,7 @@ class EnvConfig:
     rewards: RewardWeights = field(default_factory=RewardWeights)
     progress: Literal["auto", "geodesic", "chebyshev"] = "auto"
     slot_swaps: bool = True
+    corner_cutting: bool = True
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     on_arrival: Literal["stay", "leave"] = "stay"
     info_metrics: bool = False
@@ -87,6 +94,7 @@ class EnvConfig:
         object.__setattr__(self, "memory_budget", check_positive_float("memory_budget", self.memory_budget))
         check_choice("progress", self.progress, ("auto", "geodesic", "chebyshev"))
         object.__setattr__(self, "slot_swaps", check_flag("slot_swaps", self.slot_swaps))
+        object.__setattr__(self, "corner_cutting", check_flag("corner_cutting", self.corner_cutting))
         check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)
         object.__setattr__(self, "info_metrics", check_flag("info_metrics", self.info_metrics))
 

@@ -51,6 +51,12 @@ FIELD_SIZES: tuple[tuple[str, int], ...] = (
     ("waiting", 1),
     ("arrived", 1),
 )
+#: Diagonal action -> the Moore indices of the two cells beside the move (it passes between them).
+DIAGONAL_SIDES: dict[int, tuple[int, int]] = {
+    int(a): (int(MOORE_OF_ACTION[a] // 3 * 3 + 1), int(3 + MOORE_OF_ACTION[a] % 3))
+    for a in range(1, 9)
+    if MOORE_OF_ACTION[a] % 2 == 0 and MOORE_OF_ACTION[a] != 4
+}
 #: Fields that are offsets in cells, bounded by the grid's size.
 OFFSET_FIELDS = ("to_nest", "to_start", "left", "right")
 
@@ -116,12 +122,18 @@ class ObservationLayout:
         except KeyError:
             raise ValueError(f"unknown observation field {name!r}; fields: {', '.join(self.names)}") from None
 
-    def action_masks(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.int8]:
+    def action_masks(self, obs: npt.NDArray[np.float32], corner_cutting: bool = True) -> npt.NDArray[np.int8]:
         """``(K, 9)`` int8 masks of the actions of observations ``(K, D)``, from what each robot
         sees: 1 where the move would not be refused by an obstacle, the grid's edge or a robot
         seen at the start of the step (a move can still fail when two robots pick the same
-        cell); stay (action 0) is always 1; a robot waiting or arrived may only stay."""
+        cell); stay (action 0) is always 1; a robot waiting or arrived may only stay. With
+        ``corner_cutting=False`` (the env's option) a diagonal move between two obstacle cells
+        is masked too."""
         blockers = obs @ self._blockers  # (K, 8): obstacles, robots and idle flags against each move
         masks = np.ones((len(obs), 9), dtype=np.int8)
         np.less(blockers, 0.5, out=masks[:, 1:], casting="unsafe")
+        if not corner_cutting:
+            patch = obs[:, self.slices["obstacle"]] > 0.5  # (K, 9) row-major 3 x 3
+            for action, (a, b) in DIAGONAL_SIDES.items():
+                masks[:, action] &= ~(patch[:, a] & patch[:, b])
         return masks

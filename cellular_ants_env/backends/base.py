@@ -44,7 +44,9 @@ class CABackend:
                 f"robots) needs about {need / 2**30:.1f} GiB, more than memory_budget={config.memory_budget:g} GiB; "
                 f"allowed: raise memory_budget{hint}"
             )
-        self.world = World(scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps)
+        self.world = World(
+            scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps, corner_cutting=config.corner_cutting
+        )
         self.observer = Observer(self.world, self.layout, config.radio_range)
         self.scoring = Scoring(self.world, config)
 

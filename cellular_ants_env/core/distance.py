@@ -1,7 +1,10 @@
 """Geodesic distances on the grid: 8-connected breadth-first search over free cells.
 
-A move goes to any of the 8 Moore neighbours (diagonals cost one step, like straight moves,
-and may pass between two diagonally touching obstacle cells: only the target cell matters).
+A move goes to any of the 8 Moore neighbours (diagonals cost one step, like straight moves).
+With ``corner_cutting=True`` (the env's default) a diagonal move may pass between two
+diagonally touching obstacle cells: only the target cell matters. With ``corner_cutting=False``
+(as a body moves) a diagonal move is closed when both cells beside it (the two orthogonal
+neighbours it passes between) are obstacles or the grid's edge.
 """
 
 from __future__ import annotations
@@ -18,12 +21,27 @@ from cellular_ants_env.types import MOVES
 UNREACHABLE: Final[int] = np.iinfo(np.int32).max
 
 
-def distance_fields(free: npt.NDArray[np.bool_], sources: npt.NDArray[np.int64]) -> npt.NDArray[np.int32]:
+def diagonal_open(free: npt.NDArray[np.bool_], d_row: int, d_col: int) -> npt.NDArray[np.bool_]:
+    """``(H, W)``: a diagonal move between cell X and ``X + (d_row, d_col)`` does not squeeze
+    between two blocked cells, i.e. ``X + (d_row, 0)`` or ``X + (0, d_col)`` is free (off the grid
+    counts as blocked)."""
+    height, width = free.shape
+    padded = np.zeros((height + 2, width + 2), dtype=bool)
+    padded[1:-1, 1:-1] = free
+    beside_row = padded[1 + d_row : 1 + d_row + height, 1 : 1 + width]
+    beside_col = padded[1 : 1 + height, 1 + d_col : 1 + d_col + width]
+    return beside_row | beside_col
+
+
+def distance_fields(
+    free: npt.NDArray[np.bool_], sources: npt.NDArray[np.int64], corner_cutting: bool = True
+) -> npt.NDArray[np.int32]:
     """Steps from each source cell to every cell, vectorised over sources.
 
     Args:
         free: ``(H, W)`` cells a robot may stand on.
         sources: ``(K, 2)`` ``(row, col)`` source cells (they count as free).
+        corner_cutting: whether a diagonal move may pass between two blocked cells.
 
     Returns:
         ``(K, H, W)`` int32 step counts, ``UNREACHABLE`` where no path exists.
@@ -35,12 +53,16 @@ def distance_fields(free: npt.NDArray[np.bool_], sources: npt.NDArray[np.int64])
     reached[np.arange(n_sources), sources[:, 0] + 1, sources[:, 1] + 1] = True
     dist[reached[:, 1:-1, 1:-1]] = 0
     passable = free[None, :, :]
+    steps = [(int(dr), int(dc)) for dr, dc in MOVES[1:]]
+    # cell X is reached from X + (dr, dc); a diagonal step passes X + (dr, 0) and X + (0, dc)
+    squeeze = {(dr, dc): diagonal_open(free, dr, dc) for dr, dc in steps if dr and dc and not corner_cutting}
     step = 0
     while True:
         step += 1
         grown = np.zeros((n_sources, height, width), dtype=bool)
-        for dr, dc in MOVES[1:]:
-            grown |= reached[:, 1 + dr : 1 + dr + height, 1 + dc : 1 + dc + width]
+        for dr, dc in steps:
+            came = reached[:, 1 + dr : 1 + dr + height, 1 + dc : 1 + dc + width]
+            grown |= came & squeeze[(dr, dc)] if (dr, dc) in squeeze else came
         frontier = grown & passable & ~reached[:, 1:-1, 1:-1]  # (K, H, W)
         if not frontier.any():
             return dist
@@ -48,7 +70,21 @@ def distance_fields(free: npt.NDArray[np.bool_], sources: npt.NDArray[np.int64])
         reached[:, 1:-1, 1:-1] |= frontier
 
 
-def distance_field_reference(free: npt.NDArray[np.bool_], source: tuple[int, int]) -> npt.NDArray[np.int32]:
+def _squeezes(free: npt.NDArray[np.bool_], r: int, c: int, dr: int, dc: int) -> bool:
+    """The move from ``(r, c)`` by ``(dr, dc)`` passes between two blocked cells (off-grid is blocked)."""
+    if not (dr and dc):
+        return False
+    height, width = free.shape
+
+    def blocked(rr: int, cc: int) -> bool:
+        return not (0 <= rr < height and 0 <= cc < width and free[rr, cc])
+
+    return blocked(r + dr, c) and blocked(r, c + dc)
+
+
+def distance_field_reference(
+    free: npt.NDArray[np.bool_], source: tuple[int, int], corner_cutting: bool = True
+) -> npt.NDArray[np.int32]:
     """Loop reference of :func:`distance_fields` for one source (plain BFS with a queue)."""
     height, width = free.shape
     dist = np.full((height, width), UNREACHABLE, dtype=np.int32)
@@ -59,6 +95,8 @@ def distance_field_reference(free: npt.NDArray[np.bool_], source: tuple[int, int
         for dr, dc in MOVES[1:]:
             nr, nc = r + int(dr), c + int(dc)
             if 0 <= nr < height and 0 <= nc < width and free[nr, nc] and dist[nr, nc] == UNREACHABLE:
+                if not corner_cutting and _squeezes(free, r, c, int(dr), int(dc)):
+                    continue
                 dist[nr, nc] = dist[r, c] + 1
                 queue.append((nr, nc))
     return dist
@@ -68,10 +106,11 @@ def distance_field_reference(free: npt.NDArray[np.bool_], source: tuple[int, int
 GEODESIC_CELL_BUDGET: Final[int] = 2**22
 
 
-def component_labels(free: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
+def component_labels(free: npt.NDArray[np.bool_], corner_cutting: bool = True) -> npt.NDArray[np.int64]:
     """Label the 8-connected regions of ``free`` cells: ``(H, W)``, -1 on blocked cells.
 
-    Two cells get the same label exactly when a robot can walk from one to the other.
+    Two cells get the same label exactly when a robot can walk from one to the other
+    (``corner_cutting=False``: without diagonal moves between two blocked cells).
     """
     height, width = free.shape
     labels = np.full((height, width), -1, dtype=np.int64)
@@ -90,6 +129,8 @@ def component_labels(free: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
                 for dr, dc in steps:
                     nr, nc = r + dr, c + dc
                     if 0 <= nr < height and 0 <= nc < width and free_list[nr][nc] and label_rows[nr][nc] < 0:
+                        if not corner_cutting and _squeezes(free, r, c, dr, dc):
+                            continue
                         label_rows[nr][nc] = next_label
                         queue.append((nr, nc))
             next_label += 1

@@ -255,6 +255,29 @@ class Scenario:
         return out
 
     @cached_property
+    def nest_distances_without_corners(self) -> npt.NDArray[np.int32]:
+        """``nest_distances`` when a diagonal move may not pass between two obstacle cells
+        (the env's ``corner_cutting=False``)."""
+        out = distance_fields(~self.static_mask, self.robot_nests, corner_cutting=False)
+        out.setflags(write=False)
+        return out
+
+    def check_reachable(self, corner_cutting: bool = True) -> None:
+        """``ValueError`` naming the first robot whose nest cannot be reached from its start
+        around the static obstacles (``corner_cutting=False``: without squeezing diagonally
+        between two obstacle cells)."""
+        labels = component_labels(~self.static_mask, corner_cutting=corner_cutting)
+        starts, nests = self.robot_starts, self.robot_nests
+        for i in range(self.n_robots):
+            if labels[starts[i, 0], starts[i, 1]] != labels[nests[i, 0], nests[i, 1]]:
+                g, j = divmod(i, self.group_size)
+                how = "" if corner_cutting else " without squeezing between obstacle cells (corner_cutting=False)"
+                raise ValueError(
+                    f"Scenario {self.name!r}: nests[{g}][{j}]={self.nests[g][j]} cannot be reached from "
+                    f"starts[{j}]={self.starts[j]} around the static obstacles{how}"
+                )
+
+    @cached_property
     def makespan_lower_bound(self) -> int:
         """Steps until the last robot could arrive with nothing but static walls in its way:
         max over robots of release step + geodesic steps from start to nest (Chebyshev steps,

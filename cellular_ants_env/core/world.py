@@ -117,7 +117,9 @@ class World:
         events: count of status and slot changes (observers refresh cached fields on it).
     """
 
-    def __init__(self, scenarios: list[Scenario], geodesic: bool = True, slot_swaps: bool = True) -> None:
+    def __init__(
+        self, scenarios: list[Scenario], geodesic: bool = True, slot_swaps: bool = True, corner_cutting: bool = True
+    ) -> None:
         if not scenarios:
             raise ValueError("World needs at least one scenario")
         first = scenarios[0]
@@ -139,6 +141,13 @@ class World:
         self.swapped = NO_ROBOTS  # global indices of the robots of the latest swap
         self.geodesic = geodesic
         self.slot_swaps = slot_swaps
+        #: a diagonal move may pass between two obstacle cells (False: it is refused, as for a body)
+        self.corner_cutting = corner_cutting
+        # per action: flat offsets of the two cells a diagonal move passes between (0 otherwise)
+        sides = np.zeros((9, 2, 2), dtype=np.int64)
+        sides[:, 0, 0], sides[:, 1, 1] = MOVES[:, 0], MOVES[:, 1]
+        self._beside = sides @ np.array([self.padded_width, 1], dtype=np.int64)  # (9, 2)
+        self._diagonal = (MOVES[:, 0] != 0) & (MOVES[:, 1] != 0)
         #: the (read-only) "nobody arrived" mask a step returns when nobody arrived
         self.no_arrival = np.zeros((self.batch, self.n_robots), dtype=bool)
         self.no_arrival.setflags(write=False)
@@ -150,6 +159,9 @@ class World:
         if len(scenarios) != self.batch:
             raise ValueError(f"World.reset needs {self.batch} scenarios, got {len(scenarios)}")
         check_compatible(scenarios, self.shape(), "evaporation_period")
+        if not self.corner_cutting:
+            for s in scenarios:
+                s.check_reachable(corner_cutting=False)
         self.scenarios = list(scenarios)
         self.period = scenarios[0].evaporation_period
         self.pheromone_lut = pheromone_table(self.levels, self.period)
@@ -178,7 +190,8 @@ class World:
         if self.geodesic:
             # geodesic steps to each nest id over padded flat cells, flattened: (B * N * Hp * Wp,)
             dist = np.zeros((b, n, self.padded_height, self.padded_width), dtype=np.float32)  # frame: never read
-            dist[:, :, 1:-1, 1:-1] = np.stack([s.nest_distances for s in scenarios])
+            fields = [s.nest_distances if self.corner_cutting else s.nest_distances_without_corners for s in scenarios]
+            dist[:, :, 1:-1, 1:-1] = np.stack(fields)
             self.nest_distance = dist.reshape(-1)
 
         self.position = self.start.copy()
@@ -211,7 +224,7 @@ class World:
                 f"reset_envs needs one scenario per env, got {len(envs)} envs and {len(scenarios)} scenarios"
             )
         check_compatible(scenarios, {**self.shape(), "evaporation_period": self.period}, against="this batch")
-        fresh = World(scenarios, geodesic=self.geodesic, slot_swaps=self.slot_swaps)
+        fresh = World(scenarios, geodesic=self.geodesic, slot_swaps=self.slot_swaps, corner_cutting=self.corner_cutting)
         cells, n = self.cells_per_grid, self.n_robots
         for j, b in enumerate(envs):
             self.scenarios[b] = scenarios[j]
@@ -295,7 +308,12 @@ class World:
         position = self.position.reshape(-1)
         target = position + self.moves[flat_actions]
         moving = self._active_flat & (flat_actions != 0)
-        moved, collided = resolve_moves(target, moving, (self.code[target] & CLOSED) == 0, self._claims)
+        target_open = (self.code[target] & CLOSED) == 0
+        if not self.corner_cutting:
+            beside = position[:, None] + self._beside[flat_actions]  # (B * N, 2)
+            squeezed = ((self.code[beside] & (WALL | MOVER)) != 0).all(axis=1) & self._diagonal[flat_actions]
+            target_open &= ~squeezed
+        moved, collided = resolve_moves(target, moving, target_open, self._claims)
         headings = flat_actions[moved]
         self.begin_step()
         rc = self.robot_rc.reshape(-1, 2)[moved] + np.take(MOVES, headings, axis=0)  # one Moore cell each

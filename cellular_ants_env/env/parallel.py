@@ -272,7 +272,7 @@ class CellularAntsEnv(ParallelEnv):
         cells = world.robot_rc[0].copy() if everyone else world.robot_rc[0, live]  # (K, 2), fresh every step
         if len(self._waiting_rows):
             cells[self._waiting_rows] = -1
-        masks = self.layout.action_masks(observations)
+        masks = self.layout.action_masks(observations, self.config.corner_cutting)
         infos = {}
         for agent, fixed, cell, hit, mask in zip(agents, self._info_fixed, cells, collided.tolist(), masks):
             info = fixed.copy()  # the template has every key already: no resizing

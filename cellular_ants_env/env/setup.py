@@ -41,6 +41,12 @@ class ScenarioSource:
     def of(cls, scenario: str | Scenario, overrides: dict[str, Any]) -> ScenarioSource:
         family = FAMILIES[scenario] if isinstance(scenario, str) and scenario in FAMILIES else None
         if family is not None:
+            if not family.fixed_shape:
+                raise ValueError(
+                    f"scenario {scenario!r}: the maps of family {scenario!r} differ in size or team, and an env's "
+                    f"size is fixed; name one map as '{scenario}/<seed>', or draw from a family of one size "
+                    f"({', '.join(n for n, f in FAMILIES.items() if f.fixed_shape)})"
+                )
             base = family.make(family.train_seeds.start)
         elif isinstance(scenario, Scenario):
             base = scenario

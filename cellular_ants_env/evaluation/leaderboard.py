@@ -13,8 +13,9 @@ import io
 from pathlib import Path
 from typing import Any
 
+from cellular_ants_env.errors import check_choice
 from cellular_ants_env.evaluation.log import EpisodeLog, record_key
-from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, suites
+from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, PROTOCOL_VERSIONS, suites
 from cellular_ants_env.evaluation.runner import (
     CHECKPOINT_PREFIX,
     DEFAULT_POLICIES,
@@ -22,7 +23,7 @@ from cellular_ants_env.evaluation.runner import (
     file_hash,
     policy_factory,
 )
-from cellular_ants_env.evaluation.stats import aggregate, label, normalise
+from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise
 from cellular_ants_env.files import write_text
 
 REFERENCE = "ca_rules"
@@ -36,12 +37,14 @@ def run_leaderboard(
     workers: int = 1,
     progress: bool = True,
     plots: bool = True,
+    version: str = PROTOCOL_VERSION,
 ) -> list[dict[str, Any]]:
     """Evaluate ``policies`` (and checkpoints, each loaded by ``load_checkpoint``) on the protocol.
 
     Returns the aggregated rows. Episodes already in ``out/episodes.jsonl`` are not run again.
     """
     out = Path(out)
+    check_choice("protocol version", version, PROTOCOL_VERSIONS)
     for spec in policies:
         policy_factory(spec)
     entries: list[tuple[str, str | None]] = [(p, None) for p in policies]
@@ -52,9 +55,9 @@ def run_leaderboard(
     wanted: set[tuple[Any, ...]] = set()
     with EpisodeLog(out / "episodes.jsonl") as log:  # one writer at a time
         for policy, checkpoint in entries:
-            for suite in suites(quick):
+            for suite in suites(quick, version):
                 keys = {
-                    (PROTOCOL_VERSION, policy, checkpoint, suite.name, sc, seed, suite.backend): (sc, seed)
+                    (version, policy, checkpoint, suite.name, sc, seed, suite.backend): (sc, seed)
                     for sc, seed in suite.episodes
                 }
                 wanted.update(keys)
@@ -70,6 +73,7 @@ def run_leaderboard(
                         checkpoint=checkpoint,
                         progress=progress,
                         on_record=log.append,
+                        protocol=version,
                     )
         records = [r for r in log.records if record_key(r) in wanted]
         notes = []
@@ -78,7 +82,7 @@ def run_leaderboard(
         if log.set_aside:
             notes.append(f"{log.set_aside} torn line(s) were set aside in episodes.jsonl.corrupt.")
     rows = aggregate(records)
-    write_text(out / "LEADERBOARD.md", markdown_table(rows) + "".join(f"\n{n}\n" for n in notes))
+    write_text(out / "LEADERBOARD.md", markdown_table(rows, version) + "".join(f"\n{n}\n" for n in notes))
     write_text(out / "LEADERBOARD.csv", csv_table(rows))
     for note in notes:
         print(note)
@@ -89,31 +93,43 @@ def run_leaderboard(
     return rows
 
 
-def markdown_table(rows: list[dict[str, Any]]) -> str:
-    """Per policy and suite: IQM [95% CI] of the headline metrics, success vs the CA rules."""
+#: Metrics of the tables that are not proportions (mean and IQM each).
+SCORES: tuple[str, ...] = tuple(m for m in HEADLINE if m not in PROPORTIONS)
+
+
+def _ci(e: Estimate) -> str:
+    return f"{e.value:.3f} [{e.low:.3f}, {e.high:.3f}]"
+
+
+def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION) -> str:
+    """Per policy and suite: the proportions with Wilson intervals, mean and IQM [95% CI] of the
+    other headline metrics, the distinct outcomes, and success and makespan against the CA rules."""
     success = normalise(rows, REFERENCE, "success", "mean")
     makespan = normalise(rows, REFERENCE, "makespan_ratio")
-    head = " | ".join(f"{m} IQM [95% CI]" for m in HEADLINE)
+    head = " | ".join(f"{m} mean [95% CI] | {m} IQM [95% CI]" for m in SCORES)
     lines = [
-        f"Protocol {PROTOCOL_VERSION}. IQM and 95% stratified bootstrap intervals over episodes. Normalised to the "
-        "CA rules: 'success / CA' is the success mean over theirs (higher is better), 'makespan / CA' the "
+        f"Protocol {version}. 'all home' (every robot reached its nest) and 'clean' (all home, no "
+        "collision) are proportions of episodes with 95% Wilson intervals; the other metrics show the "
+        "mean and the IQM, each with a 95% stratified bootstrap interval. 'distinct' counts the different "
+        "outcomes among the episodes (a deterministic policy on one map gives one). Normalised to the CA "
+        "rules: 'success / CA' is the all-home rate over theirs (higher is better), 'makespan / CA' the "
         "makespan-ratio IQM over theirs (lower is better). Per-episode records: episodes.jsonl.",
         "",
-        f"| policy | suite | episodes | {head} | success mean [95% CI] | success / CA | makespan / CA |",
-        "|---|---|---:|" + "---:|" * (len(HEADLINE) + 3),
+        f"| policy | suite | episodes | distinct | all home [95% CI] | clean [95% CI] | {head} "
+        "| success / CA | makespan / CA |",
+        "|---|---|---:|---:|" + "---:|" * (2 + 2 * len(SCORES) + 2),
     ]
 
     def shown(value: float | None) -> str:
         return "-" if value is None else f"{value:.2f}"
 
     for r in rows:
-        cells = [f"{r[m]['iqm'].value:.3f} [{r[m]['iqm'].low:.3f}, {r[m]['iqm'].high:.3f}]" for m in HEADLINE]
+        cells = [f"{_ci(r[m]['mean'])} | {_ci(r[m]['iqm'])}" for m in SCORES]
         key = (r["policy"], r["suite"])
-        mean = r["success"]["mean"]
-        normalised = f"{shown(success.get(key))} | {shown(makespan.get(key))}"
         lines.append(
-            f"| {r['policy']} | {r['suite']} | {r['episodes']} | {' | '.join(cells)} "
-            f"| {mean.value:.3f} [{mean.low:.3f}, {mean.high:.3f}] | {normalised} |"
+            f"| {r['policy']} | {r['suite']} | {r['episodes']} | {r['distinct']} | {_ci(r['success']['mean'])} "
+            f"| {_ci(r['clean']['mean'])} | {' | '.join(cells)} "
+            f"| {shown(success.get(key))} | {shown(makespan.get(key))} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -121,15 +137,20 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
 def csv_table(rows: list[dict[str, Any]]) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    header = ["policy", "suite", "episodes"]
-    for m in HEADLINE:
+    header = ["policy", "suite", "episodes", "distinct"]
+    for m in PROPORTIONS:
+        header += [f"{m}_rate", f"{m}_low", f"{m}_high"]
+    for m in SCORES:
         header += [f"{m}_iqm", f"{m}_iqm_low", f"{m}_iqm_high", f"{m}_mean", f"{m}_mean_low", f"{m}_mean_high"]
     success = normalise(rows, REFERENCE, "success", "mean")
     makespan = normalise(rows, REFERENCE, "makespan_ratio")
-    writer.writerow([*header, "success_mean_over_ca", "makespan_ratio_iqm_over_ca"])
+    writer.writerow([*header, "success_rate_over_ca", "makespan_ratio_iqm_over_ca"])
     for r in rows:
-        values: list[Any] = [r["policy"], r["suite"], r["episodes"]]
-        for m in HEADLINE:
+        values: list[Any] = [r["policy"], r["suite"], r["episodes"], r["distinct"]]
+        for m in PROPORTIONS:
+            e = r[m]["mean"]
+            values += [e.value, e.low, e.high]
+        for m in SCORES:
             values += [
                 r[m]["iqm"].value,
                 r[m]["iqm"].low,

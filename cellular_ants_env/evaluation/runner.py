@@ -27,7 +27,7 @@ from tqdm import tqdm
 
 from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.errors import check_choice, check_int
-from cellular_ants_env.evaluation.protocol import METRICS, ON_ARRIVAL, PROTOCOL_VERSION
+from cellular_ants_env.evaluation.protocol import METRICS, ON_ARRIVAL, PROTOCOL_VERSION, PROTOCOL_VERSIONS
 from cellular_ants_env.policies.base import BasePolicy
 from cellular_ants_env.policies.registry import POLICIES
 
@@ -136,6 +136,7 @@ def run_episode(
     backend: str = "grid",
     suite: str | None = None,
     checkpoint: str | None = None,
+    protocol: str = PROTOCOL_VERSION,
 ) -> dict[str, Any]:
     """One episode as a record (see the module docstring of ``cellular_ants_env.evaluation``)."""
     import cellular_ants_env
@@ -151,7 +152,7 @@ def run_episode(
     if missing:  # the protocol's metrics are a contract of the records
         raise RuntimeError(f"episode metrics lack {sorted(missing)}")
     return {
-        "protocol": PROTOCOL_VERSION,
+        "protocol": protocol,
         "policy": policy,
         "checkpoint": checkpoint,
         "suite": suite,
@@ -207,7 +208,7 @@ def die_with_parent(parent: int) -> None:
 PR_SET_PDEATHSIG = 1
 
 
-def _run_job(job: tuple[str, str, int, str, str | None, str | None]) -> dict[str, Any]:
+def _run_job(job: tuple[str, str, int, str, str | None, str | None, str]) -> dict[str, Any]:
     return run_episode(*job)
 
 
@@ -223,6 +224,7 @@ def evaluate(
     progress: bool = False,
     episodes: Sequence[tuple[str, int]] | None = None,
     on_record: Callable[[dict[str, Any]], None] | None = None,
+    protocol: str = PROTOCOL_VERSION,
 ) -> list[dict[str, Any]]:
     """Per-episode records of ``policy`` on every (scenario, seed) pair.
 
@@ -236,12 +238,14 @@ def evaluate(
         progress: draw a progress bar on stderr.
         episodes: explicit ``(scenario, seed)`` pairs.
         on_record: called with each record as it completes, in order (e.g. to append it to a log).
+        protocol: the protocol version stored in the records.
     """
     check_choice("backend", backend, BACKEND_NAMES)
     workers = check_int("workers", workers, minimum=1)
     policy_factory(policy)  # fail early on a bad name
     pairs = list(episodes) if episodes is not None else list(product(scenarios, seeds))
-    jobs = [(policy, scenario, int(seed), backend, suite, checkpoint) for scenario, seed in pairs]
+    check_choice("protocol version", protocol, PROTOCOL_VERSIONS)
+    jobs = [(policy, scenario, int(seed), backend, suite, checkpoint, protocol) for scenario, seed in pairs]
     label = f"{policy}" + (f" / {suite}" if suite else "")
     bar = tqdm(total=len(jobs), desc=label, unit="episode", file=sys.stderr, dynamic_ncols=True) if progress else None
     records: list[dict[str, Any]] = []

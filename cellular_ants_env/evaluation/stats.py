@@ -1,10 +1,21 @@
-"""Aggregate episode records: mean and IQM with 95% stratified bootstrap confidence intervals.
+"""Aggregate episode records: proportions with Wilson intervals, mean and IQM with 95%
+stratified bootstrap confidence intervals, and how many distinct outcomes a suite holds.
 
-Statistics follow the practice of rliable and BenchMARL: the interquartile mean (IQM, the mean
-of the middle 50%) is robust to outliers; intervals come from scipy's bootstrap (percentile
-method), resampling episodes within each scenario of a suite (stratified) when every scenario
-has several episodes, and across the suite's episodes otherwise (one episode per procedural
-map). Scores can be normalised by a reference policy's IQM (the CA rules).
+* A success rate is a proportion (each episode 0 or 1): its interval is Wilson's score interval
+  (``scipy.stats.binomtest(...).proportion_ci(method="wilson")``), which does not collapse to
+  [1, 1] at 100 of 100 as a bootstrap does. Two proportions per row: ``success`` (every robot
+  home) and ``clean`` (every robot home and no collision).
+* Every other metric gets its mean and its interquartile mean (IQM, the mean of the middle 50%,
+  robust to outliers; the practice of rliable and BenchMARL), each with a scipy bootstrap
+  interval (percentile method), resampling episodes within each scenario of a suite
+  (stratified) when every scenario has several episodes, and across the suite's episodes
+  otherwise (one episode per procedural map). The mean is always shown beside the IQM: an IQM
+  of 0 collisions can hide a mean of 0.4.
+* ``distinct``: how many different outcomes (the metric values of an episode) the episodes of a
+  row hold. A deterministic policy on a fixed map gives the same outcome for every seed, so 60
+  episodes may hold 3 outcomes: the tables say so.
+
+Scores can be normalised by a reference policy's (the CA rules).
 """
 
 from __future__ import annotations
@@ -66,16 +77,40 @@ def bootstrap(strata: list[np.ndarray], statistic: str, seed: int = 0, resamples
     return Estimate(value, float(result.confidence_interval.low), float(result.confidence_interval.high))
 
 
+def wilson(successes: int, trials: int) -> Estimate:
+    """The proportion ``successes / trials`` with its 95% Wilson score interval."""
+    if trials <= 0:
+        raise ValueError(f"wilson: trials must be at least 1, got {trials}")
+    if not 0 <= successes <= trials:
+        raise ValueError(f"wilson: successes must lie in 0..{trials}, got {successes}")
+    ci = stats.binomtest(successes, trials).proportion_ci(confidence_level=0.95, method="wilson")
+    return Estimate(successes / trials, float(ci.low), float(ci.high))
+
+
+#: Proportions of a row: name -> whether an episode counts.
+PROPORTIONS: dict[str, Any] = {
+    "success": lambda m: float(m["success"]) >= 1.0,
+    "clean": lambda m: float(m["success"]) >= 1.0 and float(m["collisions"]) == 0.0,
+}
+
+
 def aggregate(records: list[dict[str, Any]], metrics: tuple[str, ...] = HEADLINE) -> list[dict[str, Any]]:
-    """One row per (policy, suite): episodes, and mean and IQM with CIs for each metric."""
+    """One row per (policy, suite): episodes, distinct outcomes, the proportions ``success`` and
+    ``clean`` (``{"mean": Wilson estimate}``) and, for every other metric, mean and IQM with
+    bootstrap CIs (``{"mean": ..., "iqm": ...}``)."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in records:
         groups[(label(r), r["suite"])].append(r)
     rows = []
     for (policy, suite), eps in sorted(groups.items()):
-        row: dict[str, Any] = {"policy": policy, "suite": suite, "episodes": len(eps)}
+        outcomes = {(e["scenario"], tuple(sorted(e["metrics"].items()))) for e in eps}
+        row: dict[str, Any] = {"policy": policy, "suite": suite, "episodes": len(eps), "distinct": len(outcomes)}
+        for name, counts in PROPORTIONS.items():
+            row[name] = {"mean": wilson(sum(bool(counts(e["metrics"])) for e in eps), len(eps))}
         by_scenario: dict[str, list[float]] = defaultdict(list)
         for metric in metrics:
+            if metric in PROPORTIONS:
+                continue
             by_scenario.clear()
             for e in eps:
                 by_scenario[e["scenario"]].append(float(e["metrics"][metric]))

@@ -53,13 +53,17 @@ from cellular_ants_env.policies.rules import (
     FAMILY_NAMES,
     FAMILY_TABLE,
     FOLLOW_WALL,
+    FORMATION,
     GREEDY,
     GREEDY_OR_BYPASS,
     NONE,
     RING,
     RING_MOORE,
+    RULE_SETS,
     SCAN_TABLE,
     WAIT,
+    Rules,
+    rule_additions,
 )
 from cellular_ants_env.types import RING_OF_MOORE, moore_index
 
@@ -140,6 +144,10 @@ class Memory:
         seen: last step's obstacle ring pattern (bits), -1 unknown.
         last_to_nest: ``(K, 2)`` last step's offset to the nest.
         waited: steps waited at a blocked cell for a moving obstacle.
+        mates_last: ``(K, 2, 2)`` last step's offsets to the left and right neighbour (0 unheard).
+        mates_heard: ``(K, 2)`` whether each neighbour was heard last step.
+        still: ``(K, 2)`` consecutive steps each neighbour has not moved.
+        formation_waits: consecutive steps waited for a formation neighbour.
     """
 
     bypass: BoolArr
@@ -152,6 +160,10 @@ class Memory:
     seen: IntArr
     last_to_nest: IntArr
     waited: IntArr
+    mates_last: IntArr
+    mates_heard: BoolArr
+    still: IntArr
+    formation_waits: IntArr
 
     @classmethod
     def fresh(cls, n: int) -> Memory:
@@ -167,6 +179,10 @@ class Memory:
             seen=np.full(n, -1, dtype=np.int64),
             last_to_nest=np.zeros((n, 2), dtype=np.int64),
             waited=np.zeros(n, dtype=np.int64),
+            mates_last=np.zeros((n, 2, 2), dtype=np.int64),
+            mates_heard=np.zeros((n, 2), dtype=bool),
+            still=np.zeros((n, 2), dtype=np.int64),
+            formation_waits=np.zeros(n, dtype=np.int64),
         )
 
     @property
@@ -236,6 +252,10 @@ class CARulePolicy(BasePolicy):
     Args:
         env: the env it acts in (for the observation layout and the agents).
         seed: seed of the ACO rule's random draws.
+        rules: ``"extended"`` (the default: the chapter's rules and all of our additions,
+            ``rules.ADDITIONS``), ``"paper"`` (only what the chapter specifies) or a collection
+            of addition names.
+        without: additions to switch off (e.g. ``("turn_back",)``), for ablations.
         alpha, beta: exponents of the pheromone and of the heuristic in the ACO rule (Eq. 9.4).
         sync_distance: within this many cells of the nest formation control comes before the
             pheromone (ours: every subgroup arrives together); 0 turns that off.
@@ -245,9 +265,14 @@ class CARulePolicy(BasePolicy):
         seen_patience: steps it gives way to a robot it sees.
         turn_back: the detour allowed before a bypass that leads away from the nest turns back
             (doubled at every turn).
+        turn_growth: the factor by which the allowed detour grows at every turn.
         max_flips: cap of the turn-back count (so the allowed detour stays finite).
         jam_limit: steps with a robot on the chosen cell before the robot scans around it.
         mover_wait: steps a blocked robot waits for obstacles that move.
+        still_limit: steps a formation neighbour may stand still before the robot stops waiting
+            for it (``formation_bound``).
+        side_step: steps a robot's greedy move may hold a robot before it steps around it
+            (``side_step``).
     """
 
     name = "ca_rules"
@@ -257,6 +282,8 @@ class CARulePolicy(BasePolicy):
         env: Any,
         seed: int | None = 0,
         *,
+        rules: Rules = "extended",
+        without: tuple[str, ...] | list[str] | str = (),
         alpha: float = 1.0,
         beta: float = 2.0,
         sync_distance: int = 3,
@@ -264,11 +291,18 @@ class CARulePolicy(BasePolicy):
         patience: int = 2,
         seen_patience: int = 4,
         turn_back: int = 1,
+        turn_growth: int = 4,
         max_flips: int = 16,
         jam_limit: int = 1,
         mover_wait: int = 5,
+        still_limit: int = 4,
+        side_step: int = 3,
     ) -> None:
         super().__init__(env, seed)
+        #: The additions to the chapter's rules in use (``rules.ADDITIONS`` names).
+        self.additions = rule_additions(rules, without)
+        #: ``"paper"``, ``"extended"`` or ``"custom"`` (another set of additions).
+        self.rules = next((name for name, adds in RULE_SETS.items() if adds == self.additions), "custom")
         self.alpha = check_float("alpha", alpha, minimum=0.0)
         self.beta = check_float("beta", beta, minimum=0.0)
         self.sync_distance = check_int("sync_distance", sync_distance, minimum=0)
@@ -276,13 +310,20 @@ class CARulePolicy(BasePolicy):
         self.patience = check_int("patience", patience, minimum=0)
         self.seen_patience = check_int("seen_patience", seen_patience, minimum=0)
         self.turn_back = check_int("turn_back", turn_back, minimum=0)
+        self.turn_growth = check_int("turn_growth", turn_growth, minimum=1, maximum=16)
         self.max_flips = check_int("max_flips", max_flips, minimum=0, maximum=40)
         self.jam_limit = check_int("jam_limit", jam_limit, minimum=1)
         self.mover_wait = check_int("mover_wait", mover_wait, minimum=0)
+        self.still_limit = check_int("still_limit", still_limit, minimum=1)
+        self.side_step = check_int("side_step", side_step, minimum=1)
         channels = ("obstacle", "robot", "nest", "pheromone")  # the ring cells of each, by name
         self._ring_columns = np.concatenate(
             [np.arange(self.layout.slices[c].start, self.layout.slices[c].stop)[RING_MOORE] for c in channels]
         )
+        config = getattr(getattr(env, "unwrapped", env), "config", None)
+        #: The env lets a diagonal move pass between two obstacle cells (``EnvConfig.corner_cutting``);
+        #: where it does not, the robot knows its body cannot and counts such a cell as blocked.
+        self.corner_cutting = bool(getattr(config, "corner_cutting", True))
         self.agents: list[str] = list(getattr(env, "possible_agents", []))
         self._row = {a: i for i, a in enumerate(self.agents)}
         self.memory = Memory.fresh(len(self.agents))
@@ -323,7 +364,8 @@ class CARulePolicy(BasePolicy):
         if len(aco):
             target[aco] = self._aco(candidates[aco], p.pheromone[aco], p.to_nest[aco])
         go, yielding = self._give_way(p, mem, target)
-        self._remember(p, mem, target, go, yielding, follow, starting, wait_for_mover)
+        waits_in_line = (family == FORMATION) & (decision == WAIT)
+        self._remember(p, mem, target, go, yielding, follow, starting, wait_for_mover, waits_in_line)
         self.memory.store(rows, mem)
         self.family[rows] = family
         return np.where(go, target + 1, 0).astype(np.int64)
@@ -349,8 +391,11 @@ class CARulePolicy(BasePolicy):
         mates = tuple(
             (get(obs, name).astype(np.int64), get(obs, f"{name}_present")[:, 0] > 0.5) for name in ("left", "right")
         )
+        obstacle = cells[:, 0] > 0.5
+        if not self.corner_cutting:  # a diagonal cell between two obstacle cells cannot be entered
+            obstacle[:, 1::2] |= obstacle[:, 0::2] & np.roll(obstacle[:, 0::2], -1, axis=1)
         return Percept(
-            obstacle=cells[:, 0] > 0.5,
+            obstacle=obstacle,
             robot=cells[:, 1] > 0.5,
             nest=cells[:, 2] > 0.5,
             pheromone=cells[:, 3],
@@ -379,7 +424,7 @@ class CARulePolicy(BasePolicy):
         # a wall out of sight two steps in a row cannot be followed (a moving obstacle went
         # away; round a corner the wall comes back into sight after one step): leave too
         obstacle_near = p.obstacle.any(axis=1)
-        lost = ~obstacle_near & (mem.seen == 0)
+        lost = ~obstacle_near & (mem.seen == 0) & ("bypass_end" in self.additions)
         leave = mem.bypass & ((p.on_line & (p.remaining < mem.hit)) | lost)
         was_bypassing = mem.bypass
         mem.bypass = mem.bypass & ~leave & p.active
@@ -388,12 +433,16 @@ class CARulePolicy(BasePolicy):
         not_back = NOT_BACK[p.heading_ring]
         candidates = forward & not_back & (p.pheromone > 0) & ~p.robot & ~p.obstacle
         pheromone_ahead = candidates.any(axis=1)
-        near_nest = p.remaining <= self.sync_distance
+        near_nest = (p.remaining <= self.sync_distance) & ("final_approach" in self.additions)
         behind = np.zeros(k, dtype=bool)  # a neighbour behind, not so close that we are in its way
-        for mate, heard in p.mates:
+        bounded = "formation_bound" in self.additions
+        for m, (mate, heard) in enumerate(p.mates):
             close = chebyshev(mate) <= self.wait_margin
             along = mate[:, 0] * p.travel[:, 0] + mate[:, 1] * p.travel[:, 1]
-            behind |= heard & (along < 0) & ~close
+            waits_for = heard & (along < 0) & ~close
+            if bounded:  # not for a neighbour that stands still, nor for ever
+                waits_for &= (mem.still[:, m] < self.still_limit) & (mem.formation_waits < 2 * chebyshev(mate) + 4)
+            behind |= waits_for
         facts = mem.bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
         family = np.where(p.active, FAMILY_TABLE[facts], NONE)
         decision = np.where(p.active, DECISION_TABLE[facts], -1)
@@ -414,12 +463,14 @@ class CARulePolicy(BasePolicy):
         # steps) for them to pass; if not, it bypasses
         blocked_here = (decision == GREEDY_OR_BYPASS) & greedy_blocked
         probe = blocked_here & (mem.waited == 0) & ~was_bypassing  # a fresh hit: look once more
+        probe &= "look_twice" in self.additions
         changed = np.zeros(len(decision), dtype=bool)
         looked = np.flatnonzero(blocked_here & (mem.waited > 0))
         if len(looked):
             moved = mem.last_to_nest[looked] - p.to_nest[looked]
             changed[looked] = obstacles_changed(p.obstacle[looked], mem.seen[looked], moved)
-        wait_for_mover = (probe | (blocked_here & changed)) & (mem.waited < self.mover_wait)
+        keep_waiting = blocked_here & changed & ("mover_wait" in self.additions)
+        wait_for_mover = (probe | keep_waiting) & (mem.waited < self.mover_wait)
         decision = np.where(wait_for_mover, WAIT, decision)
 
         # start a bypass on the side of the slot; the centre robot takes the side with more free cells
@@ -443,10 +494,10 @@ class CARulePolicy(BasePolicy):
         # edge) turns back: the robot reverses along the wall and bypasses on the other side (the
         # allowed detour doubles at every turn, so some turn finds the way round); a robot jammed
         # head-on in a corridor turns back too, unless it already did
-        runaway = (p.remaining > mem.hit + self.turn_back * 2**mem.flips) | (
+        runaway = (p.remaining > mem.hit + self.turn_back * np.power(float(self.turn_growth), mem.flips)) | (
             (mem.stuck >= self.jam_limit) & (mem.flips == 0)
         )
-        flip = (decision == FOLLOW_WALL) & runaway
+        flip = (decision == FOLLOW_WALL) & runaway & ("turn_back" in self.additions)
         mem.side = np.where(flip, 1 - mem.side, mem.side)
         mem.flips = np.where(starting | ~mem.bypass, 0, mem.flips + flip)
 
@@ -455,7 +506,7 @@ class CARulePolicy(BasePolicy):
         # (when that cell has come free, a moving obstacle or a corner, the scan starts 90 degrees
         # from the heading toward the wall side instead); a robot that has been on the chosen
         # cell scans around robots too
-        jammed = mem.stuck >= self.jam_limit
+        jammed = (mem.stuck >= self.jam_limit) & ("jam" in self.additions)
         pattern = np.where(jammed, bits(p.obstacle | p.robot), bits(p.obstacle))
         follow = decision == FOLLOW_WALL
         wall_blocked = (mem.wall >= 0) & p.obstacle[lane, np.maximum(mem.wall, 0)]
@@ -469,6 +520,14 @@ class CARulePolicy(BasePolicy):
         scanned = SCAN_TABLE[pattern, scan_start, mem.side]
         greedy_move = (decision == GREEDY) | (decision == GREEDY_OR_BYPASS)
         target = np.where(follow | starting, scanned, np.where(greedy_move, p.greedy, -1))
+        if "side_step" in self.additions:
+            # a robot whose greedy move has held a robot for side_step steps steps around it: the
+            # first free cell from the greedy direction, turning to its slot's side
+            t_safe = np.maximum(target, 0)
+            held = greedy_move & (target >= 0) & p.robot[lane, t_safe] & (mem.stuck >= self.side_step)
+            turn_side = (p.slot <= 0).astype(np.int64)
+            around = SCAN_TABLE[bits(p.obstacle | p.robot), p.greedy_safe, turn_side]
+            target = np.where(held, around, target)
         return target, decision, follow, starting, wait_for_mover
 
     def _give_way(self, p: Percept, mem: Memory, target: IntArr) -> tuple[BoolArr, BoolArr]:
@@ -490,7 +549,8 @@ class CARulePolicy(BasePolicy):
             earlier = (mate[:, 0] < 0) | ((mate[:, 0] == 0) & (mate[:, 1] < 0))
             heard_contender |= heard & out_of_sight & near_target & earlier
         yielding = (
-            has_target
+            ("give_way" in self.additions)
+            & has_target
             & ~blocked_now
             & ((seen_contender & (mem.yields < self.seen_patience)) | (heard_contender & (mem.yields < self.patience)))
         )
@@ -506,6 +566,7 @@ class CARulePolicy(BasePolicy):
         follow: BoolArr,
         starting: BoolArr,
         wait_for_mover: BoolArr,
+        waits_in_line: BoolArr,
     ) -> None:
         """The memory for the next step (see :class:`Memory`)."""
         lane = np.arange(len(target))
@@ -516,6 +577,16 @@ class CARulePolicy(BasePolicy):
         mem.flips = np.minimum(mem.flips, self.max_flips)
         mem.stuck = np.where(has_target & p.robot[lane, t_safe], mem.stuck + 1, 0)
         mem.seen = bits(p.obstacle)
+        # a neighbour stood still when its offset changed by exactly the robot's own move
+        # (a jump, as after a slot swap, counts as moving)
+        moved = mem.last_to_nest - p.to_nest  # the robot's own move since last step
+        for m, (mate, heard) in enumerate(p.mates):
+            stood = heard & mem.mates_heard[:, m] & (chebyshev(moved) <= 1)
+            stood &= np.all(mate + moved == mem.mates_last[:, m], axis=1)
+            mem.still[:, m] = np.where(stood, mem.still[:, m] + 1, 0)
+            mem.mates_last[:, m] = mate
+            mem.mates_heard[:, m] = heard
+        mem.formation_waits = np.where(waits_in_line, mem.formation_waits + 1, 0)
         mem.last_to_nest = p.to_nest
         mem.waited = np.where(wait_for_mover, mem.waited + 1, 0)
         # the cell scanned just before the chosen one (blocked, or the best guess) is the wall;

@@ -137,5 +137,61 @@ def scan_reference(blocked: list[bool], start: int, side: int) -> int:
     return -1
 
 
+# ---------------------------------------------------------------------------- our additions
+#: What the extended rules add to the chapter's (``CARulePolicy(rules="extended")``, the
+#: default), by name; ``rules="paper"`` has none of them. Each can be switched off by name
+#: (``CARulePolicy(env, without=("turn_back",))``) or the set given outright
+#: (``rules=("give_way", "jam")``).
+ADDITIONS: Final[dict[str, str]] = {
+    "final_approach": "within sync_distance of the nest formation control comes before pheromone, so every "
+    "subgroup is back in line when it arrives",
+    "look_twice": "a robot whose greedy move is blocked waits one step and looks again before it bypasses",
+    "mover_wait": "while the obstacles around a blocked robot change between looks (they move) it keeps waiting, "
+    "up to mover_wait steps (needs look_twice)",
+    "turn_back": "a bypass that leads ever farther from the nest turns back with a growing allowance "
+    "(turn_back * turn_growth**flips cells), and a robot jammed head-on turns back once",
+    "give_way": "a robot gives way to a robot earlier in reading order that could enter the same cell, for at most "
+    "seen_patience steps to one it sees and patience to one it only hears of",
+    "jam": "a robot that has stood jam_limit steps before a robot on its wall-following path scans around robots too",
+    "bypass_end": "a bypass ends when no obstacle has been in sight for two steps (a moving obstacle went away)",
+    "side_step": "a robot whose greedy move has held a robot for side_step steps steps around it (the first free "
+    "cell from its greedy direction, turning to its slot's side)",
+    "formation_bound": "a robot does not wait for a formation neighbour that has stood still for still_limit steps "
+    "(it waits itself or is blocked), nor longer than 2 * its distance + 4 steps in a row",
+}
+#: The additions of each rule set.
+RULE_SETS: Final[dict[str, frozenset[str]]] = {"paper": frozenset(), "extended": frozenset(ADDITIONS)}
+#: A rule set: a name of ``RULE_SETS`` or a collection of ``ADDITIONS`` names.
+Rules = str | tuple[str, ...] | list[str] | frozenset[str]
+#: Additions that only act with another one on.
+NEEDS: Final[dict[str, str]] = {"mover_wait": "look_twice"}
+
+
+def rule_additions(rules: Rules, without: tuple[str, ...] | list[str] | str = ()) -> frozenset[str]:
+    """The additions of ``rules`` (a name of ``RULE_SETS`` or a collection of ``ADDITIONS``
+    names) minus ``without``; ``ValueError`` naming the allowed values otherwise."""
+    allowed = ", ".join(ADDITIONS)
+    if isinstance(rules, str):
+        if rules not in RULE_SETS:
+            sets = ", ".join(map(repr, RULE_SETS))
+            raise ValueError(f"rules must be one of {sets} or a collection of additions ({allowed}); got {rules!r}")
+        chosen = set(RULE_SETS[rules])
+    else:
+        chosen = set()
+        for name in rules:
+            if name not in ADDITIONS:
+                raise ValueError(f"rules: unknown addition {name!r}; allowed: {allowed}")
+            chosen.add(name)
+    dropped = (without,) if isinstance(without, str) else tuple(without)
+    for name in dropped:
+        if name not in ADDITIONS:
+            raise ValueError(f"without: unknown addition {name!r}; allowed: {allowed}")
+    chosen -= set(dropped)
+    for name, needed in NEEDS.items():
+        if name in chosen and needed not in chosen:
+            raise ValueError(f"rules: addition {name!r} needs {needed!r}; add it or drop {name!r}")
+    return frozenset(chosen)
+
+
 FAMILY_TABLE, DECISION_TABLE = compile_decisions()
 SCAN_TABLE: Final = compile_scan()

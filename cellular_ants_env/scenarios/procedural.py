@@ -1,7 +1,14 @@
 """Procedural scenario families: random maps from a seed, always solvable.
 
-Every family draws obstacles on the paper's grid and team (21 x 25, two subgroups of five,
-starts in row 0, nests in rows 19-20) between rows 3 and 16, so starts and nests stay clear.
+The first four families (``rects``, ``ellipses``, ``mixed``, ``moving``) draw obstacles on the
+paper's grid and team (21 x 25, two subgroups of five, starts in row 0, nests in rows 19-20)
+between rows 3 and 16, so starts and nests stay clear. The harder families (protocol 3) draw
+kinds of maps the paper does not have, each on its own grid and team (:data:`FAMILIES` gives
+the sizes): concave ``traps`` facing the team, walls with gaps and ``corridors``, serpentine
+``mazes``, ``dense`` random cells, ``large`` maps and larger ``teams``. Their episodes are
+longer: ``max_steps = max(100, 2 * lower bound + 10)`` (the paper's 100 steps are about
+twice its maps' lower bound plus 10), with the lower bound of ``Scenario.makespan_lower_bound``.
+
 A map is accepted only when every robot's nest is reachable from its start on a path that
 avoids the static obstacles and every cell any moving obstacle ever covers; otherwise the
 generator draws again (from the same seeded stream, so a seed always gives the same map).
@@ -10,31 +17,80 @@ Seed ranges, the same for every family:
 
 * training: ``0 <= seed < 1_000_000``;
 * held-out: ``1_000_000 <= seed < 1_010_000`` (never used for training; evaluation uses the
-  first seeds of this range).
+  first seeds of this range);
+* validation: ``2_000_000 <= seed < 2_010_000`` (learning curves during training; no
+  evaluation suite contains them).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import zlib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from cellular_ants_env.core.distance import component_labels
-from cellular_ants_env.core.geometry import Ellipse, MovingObstacle, Rect, Shape
-from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.core.geometry import Cell, Ellipse, MovingObstacle, Rect, Shape
+from cellular_ants_env.core.scenario import PAPER_PARAMS, Scenario
 from cellular_ants_env.errors import check_int
 from cellular_ants_env.scenarios.presets import PAPER_HEIGHT, PAPER_NESTS, PAPER_STARTS, PAPER_WIDTH
 
 TRAIN_SEEDS = range(0, 1_000_000)
 HELDOUT_SEEDS = range(1_000_000, 1_010_000)
-ALL_SEEDS = range(TRAIN_SEEDS.start, HELDOUT_SEEDS.stop)
+VALIDATION_SEEDS = range(2_000_000, 2_010_000)
 ROW_MIN, ROW_MAX = 3, 16  # obstacles live in these rows (inclusive)
 MAX_ATTEMPTS = 1000
 
-Drawer = Callable[[np.random.Generator], tuple[list[Shape], list[MovingObstacle]]]
+
+@dataclass(frozen=True)
+class Team:
+    """A family's grid and team: ``Scenario`` fields ``height``, ``width``, ``starts``, ``nests``."""
+
+    height: int
+    width: int
+    starts: tuple[Cell, ...]
+    nests: tuple[tuple[Cell, ...], ...]
+
+    @property
+    def row_max(self) -> int:
+        """Last row obstacles may use: three rows clear in front of the nests (16 on the paper's grid)."""
+        return self.height - len(self.nests) - 3
+
+    @property
+    def columns(self) -> tuple[int, ...]:
+        return tuple(c for _, c in self.starts)
+
+
+def line_team(height: int, width: int, group_size: int, n_groups: int, spacing: int) -> Team:
+    """``n_groups`` subgroups of ``group_size`` robots ``spacing`` columns apart, centred in row 0;
+    group ``g``'s nests in row ``height - 1 - g`` below the starts (as on the paper's grid)."""
+    first = (width - 1 - (group_size - 1) * spacing) // 2
+    cols = tuple(first + j * spacing for j in range(group_size))
+    return Team(
+        height,
+        width,
+        tuple((0, c) for c in cols),
+        tuple(tuple((height - 1 - g, c) for c in cols) for g in range(n_groups)),
+    )
+
+
+PAPER_TEAM = Team(PAPER_HEIGHT, PAPER_WIDTH, PAPER_STARTS, PAPER_NESTS)
+
+
+@dataclass(frozen=True)
+class Draft:
+    """One draw of a family: the team and the obstacles."""
+
+    shapes: list[Shape]
+    movers: list[MovingObstacle] = field(default_factory=list)
+    cells: list[Cell] = field(default_factory=list)
+    team: Team = PAPER_TEAM
+
+
+Drawer = Callable[[np.random.Generator], Draft]
 
 
 def _rect(rng: np.random.Generator) -> Rect:
@@ -51,20 +107,20 @@ def _ellipse(rng: np.random.Generator) -> Ellipse:
     return Ellipse(round(row, 2), round(col, 2), round(ra, 2), round(rb, 2))
 
 
-def _draw_rects(rng: np.random.Generator) -> tuple[list[Shape], list[MovingObstacle]]:
-    return [_rect(rng) for _ in range(int(rng.integers(1, 5)))], []
+def _draw_rects(rng: np.random.Generator) -> Draft:
+    return Draft([_rect(rng) for _ in range(int(rng.integers(1, 5)))])
 
 
-def _draw_ellipses(rng: np.random.Generator) -> tuple[list[Shape], list[MovingObstacle]]:
-    return [_ellipse(rng) for _ in range(int(rng.integers(1, 4)))], []
+def _draw_ellipses(rng: np.random.Generator) -> Draft:
+    return Draft([_ellipse(rng) for _ in range(int(rng.integers(1, 4)))])
 
 
-def _draw_mixed(rng: np.random.Generator) -> tuple[list[Shape], list[MovingObstacle]]:
+def _draw_mixed(rng: np.random.Generator) -> Draft:
     count = int(rng.integers(2, 6))
-    return [_rect(rng) if rng.random() < 0.5 else _ellipse(rng) for _ in range(count)], []
+    return Draft([_rect(rng) if rng.random() < 0.5 else _ellipse(rng) for _ in range(count)])
 
 
-def _draw_moving(rng: np.random.Generator) -> tuple[list[Shape], list[MovingObstacle]]:
+def _draw_moving(rng: np.random.Generator) -> Draft:
     static: list[Shape] = [_rect(rng) for _ in range(int(rng.integers(0, 3)))]
     movers = []
     for _ in range(int(rng.integers(1, 3))):
@@ -84,7 +140,131 @@ def _draw_moving(rng: np.random.Generator) -> tuple[list[Shape], list[MovingObst
                 Rect(row, col, height, width), waypoints=(waypoint,), period=int(rng.integers(1, 4)), mode=mode
             )
         )
-    return static, movers
+    return Draft(static, movers)
+
+
+# ---------------------------------------------------------------------------- harder families
+TRAPS_TEAM = line_team(25, 33, 5, 2, 5)  # columns 6, 11, 16, 21, 26
+CORRIDORS_TEAM = line_team(25, 25, 5, 2, 5)  # the paper's columns, 25 rows
+MAZES_TEAM = line_team(31, 25, 5, 2, 5)
+TRAP_KINDS = ("U", "C", "V")
+
+
+def _draw_traps(rng: np.random.Generator) -> Draft:
+    """A U, C or V opening toward the team, cupping the three centre robots (shifted sideways by
+    up to 2 cells, so it may cup two) or all five."""
+    team = TRAPS_TEAM
+    cols = team.columns
+    wide = rng.random() < 0.5
+    shift = int(rng.integers(-2, 3))
+    if wide:  # holds the whole line
+        left, right = cols[0] - int(rng.integers(2, 4)), cols[-1] + int(rng.integers(2, 4))
+    else:  # cups the three centre robots
+        left, right = cols[1] - int(rng.integers(1, 3)) + shift, cols[3] + int(rng.integers(1, 3)) + shift
+    kind = TRAP_KINDS[int(rng.integers(0, 3))]
+    depth = int(rng.integers(2, 9))  # rows of the arms above the bottom
+    if kind == "V":
+        depth = min(depth, (right - left - 3) // 2)
+    bottom = int(rng.integers(3 + depth, team.row_max + 1))
+    span = right - left + 1
+    if kind == "V":  # arms two cells thick, so that no diagonal slips through
+        shapes: list[Shape] = [Rect(bottom, left + depth, 1, span - 2 * depth)]
+        for k in range(1, depth + 1):
+            shapes += [Rect(bottom - k, left + depth - k, 1, 2), Rect(bottom - k, right - depth + k - 1, 1, 2)]
+        return Draft(shapes, team=team)
+    shapes = [Rect(bottom, left, 1, span), Rect(bottom - depth, left, depth, 1), Rect(bottom - depth, right, depth, 1)]
+    if kind == "C":  # lips narrow the opening
+        lip = int(rng.integers(1, 4))
+        shapes += [Rect(bottom - depth, left, 1, lip + 1), Rect(bottom - depth, right - lip, 1, lip + 1)]
+    return Draft(shapes, team=team)
+
+
+def _wall(row: int, thickness: int, width: int, gaps: list[tuple[int, int]]) -> list[Shape]:
+    """A wall across the map (rows ``row .. row + thickness - 1``) with ``(col, width)`` gaps."""
+    solid = np.ones(width, dtype=bool)
+    for col, w in gaps:
+        solid[col : col + w] = False
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], solid.astype(np.int8), [0]])))
+    return [Rect(row, int(a), thickness, int(b - a)) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def _draw_corridors(rng: np.random.Generator) -> Draft:
+    """1-2 walls across the map, each with 1-3 gaps 1-3 cells wide; a wall 1-8 rows thick makes
+    its gaps corridors that long."""
+    team = CORRIDORS_TEAM
+    shapes: list[Shape] = []
+    row = 4 + int(rng.integers(0, 3))
+    for _ in range(int(rng.integers(1, 3))):
+        room = team.row_max - row + 1
+        if room < 1:
+            break
+        thickness = min(int(rng.integers(1, 9)), room)
+        gaps = [(int(rng.integers(0, team.width - 2)), int(rng.integers(1, 4))) for _ in range(int(rng.integers(1, 4)))]
+        shapes += _wall(row, thickness, team.width, gaps)
+        row += thickness + 2 + int(rng.integers(0, 3))
+    return Draft(shapes, team=team)
+
+
+def _draw_mazes(rng: np.random.Generator) -> Draft:
+    """2-4 walls across the map with one gap each (2-3 cells, at most 2 from the edge), at
+    alternating ends: a serpentine."""
+    team = MAZES_TEAM
+    walls = int(rng.integers(2, 5))
+    top, bottom = 4, team.row_max
+    spacing = (bottom - top) // walls
+    east = rng.random() < 0.5
+    shapes: list[Shape] = []
+    for i in range(walls):
+        row = top + i * spacing + int(rng.integers(0, max(1, spacing - 2)))
+        w, margin = int(rng.integers(2, 4)), int(rng.integers(0, 3))
+        col = team.width - margin - w if east else margin
+        shapes += _wall(row, 1, team.width, [(col, w)])
+        east = not east
+    return Draft(shapes, team=team)
+
+
+def _draw_dense(rng: np.random.Generator) -> Draft:
+    """10-30% of the cells in rows 3-16 of the paper's grid are obstacles, at random."""
+    density = float(rng.uniform(0.10, 0.30))
+    rows = np.arange(ROW_MIN, ROW_MAX + 1)
+    hit = rng.random((len(rows), PAPER_WIDTH)) < density
+    cells = [(int(rows[r]), int(c)) for r, c in np.argwhere(hit)]
+    return Draft([], cells=cells)
+
+
+def _shape_in(rng: np.random.Generator, team: Team, scale: float) -> Shape:
+    """A rectangle or an ellipse between row 3 and ``team.row_max``, ``scale`` times the size of
+    the paper families' shapes."""
+    span = team.row_max - ROW_MIN + 1
+    if rng.random() < 0.5:
+        height = min(int(rng.integers(1, max(2, round(4 * scale)) + 1)), span)
+        width = min(int(rng.integers(2, max(3, round(7 * scale)) + 1)), team.width)
+        row = int(rng.integers(ROW_MIN, team.row_max - height + 2))
+        col = int(rng.integers(0, team.width - width + 1))
+        return Rect(row, col, height, width)
+    ra: float = min(float(rng.uniform(1.0, 3.0)) * scale, (span - 1) / 2)
+    rb = float(rng.uniform(1.5, 4.5)) * scale
+    centre_row = float(rng.uniform(ROW_MIN + ra, max(ROW_MIN + ra, team.row_max - ra)))
+    centre_col = float(rng.uniform(0.0, team.width - 1.0))
+    return Ellipse(round(centre_row, 2), round(centre_col, 2), round(max(ra, 1.0), 2), round(rb, 2))
+
+
+def _draw_large(rng: np.random.Generator) -> Draft:
+    """40-96 rows by 60-96 columns, two subgroups of five 5-10 columns apart, 3-8 rectangles and
+    ellipses up to three times the paper families' size."""
+    height, width = int(rng.integers(40, 97)), int(rng.integers(60, 97))
+    team = line_team(height, width, 5, 2, int(rng.integers(5, 11)))
+    scale = float(rng.uniform(1.0, 3.0))
+    return Draft([_shape_in(rng, team, scale) for _ in range(int(rng.integers(3, 9)))], team=team)
+
+
+def _draw_teams(rng: np.random.Generator) -> Draft:
+    """2-3 subgroups of 5-9 robots, 2-5 columns apart, on 21-29 rows, with 1-4 rectangles and
+    ellipses."""
+    size, groups, spacing = int(rng.integers(5, 10)), int(rng.integers(2, 4)), int(rng.integers(2, 6))
+    width = max(PAPER_WIDTH, (size - 1) * spacing + 1 + 2 * int(rng.integers(2, 6)))
+    team = line_team(int(rng.integers(21, 30)), width, size, groups, spacing)
+    return Draft([_shape_in(rng, team, 1.0) for _ in range(int(rng.integers(1, 5)))], team=team)
 
 
 @dataclass(frozen=True)
@@ -96,25 +276,50 @@ class Family:
     draw: Drawer
     train_seeds: range = TRAIN_SEEDS
     heldout_seeds: range = HELDOUT_SEEDS
+    validation_seeds: range = VALIDATION_SEEDS
+    #: Every map has the same size and team (so an env can draw a new one at every reset).
+    fixed_shape: bool = True
+    #: ``max_steps = max(100, 2 * lower bound + 10)`` instead of the paper's 100.
+    longer: bool = False
+
+    def check_seed(self, seed: int) -> int:
+        """``seed`` if it lies in one of the family's seed ranges, else ``ValueError``."""
+        seed = check_int(f"{self.name} seed", seed, minimum=0)
+        if not any(seed in r for r in (self.train_seeds, self.heldout_seeds, self.validation_seeds)):
+            ranges = ", ".join(
+                f"{kind} {r.start}..{r.stop - 1}"
+                for kind, r in (
+                    ("training", self.train_seeds),
+                    ("held-out", self.heldout_seeds),
+                    ("validation", self.validation_seeds),
+                )
+            )
+            raise ValueError(f"{self.name} seed must lie in one of the seed ranges ({ranges}), got {seed}")
+        return seed
 
     def make(self, seed: int) -> Scenario:
         """Scenario number ``seed`` of the family (deterministic, solvable)."""
-        seed = check_int(f"{self.name} seed", seed, minimum=ALL_SEEDS.start, maximum=ALL_SEEDS.stop - 1)
+        seed = self.check_seed(seed)
         key = zlib.crc32(self.name.encode())  # stable across processes (unlike hash())
         rng = np.random.default_rng([key, seed])
         for _ in range(MAX_ATTEMPTS):
-            shapes, movers = self.draw(rng)
+            draft = self.draw(rng)
+            team = draft.team
             try:
                 scenario = Scenario(
                     name=f"{self.name}/{seed}",
-                    height=PAPER_HEIGHT,
-                    width=PAPER_WIDTH,
-                    starts=PAPER_STARTS,
-                    nests=PAPER_NESTS,
-                    obstacles=tuple(shapes),
-                    moving_obstacles=tuple(movers),
+                    height=team.height,
+                    width=team.width,
+                    starts=team.starts,
+                    nests=team.nests,
+                    obstacles=tuple(draft.shapes),
+                    obstacle_cells=tuple(draft.cells),
+                    moving_obstacles=tuple(draft.movers),
                     description=self.description,
                 )
+                if self.longer:
+                    steps = max(PAPER_PARAMS["max_steps"], 2 * scenario.makespan_lower_bound + 10)
+                    scenario = dataclasses.replace(scenario, max_steps=steps)
             except ValueError:
                 continue  # unreachable nest or a mover over a start/nest: draw again
             if _clear_of_movers(scenario):
@@ -147,5 +352,50 @@ FAMILIES = {
             "travel direction, one cell per 1-3 steps) on the paper's grid and team.",
             _draw_moving,
         ),
+        Family(
+            "traps",
+            "A U, C or V obstacle opening toward the team (2-8 rows deep), cupping the three centre "
+            "robots or the whole line, on 25 x 33 cells.",
+            _draw_traps,
+            longer=True,
+        ),
+        Family(
+            "corridors",
+            "1-2 walls across the map with 1-3 gaps 1-3 cells wide; a wall up to 8 rows thick makes "
+            "its gaps corridors, on 25 x 25 cells.",
+            _draw_corridors,
+            longer=True,
+        ),
+        Family(
+            "mazes",
+            "2-4 walls across the map with a gap at alternating ends (a serpentine), on 31 x 25 cells.",
+            _draw_mazes,
+            longer=True,
+        ),
+        Family(
+            "dense",
+            "10-30% random obstacle cells between rows 3 and 16 of the paper's grid and team.",
+            _draw_dense,
+            longer=True,
+        ),
+        Family(
+            "large",
+            "40-96 x 60-96 cells, two subgroups of five 5-10 columns apart, 3-8 rectangles and "
+            "ellipses up to three times the paper families' size.",
+            _draw_large,
+            fixed_shape=False,
+            longer=True,
+        ),
+        Family(
+            "teams",
+            "2-3 subgroups of 5-9 robots 2-5 columns apart on 21-29 x 25+ cells, 1-4 rectangles and ellipses.",
+            _draw_teams,
+            fixed_shape=False,
+            longer=True,
+        ),
     )
 }
+#: The families of protocols 1 and 2, on the paper's grid and team.
+PAPER_FAMILIES: tuple[str, ...] = ("rects", "ellipses", "mixed", "moving")
+#: The harder families of protocol 3.
+HARD_FAMILIES: tuple[str, ...] = ("traps", "corridors", "mazes", "dense", "large", "teams")

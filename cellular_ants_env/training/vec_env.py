@@ -63,6 +63,7 @@ class CellularAntsVecEnv(VecEnv):
         self._rng = np.random.default_rng(seed)
         self.scenarios = [self.source.draw(self._rng) for _ in range(self.n_envs)]
         self.sim = make_backend(backend, self.scenarios, config)
+        self._corner_cutting = config.corner_cutting
         self.n_robots = self.sim.n_robots
         self.layout = self.sim.layout
         low, high = self.layout.bounds()
@@ -158,4 +159,4 @@ class CellularAntsVecEnv(VecEnv):
         ParallelEnv's ``infos[agent]["action_mask"]`` (``ObservationLayout.action_masks``)."""
         if self._obs is None:
             raise RuntimeError("action_masks() called before reset()")
-        return self.layout.action_masks(self._obs).astype(bool)
+        return self.layout.action_masks(self._obs, self._corner_cutting).astype(bool)

@@ -175,8 +175,12 @@ def test_family_maps_are_the_same_in_a_fresh_process() -> None:
 
 
 def test_family_seed_out_of_range_is_an_error() -> None:
-    with pytest.raises(ValueError, match="rects seed must be <= 1009999"):
-        FAMILIES["rects"].make(HELDOUT_SEEDS.stop)
+    for seed in (HELDOUT_SEEDS.stop, 1_999_999, 2_010_000):
+        with pytest.raises(ValueError, match=r"rects seed must lie in one of the seed ranges \(training 0..999999, "):
+            FAMILIES["rects"].make(seed)
+    with pytest.raises(ValueError, match="rects seed must be >= 0"):
+        FAMILIES["rects"].make(-1)
+    assert FAMILIES["rects"].make(2_000_000).name == "rects/2000000"  # validation maps exist
 
 
 def test_to_ascii_round_trip() -> None:

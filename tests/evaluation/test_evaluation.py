@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -18,7 +19,7 @@ from cellular_ants_env.cli import main as cli
 from cellular_ants_env.evaluation import EpisodeLog, evaluate, get_suite, suites
 from cellular_ants_env.evaluation.log import record_key
 from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION
-from cellular_ants_env.evaluation.stats import aggregate, bootstrap, iqm
+from cellular_ants_env.evaluation.stats import aggregate, bootstrap, iqm, wilson
 
 EPISODES = [("paper_rect", 0), ("paper_dynamic", 1), ("rects/1000000", 0), ("moving/1000001", 0)]
 
@@ -166,11 +167,38 @@ def test_aggregate_fixture_records() -> None:
     records = [fixture_record("a", "s", f"map/{i}", float(i % 2)) for i in range(8)]
     records += [fixture_record("b", "s", "x", 1.0) for _ in range(4)]
     rows = {r["policy"]: r for r in aggregate(records)}
-    assert rows["a"]["episodes"] == 8
-    assert rows["a"]["success"]["mean"].value == pytest.approx(0.5)
-    assert rows["a"]["success"]["iqm"].value == pytest.approx(0.5)
-    assert 0.0 <= rows["a"]["success"]["mean"].low < 0.5 < rows["a"]["success"]["mean"].high <= 1.0
-    assert rows["b"]["success"]["iqm"].value == 1.0
+    assert rows["a"]["episodes"] == 8 and rows["a"]["distinct"] == 8  # 8 maps
+    assert rows["b"]["distinct"] == 1  # one map, one outcome, 4 episodes
+    a = rows["a"]["success"]["mean"]
+    assert a.value == pytest.approx(0.5)
+    assert (a.low, a.high) == pytest.approx(wilson_by_hand(4, 8))
+    b = rows["b"]["success"]["mean"]  # 4 of 4: the interval does not collapse to [1, 1]
+    assert b.value == 1.0 and b.high == pytest.approx(1.0) and b.low == pytest.approx(wilson_by_hand(4, 4)[0])
+    assert b.low < 0.6
+    assert "iqm" not in rows["a"]["success"]  # a proportion has no IQM
+    assert set(rows["a"]["collisions"]) == {"mean", "iqm"}
+
+
+def wilson_by_hand(k: int, n: int) -> tuple[float, float]:
+    """The Wilson score interval written out: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)."""
+    z = 1.959963984540054
+    p = k / n
+    centre = p + z * z / (2 * n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (centre - half) / (1 + z * z / n), (centre + half) / (1 + z * z / n)
+
+
+def test_wilson_golden_values() -> None:
+    # 100 of 100: [0.9630, 1]; 97 of 100: [0.9155, 0.9897]; 0 of 20: [0, 0.1611] (by hand above)
+    for k, n, low, high in ((100, 100, 0.96300, 1.0), (97, 100, 0.91548, 0.98974), (0, 20, 0.0, 0.16113)):
+        est = wilson(k, n)
+        assert est.value == k / n
+        assert (est.low, est.high) == pytest.approx((low, high), abs=5e-5)
+        assert (est.low, est.high) == pytest.approx(wilson_by_hand(k, n))
+    with pytest.raises(ValueError, match="successes must lie in 0..5"):
+        wilson(6, 5)
+    with pytest.raises(ValueError, match="trials must be at least 1"):
+        wilson(0, 0)
 
 
 def test_cli_commands_on_tiny_settings(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -213,7 +241,7 @@ def test_cli_help_everywhere(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_physics_records_carry_their_backend_and_contacts() -> None:
     (record,) = evaluate("greedy", ["paper_rect"], seeds=[0], backend="physics")
-    assert record["backend"] == "physics" and record["protocol"] == "2"
+    assert record["backend"] == "physics" and record["protocol"] == "3"
     metrics = record["metrics"]
     assert metrics["collisions"] == metrics["obstacle_contacts"] + metrics["robot_contacts"]
     assert metrics["sim_seconds"] == pytest.approx(1.5 * metrics["steps"])  # 78 mm cells: 1.5 s a step

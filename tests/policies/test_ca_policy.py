@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import cellular_ants_env as ca
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.policies import CARulePolicy
-from cellular_ants_env.policies.rules import FAMILY_NAMES, RING, RING_MOORE
+from cellular_ants_env.policies.rules import ADDITIONS, FAMILY_NAMES, RING, RING_MOORE
 from cellular_ants_env.rollout import rollout
 from cellular_ants_env.types import ACTION_NAMES, MOORE_OF_ACTION
 
@@ -221,3 +221,50 @@ def test_bad_parameters(env: ca.CellularAntsEnv) -> None:
 def test_ring_tables_are_consistent() -> None:
     assert [tuple(v) for v in RING] == [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)]
     assert RING_MOORE.tolist() == [1, 2, 5, 8, 7, 6, 3, 0]
+
+
+def test_rule_sets_and_their_errors(env: ca.CellularAntsEnv) -> None:
+    extended = CARulePolicy(env)
+    assert extended.rules == "extended" and extended.additions == frozenset(ADDITIONS)
+    paper = CARulePolicy(env, rules="paper")
+    assert paper.rules == "paper" and paper.additions == frozenset()
+    some = CARulePolicy(env, rules=("give_way", "jam"))
+    assert some.rules == "custom" and some.additions == {"give_way", "jam"}
+    assert CARulePolicy(env, without=("turn_back",)).additions == frozenset(ADDITIONS) - {"turn_back"}
+    assert CARulePolicy(env, without="turn_back").additions == frozenset(ADDITIONS) - {"turn_back"}
+    with pytest.raises(ValueError, match="rules must be one of 'paper', 'extended' or a collection"):
+        CARulePolicy(env, rules="chapter")
+    with pytest.raises(ValueError, match="rules: unknown addition 'teleport'; allowed: final_approach, "):
+        CARulePolicy(env, rules=("teleport",))
+    with pytest.raises(ValueError, match="without: unknown addition 'sync'"):
+        CARulePolicy(env, without=("sync",))
+    with pytest.raises(ValueError, match="addition 'mover_wait' needs 'look_twice'"):
+        CARulePolicy(env, without=("look_twice",))
+
+
+def test_the_final_approach_is_ours_and_brings_the_second_subgroup_back_in_line() -> None:
+    """With the paper's rules alone (or the final-approach rule off) the second subgroup is out
+    of line two steps before it arrives and does not arrive on one step; with it, it is in line."""
+
+    def second_group(**kw: Any) -> tuple[bool, float]:
+        env = ca.parallel_env("paper_rect")
+        group = rollout(env, CARulePolicy(env, seed=0, **kw), 0).groups[1]
+        return group.arrived_together, group.formation[min(group.arrival_steps) - 2]
+
+    assert second_group() == (True, 0.0)
+    for kw in ({"rules": "paper"}, {"without": ("final_approach",)}, {"sync_distance": 0}):
+        together, deviation = second_group(**kw)
+        assert not together and deviation >= 3.0
+
+
+@pytest.mark.parametrize(
+    ("scenario", "addition"),
+    [("corridors/3", "formation_bound"), ("corridors/3", "side_step"), ("mazes/1", "side_step")],
+)
+def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
+    """Training maps on which every robot gets home only with the addition on."""
+    results = {}
+    for without in ((), (addition,)):
+        env = ca.parallel_env(scenario)
+        results[without] = rollout(env, CARulePolicy(env, seed=0, without=without), 0).metrics["success"]
+    assert results == {(): True, (addition,): False}
