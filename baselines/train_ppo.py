@@ -6,9 +6,10 @@
 Trains on the training seeds of a procedural family (a new map per environment and episode).
 Every ``checkpoint_every_steps`` it writes ``checkpoint.zip`` (atomically, with ``checkpoint.json``
 beside it: the config, seed, steps, package and library versions); every ``eval.every_steps``
-it evaluates the deterministic policy on held-out maps, appends the result to ``curve.jsonl``
-and keeps the best as ``best.zip`` (chosen on held-out maps, so report the final checkpoint on
-them, not this one). ``--resume`` continues from ``checkpoint.zip`` without
+it evaluates the deterministic policy on validation maps (the family's seeds 2,000,000 and up,
+which no evaluation suite contains), appends the result to ``curve.jsonl`` and keeps the best as
+``best.zip`` (chosen on validation maps; the leaderboard ranks the final checkpoint on held-out
+maps). ``--resume`` continues from ``checkpoint.zip`` without
 losing it: it loads the checkpoint with SB3's own loader, which unpickles and so executes code
 from the file; resume only your own runs (evaluation never does this: see
 ``cellular_ants_env/training/checkpoint.py``). Needs the ``[train]`` extra.
@@ -43,14 +44,15 @@ def save_model(model: PPO, path: Path, meta: dict[str, Any]) -> None:
 
 
 def evaluate_maps(model: PPO, family: str, maps: int) -> dict[str, float]:
-    """Deterministic policy on the first ``maps`` held-out maps: success and robots home."""
+    """Deterministic policy on the family's first ``maps`` validation maps (seeds 2,000,000 and up,
+    in no evaluation suite): success, robots home and collisions."""
     import cellular_ants_env
     from cellular_ants_env.rollout import rollout
     from cellular_ants_env.scenarios import FAMILIES
     from cellular_ants_env.training.policy import PPOPolicy
 
     metrics = []
-    for seed in FAMILIES[family].heldout_seeds[:maps]:
+    for seed in FAMILIES[family].validation_seeds[:maps]:
         env = cellular_ants_env.parallel_env(f"{family}/{seed}")
         metrics.append(rollout(env, PPOPolicy(env, model=model), 0).metrics)
     return {

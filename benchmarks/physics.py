@@ -5,7 +5,9 @@ Part 1, acceptance: the CA-rule policy on ``webots_rect``, ``webots_circle`` and
 bodies: every robot home, pymunk contacts robot-obstacle and robot-robot, makespan and
 simulated time, each subgroup back in line before it arrives and arriving together, path
 efficiency from the bodies' trajectories, the sensor error rates. Then the procedural families'
-first ``--maps`` held-out maps (20) on bodies, next to the same maps on the grid.
+first ``--maps`` held-out maps (20) of the four families on the paper's grid, on bodies, next to
+the same maps on the grid (the harder families on bodies are the leaderboard's ``hard_physics``
+suite).
 
 Part 2, speed: real-time factor (simulated seconds per wall-clock second) and CA steps/s for
 10, 100 and 1,000 e-pucks driven by the CA policy, medians of ``--repeats`` runs (5), with the
@@ -38,6 +40,7 @@ from cellular_ants_env.files import write_text
 from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.rollout import rollout
 from cellular_ants_env.scenarios import FAMILIES
+from cellular_ants_env.scenarios.procedural import PAPER_FAMILIES
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from paper_reproduction import summarise
@@ -101,7 +104,7 @@ def family_table(rows: list[dict[str, Any]]) -> str:
         "| robot-robot contacts | makespan / lower bound (median) | failed maps |",
         "|---|---:|---|---:|---:|---:|---:|---:|---|",
     ]
-    for family in FAMILIES:
+    for family in PAPER_FAMILIES:
         for backend in ("grid", "physics"):
             eps = [r for r in rows if r["backend"] == backend and r["scenario"].startswith(family + "/")]
             if not eps:
@@ -191,8 +194,8 @@ def main() -> None:
         maps = args.maps or (3 if args.quick else 20)
         family_jobs = [
             (f"{name}/{seed}", backend)
-            for name, family in FAMILIES.items()
-            for seed in family.heldout_seeds[:maps]
+            for name in PAPER_FAMILIES  # the harder families on bodies: the leaderboard's hard_physics suite
+            for seed in FAMILIES[name].heldout_seeds[:maps]
             for backend in ("grid", "physics")
         ]
         with ProcessPoolExecutor(max_workers=args.workers) as pool:

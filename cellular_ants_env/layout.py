@@ -6,7 +6,7 @@ are exact small integers (or halves, for ``slot_offset``) stored as floats.
 
 | field         | size | meaning                                                                  |
 |---------------|------|--------------------------------------------------------------------------|
-| obstacle      | 9    | Moore cell (row-major 3x3, index 4 = own cell) is an obstacle or the frame |
+| obstacle      | 9    | Moore cell (row-major 3x3, index 4 = own cell): 1 obstacle, 2 the frame   |
 | robot         | 9    | a robot stands on the Moore cell (index 4 is the robot itself)            |
 | nest          | 9    | the Moore cell is a nest cell (of any robot)                              |
 | pheromone     | 9    | pheromone level of the Moore cell, 0 (none) .. L                          |
@@ -108,6 +108,7 @@ class ObservationLayout:
         half = (self.group_size - 1) / 2.0
         low = np.zeros(self.size, dtype=np.float32)
         high = np.ones(self.size, dtype=np.float32)
+        high[self.slices["obstacle"]] = 2.0  # the frame
         high[self.slices["pheromone"]] = self.levels
         low[self.slices["heading"]] = -1.0
         for name in OFFSET_FIELDS:

@@ -13,16 +13,17 @@ import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.core.kernels import moore_offsets
-from cellular_ants_env.core.world import MOVER, NEST, NEST_RC, ROBOT, START_RC, WALL, World
+from cellular_ants_env.core.world import FRAME, MOVER, NEST, NEST_RC, ROBOT, START_RC, WALL, World
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.types import ARRIVED, MOVES, WAITING
 
-#: ``CODE_CHANNELS[k, code]``: channel ``k`` (obstacle, robot, nest) of a cell's bit set.
+#: ``CODE_CHANNELS[k, code]``: channel ``k`` (obstacle, robot, nest) of a cell's bit set; the
+#: obstacle channel is 2 on the frame (the grid's edge), 1 on an obstacle.
 CODE_CHANNELS = np.array(
     [
-        [(c & (WALL | MOVER)) != 0 for c in range(16)],
-        [(c & ROBOT) != 0 for c in range(16)],
-        [(c & NEST) != 0 for c in range(16)],
+        [2.0 if c & FRAME else float((c & (WALL | MOVER)) != 0) for c in range(32)],
+        [(c & ROBOT) != 0 for c in range(32)],
+        [(c & NEST) != 0 for c in range(32)],
     ],
     dtype=np.float32,
 )
@@ -36,7 +37,8 @@ class SensedCells:
 
     Attributes:
         robots: ``(K,)`` robot indices.
-        obstacle, robot: ``(K, 9)`` Moore cells seen as an obstacle / a robot.
+        obstacle, robot: ``(K, 9)`` Moore cells seen as an obstacle / a robot (the frame, the
+            grid's edge, reads 2 in the observation whatever the sensors say: the arena is known).
         pheromone: ``(K, 9)`` pheromone levels read.
     """
 
@@ -116,7 +118,8 @@ class Observer:
         sl = self.layout.slices
         if sensed is not None and len(sensed.robots):
             view = out[0, sensed.robots]
-            view[:, sl["obstacle"]] = sensed.obstacle
+            frame = (world.code[patch[0, sensed.robots]] & FRAME) != 0  # the arena's edge is known
+            view[:, sl["obstacle"]] = np.where(frame, 2.0, sensed.obstacle)
             view[:, sl["robot"]] = sensed.robot
             view[:, sl["pheromone"]] = sensed.pheromone
             out[0, sensed.robots] = view
@@ -157,7 +160,7 @@ def observe_reference(world: World, layout: ObservationLayout, radio_range: int 
                 for k in range(9):
                     cell = int(code[b, r + 1 + k // 3 - 1, c + 1 + k % 3 - 1])
                     age = int(world.t[b]) - int(deposit[b, r + 1 + k // 3 - 1, c + 1 + k % 3 - 1])
-                    o[sl["obstacle"].start + k] = (cell & (WALL | MOVER)) != 0
+                    o[sl["obstacle"].start + k] = 2.0 if cell & FRAME else float((cell & (WALL | MOVER)) != 0)
                     o[sl["robot"].start + k] = (cell & ROBOT) != 0
                     o[sl["nest"].start + k] = (cell & NEST) != 0
                     o[sl["pheromone"].start + k] = min(max(world.levels - age // world.period, 0), world.levels)

@@ -42,6 +42,7 @@ WALL: Final[int] = 1  # static obstacle or the frame
 MOVER: Final[int] = 2  # a moving obstacle covers the cell
 ROBOT: Final[int] = 4  # a robot stands on the cell
 NEST: Final[int] = 8  # the cell is a nest
+FRAME: Final[int] = 16  # the cell is the grid's frame (its edge: also WALL), the CA's fixed boundary state
 CLOSED: Final[int] = WALL | MOVER | ROBOT  # a robot cannot move in
 NO_ROBOTS: Final = np.zeros(0, dtype=np.int64)
 #: Planes of ``World.coords``.
@@ -101,7 +102,7 @@ class World:
     """State of ``B`` environments and the CA update. Integer indices only.
 
     Attributes (``B`` environments, ``N`` robots each, ``C = B * Hp * Wp`` cells):
-        code: ``(C,)`` uint8 bit set per cell (``WALL``, ``MOVER``, ``ROBOT``, ``NEST``).
+        code: ``(C,)`` uint8 bit set per cell (``WALL``, ``MOVER``, ``ROBOT``, ``NEST``, ``FRAME``).
         deposit: ``(C,)`` int32 step of the last pheromone deposit (``NEVER``).
         t: ``(B,)`` steps done.
         position, nest, start: ``(B, N)`` global flat cells of each robot, its current nest
@@ -168,7 +169,11 @@ class World:
         b, n = self.batch, self.n_robots
         wall = np.ones((b, self.padded_height, self.padded_width), dtype=bool)
         wall[:, 1:-1, 1:-1] = np.stack([s.static_mask for s in scenarios])
-        self.code = np.where(wall, WALL, 0).astype(np.uint8).reshape(-1)
+        frame = np.ones((self.padded_height, self.padded_width), dtype=bool)
+        frame[1:-1, 1:-1] = False
+        self.code = np.where(wall, WALL, 0).astype(np.uint8)
+        self.code[:, frame] |= FRAME
+        self.code = self.code.reshape(-1)
         self.deposit = np.full(b * self.cells_per_grid, NEVER, dtype=np.int32)
         self._claims = np.full(b * self.cells_per_grid, NO_CLAIM, dtype=np.int64)  # scratch of resolve_moves
         self.t = np.zeros(b, dtype=np.int64)

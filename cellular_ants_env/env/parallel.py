@@ -26,7 +26,7 @@ ActionDict = dict[str, Any]
 class CellularAntsEnv(ParallelEnv):
     """Cellular robotic ants crossing an unknown area in formation.
 
-    **Spec card** (version ``v1``)
+    **Spec card** (version ``v2``)
 
     * *Description*: ``n_groups`` subgroups of robots in a straight-line formation cross a
       grid with static and moving obstacles to their nests. Each robot sees its Moore
@@ -87,10 +87,12 @@ class CellularAntsEnv(ParallelEnv):
       and episode length (v0 kept the first scenario's); after a slot swap the progress reward
       counts toward the new nest; ``on_arrival="stay"`` is the default (v0 removed arrived
       robots); infos hold numbers and arrays only, with an action mask, and no ``episode``.
+      v2: the observation's obstacle channel reads 2 on the frame (the grid's edge, the CA's
+      fixed boundary state) and 1 on obstacles (v1: 1 on both); the option ``corner_cutting``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "cellular_ants_v1",
+        "name": "cellular_ants_v2",
         "render_modes": list(RENDER_MODES),
         "render_fps": 5,
         "is_parallelizable": True,

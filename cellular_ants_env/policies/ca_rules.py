@@ -217,7 +217,8 @@ class Percept:
     Ring arrays are ``(K, 8)`` in ring order; offsets ``(K, 2)`` are ``(d_row, d_col)``.
     """
 
-    obstacle: BoolArr  # ring cells holding an obstacle
+    obstacle: BoolArr  # ring cells holding an obstacle (or the frame)
+    frame: BoolArr  # ring cells of the frame (the grid's edge)
     robot: BoolArr  # ring cells holding a robot
     nest: BoolArr  # ring cells that are nest cells
     pheromone: npt.NDArray[np.float32]  # pheromone level of each ring cell
@@ -396,6 +397,7 @@ class CARulePolicy(BasePolicy):
             obstacle[:, 1::2] |= obstacle[:, 0::2] & np.roll(obstacle[:, 0::2], -1, axis=1)
         return Percept(
             obstacle=obstacle,
+            frame=cells[:, 0] > 1.5,
             robot=cells[:, 1] > 0.5,
             nest=cells[:, 2] > 0.5,
             pheromone=cells[:, 3],
@@ -490,11 +492,15 @@ class CARulePolicy(BasePolicy):
         mem.hit = np.where(starting, p.remaining, mem.hit)
         mem.bypass = mem.bypass | starting
 
-        # a detour that leads ever farther from the nest (e.g. along a wall that joins the grid's
-        # edge) turns back: the robot reverses along the wall and bypasses on the other side (the
-        # allowed detour doubles at every turn, so some turn finds the way round); a robot jammed
-        # head-on in a corridor turns back too, unless it already did
-        runaway = (p.remaining > mem.hit + self.turn_back * np.power(float(self.turn_growth), mem.flips)) | (
+        # a detour along the grid's edge that leads ever farther from the nest (a wall that joins
+        # the edge) turns back: the robot reverses along the wall and bypasses on the other side
+        # (the allowed detour grows at every turn, so some turn finds the way round); round an
+        # obstacle that does not touch the edge the robot follows the wall to the end, as Bug2
+        # does (it gets round any such obstacle, a trap too); a robot jammed head-on in a corridor
+        # turns back too, unless it already did
+        allowance = self.turn_back * np.power(float(self.turn_growth), mem.flips)
+        along_edge = p.frame.any(axis=1)
+        runaway = ((p.remaining > mem.hit + allowance) & along_edge) | (
             (mem.stuck >= self.jam_limit) & (mem.flips == 0)
         )
         flip = (decision == FOLLOW_WALL) & runaway & ("turn_back" in self.additions)

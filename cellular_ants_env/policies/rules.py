@@ -148,8 +148,8 @@ ADDITIONS: Final[dict[str, str]] = {
     "look_twice": "a robot whose greedy move is blocked waits one step and looks again before it bypasses",
     "mover_wait": "while the obstacles around a blocked robot change between looks (they move) it keeps waiting, "
     "up to mover_wait steps (needs look_twice)",
-    "turn_back": "a bypass that leads ever farther from the nest turns back with a growing allowance "
-    "(turn_back * turn_growth**flips cells), and a robot jammed head-on turns back once",
+    "turn_back": "a bypass along the grid's edge that leads ever farther from the nest turns back with a growing "
+    "allowance (turn_back * turn_growth**flips cells); a robot jammed head-on turns back once",
     "give_way": "a robot gives way to a robot earlier in reading order that could enter the same cell, for at most "
     "seen_patience steps to one it sees and patience to one it only hears of",
     "jam": "a robot that has stood jam_limit steps before a robot on its wall-following path scans around robots too",

@@ -72,6 +72,38 @@ def test_protocol_suites() -> None:
         get_suite("everything")
 
 
+def test_protocol_versions_stay_reproducible_by_number() -> None:
+    v1, v2, v3 = (suites(version=v) for v in ("1", "2", "3"))
+    assert [s.name for s in v1] == ["paper", "rects", "ellipses", "mixed", "moving"]
+    assert [s.name for s in v2] == [*(s.name for s in v1), "webots", "paper_physics"]
+    assert [s.name for s in v3] == [
+        *(s.name for s in v1),
+        *("traps", "corridors", "mazes", "dense", "large", "teams"),
+        *("webots", "paper_physics", "hard_physics"),
+    ]
+    by_name = {s.name: s for s in v3}
+    for suite in v2:  # protocol 3 keeps every suite of protocol 2 as it was
+        assert by_name[suite.name] == suite
+    hard = by_name["hard_physics"]
+    assert hard.backend == "physics" and len(hard.episodes) == 20
+    assert {sc.split("/")[0] for sc, _ in hard.episodes} == {"traps", "corridors", "mazes", "dense", "teams"}
+    assert all(len(by_name[f].episodes) == 100 for f in ("traps", "large", "teams"))
+    with pytest.raises(ValueError, match="protocol version must be one of '1', '2', '3'"):
+        suites(version="4")
+    with pytest.raises(ValueError, match="suite must be one of"):
+        get_suite("traps", version="2")
+
+
+def test_no_suite_holds_a_validation_map() -> None:
+    from cellular_ants_env.scenarios.procedural import VALIDATION_SEEDS
+
+    for version in ("1", "2", "3"):
+        for suite in suites(version=version):
+            for scenario, _ in suite.episodes:
+                _, _, seed = scenario.partition("/")
+                assert not seed or int(seed) not in VALIDATION_SEEDS, (version, suite.name, scenario)
+
+
 def test_log_cuts_a_torn_line_and_never_duplicates(tmp_path: Path) -> None:
     path = tmp_path / "episodes.jsonl"
     log = EpisodeLog(path)
@@ -222,6 +254,7 @@ def test_cli_commands_on_tiny_settings(tmp_path: Path, capsys: pytest.CaptureFix
         (["evaluate", "--policy", "genius"], "unknown policy 'genius'; allowed: random, greedy, ca_rules"),
         (["evaluate", "--suite", "all"], "suite must be one of 'paper', 'rects'"),
         (["render", "--out", "film.avi"], "--out: must end in one of .gif, .mp4"),
+        (["leaderboard", "--protocol", "4"], "argument --protocol: invalid choice: '4'"),
     ],
 )
 def test_cli_errors_list_the_valid_names(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:

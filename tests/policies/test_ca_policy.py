@@ -259,7 +259,12 @@ def test_the_final_approach_is_ours_and_brings_the_second_subgroup_back_in_line(
 
 @pytest.mark.parametrize(
     ("scenario", "addition"),
-    [("corridors/3", "formation_bound"), ("corridors/3", "side_step"), ("mazes/1", "side_step")],
+    [
+        ("corridors/3", "formation_bound"),
+        ("large/4", "formation_bound"),
+        ("large/4", "side_step"),
+        ("corridors/0", "turn_back"),
+    ],
 )
 def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
     """Training maps on which every robot gets home only with the addition on."""
@@ -268,3 +273,12 @@ def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
         env = ca.parallel_env(scenario)
         results[without] = rollout(env, CARulePolicy(env, seed=0, without=without), 0).metrics["success"]
     assert results == {(): True, (addition,): False}
+
+
+def test_the_frame_reads_2_on_bodies_too() -> None:
+    env = ca.parallel_env("paper_rect", backend="physics")
+    obs, _ = env.reset(seed=0)
+    env.step({a: 0 for a in env.agents})
+    obs, *_ = env.step({a: 0 for a in env.agents})
+    cells = env.layout.get(obs["robot_0"], "obstacle").reshape(3, 3)
+    assert cells[0].tolist() == [2.0, 2.0, 2.0] and cells[1:].max() <= 1.0
