@@ -282,3 +282,21 @@ def test_the_frame_reads_2_on_bodies_too() -> None:
     obs, *_ = env.step({a: 0 for a in env.agents})
     cells = env.layout.get(obs["robot_0"], "obstacle").reshape(3, 3)
     assert cells[0].tolist() == [2.0, 2.0, 2.0] and cells[1:].max() <= 1.0
+
+
+def test_a_trap_is_left_by_following_its_wall_to_the_end() -> None:
+    """A V cupping the centre robots and a U holding the whole line, away from the grid's edge: the
+    extended rules turn back only along the frame, so every robot climbs out; turning back at the
+    obstacle's own walls, as the rules did before, left robots in the cup."""
+    for scenario in ("traps/0", "traps/1000000"):
+        env = ca.parallel_env(scenario)
+        assert rollout(env, CARulePolicy(env, seed=0), 0).metrics["success"]
+
+
+def test_the_frame_reads_2_and_obstacles_1() -> None:
+    env = ca.parallel_env("paper_rect")
+    obs, _ = env.reset(seed=0)
+    layout = env.layout
+    cells = layout.get(obs["robot_0"], "obstacle").reshape(3, 3)  # robot_0 starts at (0, 2), row 0
+    assert cells[0].tolist() == [2.0, 2.0, 2.0] and cells[1:].max() <= 1.0
+    assert layout.bounds()[1][layout.slices["obstacle"]].tolist() == [2.0] * 9
