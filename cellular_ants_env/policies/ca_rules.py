@@ -443,7 +443,9 @@ class CARulePolicy(BasePolicy):
             along = mate[:, 0] * p.travel[:, 0] + mate[:, 1] * p.travel[:, 1]
             waits_for = heard & (along < 0) & ~close
             if bounded:  # not for a neighbour that stands still, nor for ever
-                waits_for &= (mem.still[:, m] < self.still_limit) & (mem.formation_waits < 2 * chebyshev(mate) + 4)
+                # (on the final approach a neighbour standing still is waiting for the line: wait on)
+                stood_too_long = (mem.still[:, m] >= self.still_limit) & ~near_nest
+                waits_for &= ~stood_too_long & (mem.formation_waits < 2 * chebyshev(mate) + 4)
             behind |= waits_for
         facts = mem.bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
         family = np.where(p.active, FAMILY_TABLE[facts], NONE)

@@ -157,7 +157,8 @@ ADDITIONS: Final[dict[str, str]] = {
     "side_step": "a robot whose greedy move has held a robot for side_step steps steps around it (the first free "
     "cell from its greedy direction, turning to its slot's side)",
     "formation_bound": "a robot does not wait for a formation neighbour that has stood still for still_limit steps "
-    "(it waits itself or is blocked), nor longer than 2 * its distance + 4 steps in a row",
+    "(it waits itself or is blocked; on the final approach it does), nor longer than 2 * its distance + 4 steps "
+    "in a row",
 }
 #: The additions of each rule set.
 RULE_SETS: Final[dict[str, frozenset[str]]] = {"paper": frozenset(), "extended": frozenset(ADDITIONS)}

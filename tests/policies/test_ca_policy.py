@@ -300,3 +300,11 @@ def test_the_frame_reads_2_and_obstacles_1() -> None:
     cells = layout.get(obs["robot_0"], "obstacle").reshape(3, 3)  # robot_0 starts at (0, 2), row 0
     assert cells[0].tolist() == [2.0, 2.0, 2.0] and cells[1:].max() <= 1.0
     assert layout.bounds()[1][layout.slices["obstacle"]].tolist() == [2.0] * 9
+
+
+def test_waiting_for_a_still_neighbour_on_the_final_approach() -> None:
+    """On the final approach a neighbour that stands still waits for the line itself: waiting for
+    it keeps the second Webots subgroup arriving on one step (not waiting split it 107 / 118)."""
+    env = ca.parallel_env("webots_rect")
+    groups = rollout(env, CARulePolicy(env, seed=0), 0).groups
+    assert [g.arrived_together for g in groups] == [True, True]
