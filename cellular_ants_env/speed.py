@@ -9,6 +9,7 @@ import numpy as np
 import cellular_ants_env as ca
 from cellular_ants_env.backends.grid import GridBackend
 from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.core.scenario import MAX_STEPS
 
 
 def api_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
@@ -31,7 +32,7 @@ def api_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = Tru
 def raw_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
     """Seconds per step of the raw simulation on integer arrays (B = 1, no resets)."""
     s = ca.get_scenario(scenario)
-    sim = GridBackend([s], EnvConfig(max_cycles=10**9, slot_swaps=swaps))
+    sim = GridBackend([s], EnvConfig(max_cycles=MAX_STEPS, slot_swaps=swaps))  # never truncates here
     sim.reset([s])
     pool = np.random.default_rng(seed).integers(0, 9, size=(64, 1, s.n_robots))
     start = time.perf_counter()

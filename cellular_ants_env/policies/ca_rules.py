@@ -1,5 +1,10 @@
 """The CA-rule policy: the paper's hand-built rules, acting on observations only.
 
+``CARulePolicy(env, rules="paper")`` runs only what the chapter specifies; ``"extended"`` (the
+default) adds the rules of :data:`~cellular_ants_env.policies.rules.ADDITIONS`, each switchable by
+name (``without=("turn_back",)``). The description below is of the extended rules; the
+additions are marked (ours).
+
 Every step each robot applies the decision order of the paper's flowchart
 (:data:`~cellular_ants_env.policies.rules.DECISION_RULES`):
 
@@ -21,14 +26,18 @@ Every step each robot applies the decision order of the paper's flowchart
    neighbour. On the final approach (within ``sync_distance`` of the nest) formation control
    takes precedence over pheromone, so every subgroup arrives together (ours).
 
-Before moving, a robot stays instead if its target holds a robot, or if a robot it knows of
-(one it sees, or a formation neighbour) that is earlier in reading order (north first, then
-west) could move into the same cell; after ``patience`` such yields in a row to a robot only
-heard of (``seen_patience`` to one it sees) it goes anyway, so that two robots waiting for
-each other (e.g. a robot of the next subgroup right behind a blocked one) cannot jam for good.
-The memory per robot is small (:class:`Memory`): the bypass flag, side, hit distance and the
-wall cell followed, how often the bypass turned back, the yield, jam and mover-wait counts, and
-what the robot saw last step (its obstacle pattern and offset to the nest).
+Before moving, a robot stays instead if its target holds a robot, or (ours, ``give_way``) if a
+robot it knows of (one it sees, or a formation neighbour) that is earlier in reading order
+(north first, then west) could move into the same cell; after ``patience`` such yields in a row
+to a robot only heard of (``seen_patience`` to one it sees) it goes anyway, so that two robots
+waiting for each other (e.g. a robot of the next subgroup right behind a blocked one) cannot jam
+for good. Ours too: a bypass along the grid's edge that leads away from the nest turns back
+(``turn_back``; round any other obstacle the robot follows the wall to the end, as Bug2 does); a
+robot blocked by a robot for a while steps around it (``side_step``); formation waiting is
+bounded (``formation_bound``). The memory per robot is small (:class:`Memory`): the bypass flag,
+side, hit distance and the wall cell followed, how often the bypass turned back, the yield,
+jam, mover-wait and formation-wait counts, what the robot saw last step (its obstacle pattern,
+its offset to the nest, its neighbours' offsets) and how long each neighbour stood still.
 
 ``act_batch`` runs the decision as named stages over all robots at once: :meth:`~CARulePolicy.perceive`
 (the facts of the observation), ``_decide`` (which rule family fires), ``_avoid`` (collision
@@ -264,8 +273,8 @@ class CARulePolicy(BasePolicy):
             this many cells (it would be in that neighbour's way).
         patience: steps a robot gives way to a contender it only hears of.
         seen_patience: steps it gives way to a robot it sees.
-        turn_back: the detour allowed before a bypass that leads away from the nest turns back
-            (doubled at every turn).
+        turn_back: the detour allowed before a bypass along the grid's edge that leads away
+            from the nest turns back (``turn_back``).
         turn_growth: the factor by which the allowed detour grows at every turn.
         max_flips: cap of the turn-back count (so the allowed detour stays finite).
         jam_limit: steps with a robot on the chosen cell before the robot scans around it.

@@ -278,3 +278,20 @@ def test_physics_records_carry_their_backend_and_contacts() -> None:
     metrics = record["metrics"]
     assert metrics["collisions"] == metrics["obstacle_contacts"] + metrics["robot_contacts"]
     assert metrics["sim_seconds"] == pytest.approx(1.5 * metrics["steps"])  # 78 mm cells: 1.5 s a step
+
+
+@pytest.mark.slow
+def test_an_earlier_protocol_runs_by_number(tmp_path: Path) -> None:
+    from cellular_ants_env.evaluation.leaderboard import run_leaderboard
+
+    rows = run_leaderboard(tmp_path, ("random",), quick=True, version="1", progress=False, plots=False)
+    assert {r["suite"] for r in rows} == {"paper", "rects", "ellipses", "mixed", "moving"}
+    records = [json.loads(line) for line in (tmp_path / "episodes.jsonl").read_text().splitlines()]
+    assert len(records) == 9 + 4 * 10 and {r["protocol"] for r in records} == {"1"}
+    table = (tmp_path / "LEADERBOARD.md").read_text()
+    assert table.startswith("Protocol 1.") and "| random | paper | 9 | " in table
+    header = (tmp_path / "LEADERBOARD.csv").read_text().splitlines()[0].split(",")
+    assert header[:7] == ["policy", "suite", "episodes", "distinct", "success_rate", "success_low", "success_high"]
+    with pytest.raises(ValueError, match="protocol version must be one of '1', '2', '3'"):
+        run_leaderboard(tmp_path / "other", ("random",), version="9")
+    assert not (tmp_path / "other").exists()  # refused before anything is written

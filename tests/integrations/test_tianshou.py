@@ -30,6 +30,7 @@ def collect_one_episode(scenario: Any) -> tuple[Any, Any]:
     return collector.collect(n_episode=1), collector.buffer
 
 
+@pytest.mark.slow  # about 9 s: Tianshou's collector steps the AEC env agent by agent
 def test_tianshou_collects_a_whole_episode_of_our_aec_env() -> None:
     stats, buffer = collect_one_episode("paper_rect")
     assert stats.n_collected_episodes == 1
