@@ -74,6 +74,17 @@ def print_record(record: Any) -> None:
         )
 
 
+#: ``--ray`` given without an address: start Ray on this machine.
+LOCAL_RAY = "local"
+
+
+def ray_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``executor`` and ``ray_address`` of ``evaluate`` from ``--ray [ADDRESS]``."""
+    if args.ray is None:
+        return {}
+    return {"executor": "ray", "ray_address": None if args.ray == LOCAL_RAY else args.ray}
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     policy, checkpoint = args.policy, None
     if args.checkpoint is not None:
@@ -98,6 +109,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         episodes=episodes,
         backend=backend,
         workers=args.workers,
+        **ray_options(args),
         suite=suite,
         checkpoint=checkpoint,
         progress=not args.no_progress,
@@ -129,6 +141,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         plots=not args.no_plots,
         version=args.protocol,
+        **ray_options(args),
     )
     print((Path(args.out) / "LEADERBOARD.md").read_text())
     print(f"written to {args.out} in {time.perf_counter() - start:.1f} s")
@@ -250,6 +263,15 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--episodes", type=positive_int, default=10, help="episodes with --scenario (default 10)")
     ev.add_argument("--quick", action="store_true", help="the quick version of the suite")
     ev.add_argument("--workers", type=positive_int, default=1, help="worker processes (default 1)")
+    ev.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL_RAY,
+        default=None,
+        metavar="ADDRESS",
+        help="run the episodes as Ray tasks: no value starts Ray on this machine, 'auto' or an address "
+        "joins a running cluster; --workers is then the number of Ray workers",
+    )
     ev.add_argument("--out", type=Path, help="append the records to this JSON-lines file")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
@@ -264,6 +286,15 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--checkpoint", nargs="*", default=[], help="checkpoint files to rank as well")
     lb.add_argument("--quick", action="store_true", help="quick protocol (under two minutes)")
     lb.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")
+    lb.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL_RAY,
+        default=None,
+        metavar="ADDRESS",
+        help="run the episodes as Ray tasks: no value starts Ray on this machine, 'auto' or an address "
+        "joins a running cluster; --workers is then the number of Ray workers",
+    )
     lb.add_argument("--out", type=Path, default=Path("benchmarks/results"), help="output folder")
     lb.add_argument("--no-progress", action="store_true", help="no progress bar")
     lb.add_argument("--no-plots", action="store_true", help="skip the PNG plots")

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-FORBIDDEN_IN_CORE = ("pymunk", "pygame", "pettingzoo", "gymnasium", "torch")
+FORBIDDEN_IN_CORE = ("pymunk", "pygame", "pettingzoo", "gymnasium", "torch", "ray")
 FORBIDDEN_IN_POLICIES = (
     "cellular_ants_env.backends",
     "cellular_ants_env.env",
@@ -61,7 +61,12 @@ def test_the_command_line_needs_no_optional_library() -> None:
     code = "import json, sys, cellular_ants_env.cli; print(json.dumps(sorted(sys.modules)))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     loaded = {m.split(".")[0] for m in json.loads(out.stdout)}
-    assert not loaded & {"scipy", "matplotlib", "torch", "stable_baselines3", "pygame", "moviepy", "imageio"}
+    assert not loaded & {"scipy", "matplotlib", "torch", "stable_baselines3", "pygame", "moviepy", "imageio", "ray"}
+
+
+def test_ray_is_imported_only_where_it_is_used() -> None:
+    for module in ("cellular_ants_env.evaluation.runner", "cellular_ants_env.evaluation.leaderboard"):
+        assert not {m.split(".")[0] for m in modules_after_import(module)} & {"ray"}
 
 
 def test_physics_imports_pymunk_but_no_env_framework() -> None:

@@ -8,6 +8,7 @@ normalised to the CA rules) and the plots, all from the log.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 from pathlib import Path
@@ -19,9 +20,11 @@ from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, PR
 from cellular_ants_env.evaluation.runner import (
     CHECKPOINT_PREFIX,
     DEFAULT_POLICIES,
+    EXECUTORS,
     evaluate,
     file_hash,
     policy_factory,
+    require_ray,
 )
 from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise
 from cellular_ants_env.files import write_text
@@ -38,6 +41,8 @@ def run_leaderboard(
     progress: bool = True,
     plots: bool = True,
     version: str = PROTOCOL_VERSION,
+    executor: str = "processes",
+    ray_address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Evaluate ``policies`` (and checkpoints, each loaded by ``load_checkpoint``) on the protocol.
 
@@ -45,6 +50,11 @@ def run_leaderboard(
     """
     out = Path(out)
     check_choice("protocol version", version, PROTOCOL_VERSIONS)
+    check_choice("executor", executor, EXECUTORS)
+    if ray_address is not None and executor != "ray":
+        raise ValueError(f"ray_address={ray_address!r} needs executor='ray' (got executor={executor!r})")
+    if executor == "ray":
+        require_ray()
     for spec in policies:
         policy_factory(spec)
     entries: list[tuple[str, str | None]] = [(p, None) for p in policies]
@@ -53,7 +63,12 @@ def run_leaderboard(
         policy_factory(policy)  # loads it safely and checks it fits, before anything is written
         entries.append((policy, file_hash(path)))
     wanted: set[tuple[Any, ...]] = set()
-    with EpisodeLog(out / "episodes.jsonl") as log:  # one writer at a time
+    session: contextlib.AbstractContextManager[Any] = contextlib.nullcontext()
+    if executor == "ray":  # one Ray instance and one set of actors for every suite
+        from cellular_ants_env.evaluation.distributed import RaySession
+
+        session = RaySession(workers, ray_address)
+    with EpisodeLog(out / "episodes.jsonl") as log, session:  # one writer at a time
         for policy, checkpoint in entries:
             for suite in suites(quick, version):
                 keys = {
@@ -74,6 +89,7 @@ def run_leaderboard(
                         progress=progress,
                         on_record=log.append,
                         protocol=version,
+                        executor=executor,
                     )
         records = [r for r in log.records if record_key(r) in wanted]
         notes = []

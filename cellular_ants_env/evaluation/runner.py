@@ -208,6 +208,18 @@ def die_with_parent(parent: int) -> None:
 PR_SET_PDEATHSIG = 1
 
 
+#: How ``evaluate`` runs episodes.
+EXECUTORS = ("processes", "ray")
+
+
+def require_ray() -> None:
+    """``ValueError`` with the install command when Ray is not installed."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        raise ValueError("executor='ray' needs Ray: pip install 'cellular-ants-env[ray]'") from None
+
+
 def _run_job(job: tuple[str, str, int, str, str | None, str | None, str]) -> dict[str, Any]:
     return run_episode(*job)
 
@@ -225,6 +237,8 @@ def evaluate(
     episodes: Sequence[tuple[str, int]] | None = None,
     on_record: Callable[[dict[str, Any]], None] | None = None,
     protocol: str = PROTOCOL_VERSION,
+    executor: str = "processes",
+    ray_address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Per-episode records of ``policy`` on every (scenario, seed) pair.
 
@@ -239,12 +253,21 @@ def evaluate(
         episodes: explicit ``(scenario, seed)`` pairs.
         on_record: called with each record as it completes, in order (e.g. to append it to a log).
         protocol: the protocol version stored in the records.
+        executor: ``"processes"`` (a local pool of ``workers`` processes) or ``"ray"`` (``workers``
+            Ray actors; see ``evaluation.distributed``): the records are the same either way.
+        ray_address: with ``"ray"``: ``None`` starts a local Ray instance, ``"auto"`` or a Ray
+            address joins a running cluster.
     """
     check_choice("backend", backend, BACKEND_NAMES)
     workers = check_int("workers", workers, minimum=1)
     policy_factory(policy)  # fail early on a bad name
     pairs = list(episodes) if episodes is not None else list(product(scenarios, seeds))
     check_choice("protocol version", protocol, PROTOCOL_VERSIONS)
+    check_choice("executor", executor, EXECUTORS)
+    if ray_address is not None and executor != "ray":
+        raise ValueError(f"ray_address={ray_address!r} needs executor='ray' (got executor={executor!r})")
+    if executor == "ray":
+        require_ray()
     jobs = [(policy, scenario, int(seed), backend, suite, checkpoint, protocol) for scenario, seed in pairs]
     label = f"{policy}" + (f" / {suite}" if suite else "")
     bar = tqdm(total=len(jobs), desc=label, unit="episode", file=sys.stderr, dynamic_ncols=True) if progress else None
@@ -257,7 +280,12 @@ def evaluate(
         if bar is not None:
             bar.update()
 
-    if workers == 1 or len(jobs) <= 1:
+    if executor == "ray" and jobs:
+        from cellular_ants_env.evaluation.distributed import ray_records
+
+        for record in ray_records(jobs, workers, ray_address):
+            take(record)
+    elif workers == 1 or len(jobs) <= 1:
         for job in jobs:
             take(_run_job(job))
     else:
