@@ -24,7 +24,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
@@ -46,20 +45,10 @@ def save_model(model: PPO, path: Path, meta: dict[str, Any]) -> None:
 def evaluate_maps(model: PPO, family: str, maps: int) -> dict[str, float]:
     """Deterministic policy on the family's first ``maps`` validation maps (seeds 2,000,000 and up,
     in no evaluation suite): success, robots home and collisions."""
-    import cellular_ants_env
-    from cellular_ants_env.rollout import rollout
-    from cellular_ants_env.scenarios import FAMILIES
     from cellular_ants_env.training.policy import PPOPolicy
+    from cellular_ants_env.training.validation import validation_scores
 
-    metrics = []
-    for seed in FAMILIES[family].validation_seeds[:maps]:
-        env = cellular_ants_env.parallel_env(f"{family}/{seed}")
-        metrics.append(rollout(env, PPOPolicy(env, model=model), 0).metrics)
-    return {
-        "success": float(np.mean([m["success"] for m in metrics])),
-        "robots_home": float(np.mean([m["success_rate"] for m in metrics])),
-        "collisions": float(np.mean([m["collisions"] for m in metrics])),
-    }
+    return validation_scores(family, maps, lambda env: PPOPolicy(env, model=model))
 
 
 class Progress(BaseCallback):  # type: ignore[misc]

@@ -254,7 +254,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="evaluate a policy on a protocol suite or a scenario")
     ev.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
-    ev.add_argument("--checkpoint", default=None, help="an SB3 PPO checkpoint (.zip) to evaluate instead of --policy")
+    ev.add_argument(
+        "--checkpoint",
+        default=None,
+        help="an SB3 PPO checkpoint (.zip) or an RLlib checkpoint directory (baselines/train_rllib.py) "
+        "to evaluate instead of --policy",
+    )
     target = ev.add_mutually_exclusive_group()
     target.add_argument("--suite", default="paper", help=f"protocol suite: {', '.join(suite_names())} (default paper)")
     target.add_argument("--scenario", help="a scenario instead of a suite")
@@ -283,7 +288,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=list(DEFAULT_POLICIES),
         help=f"policies: {policies} (default: {' '.join(DEFAULT_POLICIES)})",
     )
-    lb.add_argument("--checkpoint", nargs="*", default=[], help="checkpoint files to rank as well")
+    lb.add_argument(
+        "--checkpoint",
+        nargs="*",
+        default=[],
+        help="checkpoints to rank as well (SB3 .zip files or RLlib checkpoint directories)",
+    )
     lb.add_argument("--quick", action="store_true", help="quick protocol (under two minutes)")
     lb.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")
     lb.add_argument(

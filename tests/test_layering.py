@@ -65,7 +65,13 @@ def test_the_command_line_needs_no_optional_library() -> None:
 
 
 def test_ray_is_imported_only_where_it_is_used() -> None:
-    for module in ("cellular_ants_env.evaluation.runner", "cellular_ants_env.evaluation.leaderboard"):
+    for module in (
+        "cellular_ants_env.evaluation.runner",
+        "cellular_ants_env.evaluation.leaderboard",
+        "cellular_ants_env.evaluation.distributed",
+        "cellular_ants_env.training.rllib_env",
+        "cellular_ants_env.training.rllib_checkpoint",
+    ):
         assert not {m.split(".")[0] for m in modules_after_import(module)} & {"ray"}
 
 

@@ -76,9 +76,9 @@ def checkpoint_factory(path: str | Path) -> Callable[..., BasePolicy]:
     """A factory of the policy in checkpoint ``path``, checked now (it loads, it fits the env's
     observation layout and actions); each worker loads it again, safely."""
     from cellular_ants_env.layout import ObservationLayout
-    from cellular_ants_env.training.checkpoint import read_checkpoint
+    from cellular_ants_env.training.checkpoint import read_policy
 
-    read_checkpoint(path).check_fits(ObservationLayout(1, 1, 1, 1))  # the layout's fields do not depend on sizes
+    read_policy(path).check_fits(ObservationLayout(1, 1, 1, 1))  # the layout's fields do not depend on sizes
 
     def make(env: Any, seed: int | None = None) -> BasePolicy:
         from cellular_ants_env.training.policy import PPOPolicy
@@ -89,11 +89,20 @@ def checkpoint_factory(path: str | Path) -> Callable[..., BasePolicy]:
 
 
 def file_hash(path: str | Path) -> str:
-    """SHA-256 of a checkpoint file (its identity in the records)."""
+    """SHA-256 of a checkpoint file (its identity in the records); of an RLlib checkpoint
+    directory, of the files the loader reads (our JSON and every ``module_state.msgpack``)."""
     digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
+    path = Path(path)
+    files = [path]
+    if path.is_dir():
+        files = sorted(
+            p for p in path.rglob("*") if p.is_file() and p.name in ("cellular_ants.json", "module_state.msgpack")
+        )
+    for file in files:
+        digest.update(str(file.relative_to(path) if file != path else "").encode())
+        with open(file, "rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
     return digest.hexdigest()
 
 

@@ -28,9 +28,9 @@ class PPOPolicy(BasePolicy):
         if model is None:
             import torch
 
-            from cellular_ants_env.training.checkpoint import read_checkpoint
+            from cellular_ants_env.training.checkpoint import read_policy
 
-            network = read_checkpoint(path if path is not None else SHIPPED)
+            network = read_policy(path if path is not None else SHIPPED)
             network.check_fits(self.layout)
             self._net = network.module()
             self._torch = torch
