@@ -9,6 +9,7 @@ import pytest
 import cellular_ants_env
 
 
+@pytest.mark.slow  # trains SB3 PPO for a few thousand steps
 def test_supersuit_vector_env_trains_sb3_ppo_through_whole_episodes() -> None:
     ss = pytest.importorskip("supersuit")
     pytest.importorskip("stable_baselines3")
