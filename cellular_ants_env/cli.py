@@ -78,6 +78,19 @@ def print_record(record: Any) -> None:
 LOCAL_RAY = "local"
 
 
+def add_ray_option(parser: argparse.ArgumentParser) -> None:
+    """``--ray [ADDRESS]`` of ``evaluate`` and ``leaderboard``."""
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const=LOCAL_RAY,
+        default=None,
+        metavar="ADDRESS",
+        help="run the episodes as Ray tasks: no value starts Ray on this machine, 'auto' or an address "
+        "joins a running cluster; --workers is then the number of Ray workers",
+    )
+
+
 def ray_options(args: argparse.Namespace) -> dict[str, Any]:
     """``executor`` and ``ray_address`` of ``evaluate`` from ``--ray [ADDRESS]``."""
     if args.ray is None:
@@ -268,15 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--episodes", type=positive_int, default=10, help="episodes with --scenario (default 10)")
     ev.add_argument("--quick", action="store_true", help="the quick version of the suite")
     ev.add_argument("--workers", type=positive_int, default=1, help="worker processes (default 1)")
-    ev.add_argument(
-        "--ray",
-        nargs="?",
-        const=LOCAL_RAY,
-        default=None,
-        metavar="ADDRESS",
-        help="run the episodes as Ray tasks: no value starts Ray on this machine, 'auto' or an address "
-        "joins a running cluster; --workers is then the number of Ray workers",
-    )
+    add_ray_option(ev)
     ev.add_argument("--out", type=Path, help="append the records to this JSON-lines file")
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
@@ -296,15 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     lb.add_argument("--quick", action="store_true", help="quick protocol (under two minutes)")
     lb.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")
-    lb.add_argument(
-        "--ray",
-        nargs="?",
-        const=LOCAL_RAY,
-        default=None,
-        metavar="ADDRESS",
-        help="run the episodes as Ray tasks: no value starts Ray on this machine, 'auto' or an address "
-        "joins a running cluster; --workers is then the number of Ray workers",
-    )
+    add_ray_option(lb)
     lb.add_argument("--out", type=Path, default=Path("benchmarks/results"), help="output folder")
     lb.add_argument("--no-progress", action="store_true", help="no progress bar")
     lb.add_argument("--no-plots", action="store_true", help="skip the PNG plots")

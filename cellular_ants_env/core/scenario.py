@@ -168,15 +168,7 @@ class Scenario:
                         f"Scenario.moving_obstacles[{i}] covers Scenario.{label}={cell} at some point of "
                         "its track; moving obstacles must keep clear of start and nest cells"
                     )
-        labels = component_labels(~self.static_mask)
-        starts, nests = self.robot_starts, self.robot_nests
-        for i in range(self.n_robots):
-            if labels[starts[i, 0], starts[i, 1]] != labels[nests[i, 0], nests[i, 1]]:
-                g, j = divmod(i, self.group_size)
-                raise ValueError(
-                    f"Scenario.nests[{g}][{j}]={self.nests[g][j]} cannot be reached from "
-                    f"Scenario.starts[{j}]={self.starts[j]} around the static obstacles"
-                )
+        self.check_reachable()
         last_release = (self.n_groups - 1) * self.release_interval
         if last_release >= self.max_steps:
             raise ValueError(
@@ -273,8 +265,8 @@ class Scenario:
                 g, j = divmod(i, self.group_size)
                 how = "" if corner_cutting else " without squeezing between obstacle cells (corner_cutting=False)"
                 raise ValueError(
-                    f"Scenario {self.name!r}: nests[{g}][{j}]={self.nests[g][j]} cannot be reached from "
-                    f"starts[{j}]={self.starts[j]} around the static obstacles{how}"
+                    f"Scenario.nests[{g}][{j}]={self.nests[g][j]} cannot be reached from "
+                    f"Scenario.starts[{j}]={self.starts[j]} around the static obstacles{how}"
                 )
 
     @cached_property

@@ -1,12 +1,13 @@
 """Episodes as Ray tasks: ``evaluate(..., executor="ray")`` (needs the ``[ray]`` extra).
 
-Each of ``workers`` Ray actors resolves the policy spec once (a checkpoint is read and checked
-once per actor) and plays episodes on request; Ray's ``ActorPool.map`` hands the episodes out and
-returns the records in the order of the jobs, so the driver sees exactly what a local run gives,
-whatever the number of nodes. Only the driver writes the episode log. An actor whose process or
-node dies is restarted and its episode run again (``max_restarts``, ``max_task_retries``): an
-episode is a pure function of its job, so the retried record is the one the lost run would have
-given.
+Each of ``workers`` Ray actors is one long-lived process (it imports the project and the policy's
+libraries once, torch for a checkpoint) and plays episodes on request, building the policy for
+each episode as the process pool does (a checkpoint is read again, a few milliseconds). Ray's
+``ActorPool.map`` hands the episodes out and returns the records in the order of the jobs, so the
+driver sees exactly what a local run gives, whatever the number of nodes. Only the driver writes
+the episode log. An actor whose process or node dies is restarted and its episode run again
+(``max_restarts``, ``max_task_retries``): an episode is a pure function of its job, so the
+retried record is the one the lost run would have given.
 
 ``address=None`` starts a local Ray instance with ``workers`` CPUs (and shuts it down afterwards);
 ``"auto"`` or ``"ray://host:port"`` joins a running cluster (see the README's "Running on a

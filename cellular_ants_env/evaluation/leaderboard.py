@@ -20,11 +20,10 @@ from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, PR
 from cellular_ants_env.evaluation.runner import (
     CHECKPOINT_PREFIX,
     DEFAULT_POLICIES,
-    EXECUTORS,
+    check_executor,
     evaluate,
     file_hash,
     policy_factory,
-    require_ray,
 )
 from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise
 from cellular_ants_env.files import write_text
@@ -50,11 +49,7 @@ def run_leaderboard(
     """
     out = Path(out)
     check_choice("protocol version", version, PROTOCOL_VERSIONS)
-    check_choice("executor", executor, EXECUTORS)
-    if ray_address is not None and executor != "ray":
-        raise ValueError(f"ray_address={ray_address!r} needs executor='ray' (got executor={executor!r})")
-    if executor == "ray":
-        require_ray()
+    check_executor(executor, ray_address)
     for spec in policies:
         policy_factory(spec)
     entries: list[tuple[str, str | None]] = [(p, None) for p in policies]

@@ -221,12 +221,16 @@ PR_SET_PDEATHSIG = 1
 EXECUTORS = ("processes", "ray")
 
 
-def require_ray() -> None:
-    """``ValueError`` with the install command when Ray is not installed."""
-    try:
-        import ray  # noqa: F401
-    except ImportError:
-        raise ValueError("executor='ray' needs Ray: pip install 'cellular-ants-env[ray]'") from None
+def check_executor(executor: str, ray_address: str | None) -> None:
+    """``ValueError`` for an unknown executor, a Ray address without Ray, or Ray not installed."""
+    check_choice("executor", executor, EXECUTORS)
+    if ray_address is not None and executor != "ray":
+        raise ValueError(f"ray_address={ray_address!r} needs executor='ray' (got executor={executor!r})")
+    if executor == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ValueError("executor='ray' needs Ray: pip install 'cellular-ants-env[ray]'") from None
 
 
 def _run_job(job: tuple[str, str, int, str, str | None, str | None, str]) -> dict[str, Any]:
@@ -272,11 +276,7 @@ def evaluate(
     policy_factory(policy)  # fail early on a bad name
     pairs = list(episodes) if episodes is not None else list(product(scenarios, seeds))
     check_choice("protocol version", protocol, PROTOCOL_VERSIONS)
-    check_choice("executor", executor, EXECUTORS)
-    if ray_address is not None and executor != "ray":
-        raise ValueError(f"ray_address={ray_address!r} needs executor='ray' (got executor={executor!r})")
-    if executor == "ray":
-        require_ray()
+    check_executor(executor, ray_address)
     jobs = [(policy, scenario, int(seed), backend, suite, checkpoint, protocol) for scenario, seed in pairs]
     label = f"{policy}" + (f" / {suite}" if suite else "")
     bar = tqdm(total=len(jobs), desc=label, unit="episode", file=sys.stderr, dynamic_ncols=True) if progress else None

@@ -21,6 +21,7 @@ Scores can be normalised by a reference policy's (the CA rules).
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,7 +89,7 @@ def wilson(successes: int, trials: int) -> Estimate:
 
 
 #: Proportions of a row: name -> whether an episode counts.
-PROPORTIONS: dict[str, Any] = {
+PROPORTIONS: dict[str, Callable[[dict[str, Any]], bool]] = {
     "success": lambda m: float(m["success"]) >= 1.0,
     "clean": lambda m: float(m["success"]) >= 1.0 and float(m["collisions"]) == 0.0,
 }
@@ -106,7 +107,7 @@ def aggregate(records: list[dict[str, Any]], metrics: tuple[str, ...] = HEADLINE
         outcomes = {(e["scenario"], tuple(sorted(e["metrics"].items()))) for e in eps}
         row: dict[str, Any] = {"policy": policy, "suite": suite, "episodes": len(eps), "distinct": len(outcomes)}
         for name, counts in PROPORTIONS.items():
-            row[name] = {"mean": wilson(sum(bool(counts(e["metrics"])) for e in eps), len(eps))}
+            row[name] = {"mean": wilson(sum(counts(e["metrics"]) for e in eps), len(eps))}
         by_scenario: dict[str, list[float]] = defaultdict(list)
         for metric in metrics:
             if metric in PROPORTIONS:
