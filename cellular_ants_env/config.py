@@ -36,6 +36,8 @@ class RewardWeights:
             object.__setattr__(self, f.name, check_float(f"rewards.{f.name}", getattr(self, f.name), minimum=0.0))
 
 
+#: How the grid backend computes a step (``EnvConfig.kernels``).
+KERNELS: tuple[str, ...] = ("auto", "numba", "numpy")
 #: What happens to a robot that reaches its nest (``EnvConfig.on_arrival``).
 ON_ARRIVAL: tuple[str, ...] = ("stay", "leave")
 
@@ -71,6 +73,10 @@ class EnvConfig:
             breaks libraries that fix the info keys at reset, such as TorchRL and Tianshou).
         memory_budget: GiB the simulation's arrays may take (``backends.base.estimate_bytes``);
             a bigger scenario is refused before anything is allocated.
+        kernels: how the grid backend computes a step: ``"auto"`` (the default: the compiled
+            kernel when numba is installed, the ``fast`` extra, else numpy), ``"numba"`` (the
+            compiled kernel, an error without numba) or ``"numpy"``. Both give the same
+            results to the bit (``cellular_ants_env.core.compiled``); only the speed differs.
     """
 
     max_cycles: int | None = None
@@ -83,6 +89,7 @@ class EnvConfig:
     on_arrival: Literal["stay", "leave"] = "stay"
     info_metrics: bool = False
     memory_budget: float = 4.0
+    kernels: Literal["auto", "numba", "numpy"] = "auto"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "physics", _options("physics", self.physics, PhysicsConfig))
@@ -97,6 +104,15 @@ class EnvConfig:
         object.__setattr__(self, "corner_cutting", check_flag("corner_cutting", self.corner_cutting))
         check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)
         object.__setattr__(self, "info_metrics", check_flag("info_metrics", self.info_metrics))
+        check_choice("kernels", self.kernels, KERNELS)
+        if self.kernels == "numba":
+            from cellular_ants_env.core.compiled import AVAILABLE
+
+            if not AVAILABLE:
+                raise ValueError(
+                    "kernels='numba' needs numba: pip install 'cellular-ants-env[fast]'; "
+                    "allowed without it: 'auto', 'numpy'"
+                )
 
 
 def _options(name: str, value: Any, kind: type[T]) -> T:

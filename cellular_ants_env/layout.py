@@ -57,6 +57,21 @@ DIAGONAL_SIDES: dict[int, tuple[int, int]] = {
     for a in range(1, 9)
     if MOORE_OF_ACTION[a] % 2 == 0 and MOORE_OF_ACTION[a] != 4
 }
+#: ``MASK_ROWS[bits]``: the read-only ``(9,)`` int8 action mask whose action ``a`` is 1 when bit ``a``
+#: of ``bits`` is set (masks as bits: :func:`mask_bits`); 512 shared arrays, one per mask.
+MASK_ROWS: tuple[npt.NDArray[np.int8], ...] = tuple(
+    np.array([(bits >> a) & 1 for a in range(9)], dtype=np.int8) for bits in range(512)
+)
+for _row in MASK_ROWS:
+    _row.setflags(write=False)
+_BIT_VALUES = (1 << np.arange(9)).astype(np.int64)
+
+
+def mask_bits(masks: npt.NDArray[np.integer]) -> npt.NDArray[np.int64]:
+    """``(...,)`` masks ``(..., 9)`` of 0/1 as bit sets (bit ``a`` set: action ``a`` allowed)."""
+    return np.asarray(masks, dtype=np.int64) @ _BIT_VALUES
+
+
 #: Fields that are offsets in cells, bounded by the grid's size.
 OFFSET_FIELDS = ("to_nest", "to_start", "left", "right")
 

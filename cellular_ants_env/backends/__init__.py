@@ -39,7 +39,7 @@ BACKENDS: Final[dict[str, str]] = {
 BACKEND_NAMES: Final[tuple[str, ...]] = tuple(BACKENDS)
 
 
-@dataclass
+@dataclass(slots=True)
 class StepResult:
     """Per-robot arrays ``(B, N)`` from one step (``truncated`` and ``done`` are ``(B,)``)."""
 
@@ -49,6 +49,9 @@ class StepResult:
     truncated: npt.NDArray[np.bool_]
     done: npt.NDArray[np.bool_]  # (B,) all arrived or truncated
     collided: npt.NDArray[np.bool_]
+    #: (B, N) action masks of the new observations as bits (``layout.mask_bits``) when the
+    #: backend computed them, else None and the env computes them (``ObservationLayout.action_masks``)
+    action_mask_bits: npt.NDArray[np.int64] | None = None
 
 
 class Backend(Protocol):

@@ -47,24 +47,24 @@ class Scoring:
         """Start every environment's episode (after the world's reset)."""
         b, n = self.world.batch, self.world.n_robots
         self.max_cycles = np.array([self._deadline(s.max_steps) for s in self.world.scenarios], dtype=np.int64)
-        self._first_deadline = int(self.max_cycles.min())
+        self.first_deadline = int(self.max_cycles.min())
         self.collisions = np.zeros((b, n), dtype=np.int64)
         self.path_length = np.zeros((b, n), dtype=np.float64)  # cells travelled by each robot
         self.formation_sum = np.zeros(b, dtype=np.float64)
         self.formation_steps = np.zeros(b, dtype=np.int64)
-        self._remaining = self._distance_to_nest()
+        self.remaining = self._distance_to_nest()
         self._events = -1
 
     def start_envs(self, envs: list[int]) -> None:
         """Start new episodes in environments ``envs`` (after the world's ``reset_envs``)."""
         for b in envs:
             self.max_cycles[b] = self._deadline(self.world.scenarios[b].max_steps)
-        self._first_deadline = int(self.max_cycles.min())
+        self.first_deadline = int(self.max_cycles.min())
         self.collisions[envs] = 0
         self.path_length[envs] = 0.0
         self.formation_sum[envs] = 0.0
         self.formation_steps[envs] = 0
-        self._remaining[envs] = self._distance_to_nest()[envs]
+        self.remaining[envs] = self._distance_to_nest()[envs]
 
     def _deadline(self, max_steps: int) -> int:
         return self.config.max_cycles if self.config.max_cycles is not None else max_steps
@@ -113,10 +113,10 @@ class Scoring:
 
         chebyshev = remaining_distance(world.robot_rc, world.nest_rc)  # (B, N)
         remaining = self._distance_to_nest(chebyshev)
-        progress = self._remaining - remaining  # 0 for robots that did not move
+        progress = self.remaining - remaining  # 0 for robots that did not move
         if len(outcome.swapped):
             progress.reshape(-1)[outcome.swapped] = 0.0  # a new nest is not progress
-        self._remaining = remaining
+        self.remaining = remaining
         robot_dev = self._formation_deviation(chebyshev)
 
         w = self.config.rewards
@@ -124,7 +124,7 @@ class Scoring:
         rewards -= (w.step + w.formation * robot_dev) * was_active
         if outcome.arrived_now is not world.no_arrival:
             rewards += w.arrival * outcome.arrived_now
-        if world.t_max >= self._first_deadline or outcome.arrived_now is not world.no_arrival:
+        if world.t_max >= self.first_deadline or outcome.arrived_now is not world.no_arrival:
             all_arrived = world.n_arrived == world.n_robots
             truncated = (world.t >= self.max_cycles) & ~all_arrived
             done = truncated | all_arrived

@@ -26,7 +26,7 @@ stopped) calls the same parts in the same order through the public step API:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
@@ -45,6 +45,8 @@ NEST: Final[int] = 8  # the cell is a nest
 FRAME: Final[int] = 16  # the cell is the grid's frame (its edge: also WALL), the CA's fixed boundary state
 CLOSED: Final[int] = WALL | MOVER | ROBOT  # a robot cannot move in
 NO_ROBOTS: Final = np.zeros(0, dtype=np.int64)
+#: Rows of ``World.ints``, each a ``(B, N)`` attribute of the same name.
+ROBOT_INTS: Final = ("position", "nest", "start", "nest_id", "release_step", "slot", "group", "heading", "arrival_step")
 #: Planes of ``World.coords``.
 ROBOT_RC, NEST_RC, START_RC = 0, 1, 2
 #: Scenario fields that size a world's arrays (and an env's spaces): every scenario a world is
@@ -60,7 +62,7 @@ def check_compatible(scenarios: list[Scenario], want: dict[str, int], *shared: s
     """Raise ``ValueError`` unless every scenario has the values ``want`` (field -> value, those
     of ``against``) and all of them agree on the fields ``shared``; the message names the
     field, both values and the scenario."""
-    for s in scenarios:
+    for s in _distinct(scenarios):
         for name, value in want.items():
             if getattr(s, name) != value:
                 raise ValueError(
@@ -69,9 +71,22 @@ def check_compatible(scenarios: list[Scenario], want: dict[str, int], *shared: s
                     "make a new env for another size"
                 )
     for name in shared:
-        values = {getattr(s, name) for s in scenarios}
+        values = {getattr(s, name) for s in _distinct(scenarios)}
         if len(values) > 1:
             raise ValueError(f"every scenario of a batch must have the same {name}; got {sorted(values)}")
+
+
+def _distinct(scenarios: list[Scenario]) -> list[Scenario]:
+    """The distinct scenario objects of ``scenarios`` (a batch often repeats one), first-seen order."""
+    return list({id(s): s for s in scenarios}.values())
+
+
+def _stack(scenarios: list[Scenario], value: Any) -> npt.NDArray[Any]:
+    """``np.stack([value(s) for s in scenarios])``, with ``value`` taken once per distinct scenario."""
+    rows: dict[int, int] = {}
+    index = [rows.setdefault(id(s), len(rows)) for s in scenarios]
+    stacked = np.stack([value(s) for s in _distinct(scenarios)])
+    return stacked if len(rows) == len(index) else stacked[index]
 
 
 @dataclass
@@ -85,17 +100,22 @@ class StepOutcome:
     swapped: IntArr  # (S,) global robot indices that exchanged slots this step
 
 
-@dataclass
 class MovingSet:
     """Moving obstacles of the batch, padded to ``M`` obstacles, ``T`` track positions and
     ``F`` cells per footprint. Padding cells point at flat index 0 of each grid (a corner of
-    the obstacle frame, an obstacle anyway), so they never block or free anything."""
+    the obstacle frame, an obstacle anyway), so they never block or free anything.
 
-    frames: IntArr  # (B, M, T, F) global flat cell indices of each footprint
-    track_len: IntArr  # (B, M), 0 for padding obstacles
-    period: IntArr  # (B, M)
-    phase: IntArr  # (B, M) current track position
-    wait: IntArr  # (B, M) steps since the last move
+    Attributes:
+        frames: ``(B, M, T, F)`` global flat cell indices of each footprint.
+        block: ``(4, B, M)`` the integers below, in one array (compiled kernels take it whole).
+        track_len: ``(B, M)``, 0 for padding obstacles; period: ``(B, M)``; phase: ``(B, M)``
+            current track position; wait: ``(B, M)`` steps since the last move (views of ``block``).
+    """
+
+    def __init__(self, frames: IntArr, block: IntArr) -> None:
+        self.frames = frames
+        self.block = block
+        self.track_len, self.period, self.phase, self.wait = block
 
 
 class World:
@@ -117,6 +137,19 @@ class World:
         neighbour: ``(B, N, 2)`` robot index of the left and right formation neighbour, -1.
         events: count of status and slot changes (observers refresh cached fields on it).
     """
+
+    position: IntArr
+    nest: IntArr
+    start: IntArr
+    nest_id: IntArr
+    release_step: IntArr
+    slot: IntArr
+    group: IntArr
+    heading: IntArr
+    arrival_step: IntArr
+    t: IntArr
+    n_arrived: IntArr
+    swap_count: IntArr
 
     def __init__(
         self, scenarios: list[Scenario], geodesic: bool = True, slot_swaps: bool = True, corner_cutting: bool = True
@@ -147,7 +180,7 @@ class World:
         # per action: flat offsets of the two cells a diagonal move passes between (0 otherwise)
         sides = np.zeros((9, 2, 2), dtype=np.int64)
         sides[:, 0, 0], sides[:, 1, 1] = MOVES[:, 0], MOVES[:, 1]
-        self._beside = sides @ np.array([self.padded_width, 1], dtype=np.int64)  # (9, 2)
+        self.beside = sides @ np.array([self.padded_width, 1], dtype=np.int64)  # (9, 2)
         self._diagonal = (MOVES[:, 0] != 0) & (MOVES[:, 1] != 0)
         #: the (read-only) "nobody arrived" mask a step returns when nobody arrived
         self.no_arrival = np.zeros((self.batch, self.n_robots), dtype=bool)
@@ -161,52 +194,57 @@ class World:
             raise ValueError(f"World.reset needs {self.batch} scenarios, got {len(scenarios)}")
         check_compatible(scenarios, self.shape(), "evaporation_period")
         if not self.corner_cutting:
-            for s in scenarios:
+            for s in _distinct(scenarios):
                 s.check_reachable(corner_cutting=False)
         self.scenarios = list(scenarios)
         self.period = scenarios[0].evaporation_period
         self.pheromone_lut = pheromone_table(self.levels, self.period)
         b, n = self.batch, self.n_robots
         wall = np.ones((b, self.padded_height, self.padded_width), dtype=bool)
-        wall[:, 1:-1, 1:-1] = np.stack([s.static_mask for s in scenarios])
+        wall[:, 1:-1, 1:-1] = _stack(scenarios, lambda s: s.static_mask)
         frame = np.ones((self.padded_height, self.padded_width), dtype=bool)
         frame[1:-1, 1:-1] = False
         self.code = np.where(wall, WALL, 0).astype(np.uint8)
         self.code[:, frame] |= FRAME
         self.code = self.code.reshape(-1)
         self.deposit = np.full(b * self.cells_per_grid, NEVER, dtype=np.int32)
-        self._claims = np.full(b * self.cells_per_grid, NO_CLAIM, dtype=np.int64)  # scratch of resolve_moves
-        self.t = np.zeros(b, dtype=np.int64)
+        self.claims = np.full(b * self.cells_per_grid, NO_CLAIM, dtype=np.int64)  # scratch of resolve_moves
+        # per-env integers in one block (compiled kernels take it whole): t, n_arrived, swap_count
+        self.per_env = np.zeros((3, b), dtype=np.int64)
+        self.t, self.n_arrived, self.swap_count = self.per_env
+        # per-robot integers in one block, ROBOT_INTS order; the names are views of it
+        self.ints = np.zeros((len(ROBOT_INTS), b, n), dtype=np.int64)
+        (
+            self.position, self.nest, self.start, self.nest_id, self.release_step,
+            self.slot, self.group, self.heading, self.arrival_step,
+        ) = self.ints  # fmt: skip
 
         base = self.grid_base[:, None]
         self.coords = np.zeros((3, b, n, 2), dtype=np.int64)
         self.robot_rc, self.nest_rc, self.start_rc = self.coords[ROBOT_RC], self.coords[NEST_RC], self.coords[START_RC]
-        self.nest_rc[...] = np.stack([s.robot_nests for s in scenarios])
-        self.start_rc[...] = np.stack([s.robot_starts for s in scenarios])
+        self.nest_rc[...] = _stack(scenarios, lambda s: s.robot_nests)
+        self.start_rc[...] = _stack(scenarios, lambda s: s.robot_starts)
         self.robot_rc[...] = self.start_rc
-        self.nest = self.to_flat(self.nest_rc) + base
-        self.start = self.to_flat(self.start_rc) + base
+        self.nest[...] = self.to_flat(self.nest_rc) + base
+        self.start[...] = self.to_flat(self.start_rc) + base
         self.code[self.nest.reshape(-1)] |= NEST
-        self.nest_id = np.tile(np.arange(n, dtype=np.int64), (b, 1))
-        self.release_step = np.stack([s.release_steps for s in scenarios]).astype(np.int64)
-        self.slot = np.tile(np.arange(n, dtype=np.int64) % self.group_size, (b, 1))
-        self.group = np.tile(np.arange(n, dtype=np.int64) // self.group_size, (b, 1))
+        self.nest_id[...] = np.arange(n, dtype=np.int64)
+        self.release_step[...] = _stack(scenarios, lambda s: s.release_steps)
+        self.slot[...] = np.arange(n, dtype=np.int64) % self.group_size
+        self.group[...] = np.arange(n, dtype=np.int64) // self.group_size
         self._link_neighbours()
         if self.geodesic:
             # geodesic steps to each nest id over padded flat cells, flattened: (B * N * Hp * Wp,)
             dist = np.zeros((b, n, self.padded_height, self.padded_width), dtype=np.float32)  # frame: never read
-            fields = [s.nest_distances if self.corner_cutting else s.nest_distances_without_corners for s in scenarios]
-            dist[:, :, 1:-1, 1:-1] = np.stack(fields)
+            field = "nest_distances" if self.corner_cutting else "nest_distances_without_corners"
+            dist[:, :, 1:-1, 1:-1] = _stack(scenarios, lambda s: getattr(s, field))
             self.nest_distance = dist.reshape(-1)
 
-        self.position = self.start.copy()
+        self.position[...] = self.start
         self.status = np.full((b, n), WAITING, dtype=np.int8)
-        self.heading = np.zeros((b, n), dtype=np.int64)
-        self.arrival_step = np.full((b, n), -1, dtype=np.int64)
-        self.n_arrived = np.zeros(b, dtype=np.int64)
-        self.swap_count = np.zeros(b, dtype=np.int64)
+        self.arrival_step[...] = -1
         # formation axis: unit step along the dominant axis from slot 0's start to the last slot's
-        spread = np.stack([np.asarray(s.starts[-1]) - np.asarray(s.starts[0]) for s in scenarios])  # (B, 2)
+        spread = _stack(scenarios, lambda s: np.asarray(s.starts[-1]) - np.asarray(s.starts[0]))  # (B, 2)
         horizontal = np.abs(spread[:, 1]) >= np.abs(spread[:, 0])
         self.axis = np.where(horizontal[:, None], [[0, 1]], [[1, 0]]) * np.sign(spread.sum(axis=1, keepdims=True))
         self.t_max = 0
@@ -229,26 +267,25 @@ class World:
                 f"reset_envs needs one scenario per env, got {len(envs)} envs and {len(scenarios)} scenarios"
             )
         check_compatible(scenarios, {**self.shape(), "evaporation_period": self.period}, against="this batch")
+        if len(set(envs)) != len(envs) or min(envs) < 0 or max(envs) >= self.batch:
+            raise ValueError(f"reset_envs: envs must be distinct indices in 0..{self.batch - 1}, got {envs}")
         fresh = World(scenarios, geodesic=self.geodesic, slot_swaps=self.slot_swaps, corner_cutting=self.corner_cutting)
-        cells, n = self.cells_per_grid, self.n_robots
+        cells, n, k = self.cells_per_grid, self.n_robots, len(envs)
+        rows = np.asarray(envs, dtype=np.int64)
         for j, b in enumerate(envs):
             self.scenarios[b] = scenarios[j]
-            grid, new = slice(b * cells, (b + 1) * cells), slice(j * cells, (j + 1) * cells)
-            self.code[grid] = fresh.code[new]
-            self.deposit[grid] = fresh.deposit[new]
-            shift = (b - j) * cells  # the fresh world's global cell indices -> this one's
-            for name in ("nest", "start", "position"):
-                getattr(self, name)[b] = getattr(fresh, name)[j] + shift
-            for name in ("nest_id", "release_step", "slot", "group", "status", "heading", "arrival_step", "axis"):
-                getattr(self, name)[b] = getattr(fresh, name)[j]
-            self.coords[:, b] = fresh.coords[:, j]
-            self.t[b] = 0
-            self.n_arrived[b] = fresh.n_arrived[j]
-            self.swap_count[b] = 0
-            if self.geodesic:
-                self.nest_distance[b * n * cells : (b + 1) * n * cells] = fresh.nest_distance[
-                    j * n * cells : (j + 1) * n * cells
-                ]
+        self.code.reshape(self.batch, cells)[rows] = fresh.code.reshape(k, cells)
+        self.deposit.reshape(self.batch, cells)[rows] = fresh.deposit.reshape(k, cells)
+        shift = ((rows - np.arange(k)) * cells)[:, None]  # the fresh world's global cell indices -> this one's
+        self.ints[:, rows] = fresh.ints
+        for name in ("nest", "start", "position"):
+            getattr(self, name)[rows] += shift
+        self.status[rows] = fresh.status
+        self.axis[rows] = fresh.axis
+        self.coords[:, rows] = fresh.coords
+        self.per_env[:, rows] = fresh.per_env  # t, n_arrived and swap_count of a new episode
+        if self.geodesic:
+            self.nest_distance.reshape(self.batch, n * cells)[rows] = fresh.nest_distance.reshape(k, n * cells)
         old, kept = self.movers, np.setdiff1d(np.arange(self.batch), envs)
         self.movers = self._build_movers(self.scenarios)  # phase 0 for the new ones
         m = min(old.phase.shape[1], self.movers.phase.shape[1])
@@ -293,8 +330,9 @@ class World:
                     frames[b, m, k, : len(cells)] = cells
                 track_len[b, m] = len(track)
                 period[b, m] = spec.period
-        zeros = np.zeros((self.batch, n_max), dtype=np.int64)
-        return MovingSet(frames, track_len, period, zeros.copy(), zeros.copy())
+        block = np.zeros((4, self.batch, n_max), dtype=np.int64)
+        block[0], block[1] = track_len, period
+        return MovingSet(frames, block)
 
     def _mover_cells(self, phase: IntArr) -> IntArr:
         """``(B, M, F)`` footprint cells of every moving obstacle at ``phase``."""
@@ -315,10 +353,10 @@ class World:
         moving = self._active_flat & (flat_actions != 0)
         target_open = (self.code[target] & CLOSED) == 0
         if not self.corner_cutting:
-            beside = position[:, None] + self._beside[flat_actions]  # (B * N, 2)
+            beside = position[:, None] + self.beside[flat_actions]  # (B * N, 2)
             squeezed = ((self.code[beside] & (WALL | MOVER)) != 0).all(axis=1) & self._diagonal[flat_actions]
             target_open &= ~squeezed
-        moved, collided = resolve_moves(target, moving, target_open, self._claims)
+        moved, collided = resolve_moves(target, moving, target_open, self.claims)
         headings = flat_actions[moved]
         self.begin_step()
         rc = self.robot_rc.reshape(-1, 2)[moved] + np.take(MOVES, headings, axis=0)  # one Moore cell each
@@ -326,6 +364,18 @@ class World:
         self.advance_movers()
         self.release()
         return StepOutcome(moved, MOVE_LENGTHS[headings], collided.reshape(actions.shape), arrived_now, swapped)
+
+    def after_compiled_step(self, t_max: int, next_release: int, events: int, swapped: IntArr | None) -> None:
+        """Bookkeeping after :func:`cellular_ants_env.core.compiled.grid_step` changed the arrays
+        in place: the clock, the release schedule, the event counters and the latest swap."""
+        self.t_max = t_max
+        self.next_release = next_release
+        if events:
+            self.events += events
+        if swapped is not None:
+            self.swapped = swapped
+            self.link_events += 1
+            self._cached_events = -1  # the numpy path's neighbour pairs changed
 
     def begin_step(self) -> None:
         """Advance every environment's clock by one step (first of a step's updates)."""
@@ -460,8 +510,8 @@ class World:
         """Move the obstacles ``go`` to track positions ``nxt``."""
         ms = self.movers
         self.code[self._mover_cells(ms.phase)[go]] &= ~np.uint8(MOVER)
-        ms.phase = np.where(go, nxt, ms.phase)
-        ms.wait = np.where(go, 0, ms.wait)
+        ms.phase[...] = np.where(go, nxt, ms.phase)
+        ms.wait[...] = np.where(go, 0, ms.wait)
         self._paint_movers()  # repaint all: obstacles may overlap
 
     def release(self, blocked: BoolArr | None = None) -> None:

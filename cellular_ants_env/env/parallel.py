@@ -15,7 +15,7 @@ from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import World, check_compatible
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
 from cellular_ants_env.errors import check_choice
-from cellular_ants_env.layout import ObservationLayout
+from cellular_ants_env.layout import MASK_ROWS, ObservationLayout, mask_bits
 from cellular_ants_env.render import render_text
 from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, paper_cell_codes
 
@@ -134,9 +134,9 @@ class CellularAntsEnv(ParallelEnv):
         self._info_events = -1
         self._info_link_events = -1
         self._info_fixed: list[dict[str, Any]] = []
-        pw = self.scenario.width + 2
-        #: (row, col) of every local flat cell of the padded grid
-        self._cell_of = [(k // pw - 1, k % pw - 1) for k in range((self.scenario.height + 2) * pw)]
+        #: read-only (row, col) array of each flat cell of env 0, made when first asked for (``_cell``)
+        pw = self._padded_width = self.scenario.width + 2
+        self._cell_arrays: list[npt.NDArray[np.int64] | None] = [None for _ in range((self.scenario.height + 2) * pw)]
 
     @property
     def world(self) -> World:
@@ -190,12 +190,21 @@ class CellularAntsEnv(ParallelEnv):
         if not agents:
             raise RuntimeError("step() called after the episode ended; call env.reset() to start a new one")
         chosen = self._actions_array(actions, agents)
-        result = self.simulation.step(chosen[None, :])
+        result = self.simulation.step(chosen.reshape(1, -1))
         live = self._live
-        everyone = len(live) == self.simulation.n_robots
-        observations = result.observations[0] if everyone else result.observations[0, live]
+        bits = result.action_mask_bits
+        if len(live) == self.simulation.n_robots:  # everyone is live: plain views, no gathers
+            observations, reward_row, collided = result.observations[0], result.rewards[0], result.collided[0]
+            bits = None if bits is None else bits[0]
+        else:
+            observations, reward_row, collided = (
+                result.observations[0, live],
+                result.rewards[0, live],
+                result.collided[0, live],
+            )
+            bits = None if bits is None else bits[0, live]
         obs = dict(zip(agents, observations))
-        rewards = dict(zip(agents, result.rewards[0, live].tolist()))
+        rewards = dict(zip(agents, reward_row.tolist()))
         done = bool(result.done[0])
         truncated = bool(result.truncated[0])
         truncations = dict.fromkeys(agents, truncated)
@@ -208,7 +217,7 @@ class CellularAntsEnv(ParallelEnv):
             terminations = dict(zip(agents, arrived_now.tolist()))
         else:
             terminations = dict.fromkeys(agents, False)
-        infos = self._infos(agents, live, result.collided[0, live], observations)
+        infos = self._infos(agents, live, collided, observations, bits)
         if done:
             if self.config.info_metrics:
                 metrics = self.simulation.episode_metrics(0)
@@ -235,6 +244,8 @@ class CellularAntsEnv(ParallelEnv):
             array = np.array(values, dtype=np.int64)
         else:
             array = np.array([_as_action(name, value) for name, value in zip(agents, values)], dtype=np.int64)
+        if len(array) == self.simulation.n_robots:  # everyone is live
+            return array
         chosen = np.zeros(self.simulation.n_robots, dtype=np.int64)
         chosen[self._live] = array
         return chosen
@@ -262,26 +273,31 @@ class CellularAntsEnv(ParallelEnv):
         live: npt.NDArray[np.int64],
         collided: npt.NDArray[np.bool_],
         observations: npt.NDArray[np.float32],
+        bits: npt.NDArray[np.int64] | None = None,
     ) -> dict[str, Any]:
         """The infos of ``agents`` (robots ``live``): the same keys on every step (``INFO_KEYS``
-        and the backend's ``info_keys``), numbers, bools and fixed-shape arrays only."""
+        and the backend's ``info_keys``), numbers, bools and fixed-shape arrays only; the arrays
+        are read-only and may be shared between agents and steps (they are never changed)."""
         world = self.simulation.world
         if world.events != self._info_events or len(live) != len(self._info_fixed):
             self._cache_info_fields(world, live)
         elif world.link_events != self._info_link_events:
             self._update_swapped_infos(world, live)
+        if bits is None:
+            bits = mask_bits(self.layout.action_masks(observations, self.config.corner_cutting))
         everyone = len(live) == world.n_robots
-        cells = world.robot_rc[0].copy() if everyone else world.robot_rc[0, live]  # (K, 2), fresh every step
-        if len(self._waiting_rows):
-            cells[self._waiting_rows] = -1
-        masks = self.layout.action_masks(observations, self.config.corner_cutting)
+        local = (world.position[0] if everyone else world.position[0, live]).tolist()  # flat cells of env 0
+        cell_of = self._cell_arrays
         infos = {}
-        for agent, fixed, cell, hit, mask in zip(agents, self._info_fixed, cells, collided.tolist(), masks):
+        for agent, fixed, flat, hit, mask in zip(agents, self._info_fixed, local, collided.tolist(), bits.tolist()):
             info = fixed.copy()  # the template has every key already: no resizing
-            info["cell"] = cell
+            cell = cell_of[flat]
+            info["cell"] = self._cell(flat) if cell is None else cell
             info["collided"] = hit
-            info["action_mask"] = mask
+            info["action_mask"] = MASK_ROWS[mask]
             infos[agent] = info
+        for row in self._waiting_rows:
+            infos[agents[row]]["cell"] = _NO_CELL
         if self.simulation.info_keys:
             for key, values in self.simulation.extra_infos(live).items():
                 for info, value in zip(infos.values(), values):
@@ -290,7 +306,7 @@ class CellularAntsEnv(ParallelEnv):
 
     def _cache_info_fields(self, world: World, live: npt.NDArray[np.int64]) -> None:
         """Info fields of the live robots that change only on events (release, arrival, swap)."""
-        nests = _read_only(world.nest_rc[0, live])
+        nests = [self._cell(nest) for nest in world.nest[0, live].tolist()]
         arrived = (world.status[0, live] == ARRIVED).tolist()
         waiting = (world.status[0, live] == WAITING).tolist()
         self._info_fixed = [
@@ -308,20 +324,35 @@ class CellularAntsEnv(ParallelEnv):
                 nests, world.group[0, live].tolist(), world.slot[0, live].tolist(), waiting, arrived
             )
         ]
-        self._waiting_rows = np.flatnonzero(waiting)  # rows of the live robots still waiting
+        self._waiting_rows = np.flatnonzero(waiting).tolist()  # rows of the live robots still waiting
         self._info_events = world.events
         self._info_link_events = world.link_events
 
     def _update_swapped_infos(self, world: World, live: npt.NDArray[np.int64]) -> None:
         """After a slot swap: the new slot and nest of the robots that swapped."""
-        position = {int(r): k for k, r in enumerate(live.tolist())}
-        for robot in world.swapped.tolist():
-            k = position.get(robot)
-            if k is not None:
-                fixed = self._info_fixed[k] = dict(self._info_fixed[k])
-                fixed["slot"] = int(world.slot[0, robot])
-                fixed["nest"] = _read_only(world.nest_rc[0, robot])
+        swapped = world.swapped
+        if len(live) != world.n_robots:  # rows of the live robots among the swapped ones
+            row_of = np.full(world.n_robots, -1, dtype=np.int64)
+            row_of[live] = np.arange(len(live))
+            rows = row_of[swapped]
+            swapped, rows = swapped[rows >= 0], rows[rows >= 0]
+        else:
+            rows = swapped
+        fixed, cell = self._info_fixed, self._cell
+        for k, slot, nest in zip(rows.tolist(), world.slot[0, swapped].tolist(), world.nest[0, swapped].tolist()):
+            info = fixed[k]  # a private template: every step's infos are copies of it
+            info["slot"] = slot
+            info["nest"] = cell(nest)
         self._info_link_events = world.link_events
+
+    def _cell(self, flat: int) -> npt.NDArray[np.int64]:
+        """The read-only ``(row, col)`` array of flat cell ``flat`` of env 0 (one per cell, shared)."""
+        cell = self._cell_arrays[flat]
+        if cell is None:
+            cell = np.array(divmod(flat, self._padded_width), dtype=np.int64) - 1
+            cell.setflags(write=False)
+            self._cell_arrays[flat] = cell
+        return cell
 
     def state(self) -> npt.NDArray[np.int16]:
         if not self._reset_done:
@@ -376,16 +407,10 @@ class CellularAntsEnv(ParallelEnv):
 
 #: The info keys of every agent on every step, on every backend (a backend adds its ``info_keys``).
 INFO_KEYS: tuple[str, ...] = ("cell", "nest", "group", "slot", "waiting", "arrived", "collided", "action_mask")
-_NO_MASK = np.zeros(N_ACTIONS, dtype=np.int8)
-_NO_MASK.setflags(write=False)
+_NO_MASK = MASK_ROWS[0]
+_NO_CELL = np.full(2, -1, dtype=np.int64)
+_NO_CELL.setflags(write=False)
 _ALLOWED_ACTIONS = ", ".join(f"{i} ({name})" for i, name in enumerate(ACTION_NAMES))
-
-
-def _read_only(array: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
-    """A read-only copy of ``array`` (info values cached across steps cannot be changed under us)."""
-    out = np.array(array, dtype=np.int64)
-    out.setflags(write=False)
-    return out
 
 
 def _as_action(name: str, value: Any) -> int:
