@@ -163,14 +163,19 @@ class Scoring:
         w = self.world
         scenario = w.scenarios[b]
         arrived = w.status[b] == ARRIVED
-        success = bool(arrived.all())
+        count, n = int(np.count_nonzero(arrived)), w.n_robots
+        success = count == n
         # path efficiency over the robots that arrived: straight line start -> nest over travelled
-        delta = w.nest_rc[b, arrived] - scenario.robot_starts[arrived]
+        if success:  # no gathers: every robot counts
+            delta = w.nest_rc[b] - scenario.robot_starts
+            travelled = float(self.path_length[b].sum())
+        else:
+            delta = w.nest_rc[b, arrived] - scenario.robot_starts[arrived]
+            travelled = float(self.path_length[b, arrived].sum())
         straight = float(np.hypot(delta[:, 0], delta[:, 1]).sum())
-        travelled = float(self.path_length[b, arrived].sum())
         steps = int(self.formation_steps[b])
         return {
-            "success_rate": float(arrived.mean()),
+            "success_rate": count / n,  # the mean of the arrived flags, exactly
             "success": success,
             "makespan": int(w.arrival_step[b].max()) if success else int(w.t[b]),
             "makespan_lower_bound": scenario.makespan_lower_bound,

@@ -269,23 +269,27 @@ class World:
         check_compatible(scenarios, {**self.shape(), "evaporation_period": self.period}, against="this batch")
         if len(set(envs)) != len(envs) or min(envs) < 0 or max(envs) >= self.batch:
             raise ValueError(f"reset_envs: envs must be distinct indices in 0..{self.batch - 1}, got {envs}")
-        fresh = World(scenarios, geodesic=self.geodesic, slot_swaps=self.slot_swaps, corner_cutting=self.corner_cutting)
-        cells, n, k = self.cells_per_grid, self.n_robots, len(envs)
+        distinct = _distinct(scenarios)  # lay out each distinct map once, copy it to its entries
+        fresh = World(distinct, geodesic=self.geodesic, slot_swaps=self.slot_swaps, corner_cutting=self.corner_cutting)
+        order = {id(sc): j for j, sc in enumerate(distinct)}
+        pick = np.array([order[id(sc)] for sc in scenarios], dtype=np.int64)  # fresh entry of each env
+        cells, n, k = self.cells_per_grid, self.n_robots, len(distinct)
         rows = np.asarray(envs, dtype=np.int64)
         for j, b in enumerate(envs):
             self.scenarios[b] = scenarios[j]
-        self.code.reshape(self.batch, cells)[rows] = fresh.code.reshape(k, cells)
-        self.deposit.reshape(self.batch, cells)[rows] = fresh.deposit.reshape(k, cells)
-        shift = ((rows - np.arange(k)) * cells)[:, None]  # the fresh world's global cell indices -> this one's
-        self.ints[:, rows] = fresh.ints
+        self.code.reshape(self.batch, cells)[rows] = fresh.code.reshape(k, cells)[pick]
+        self.deposit.reshape(self.batch, cells)[rows] = fresh.deposit.reshape(k, cells)[pick]
+        shift = ((rows - pick) * cells)[:, None]  # the fresh world's global cell indices -> this one's
+        self.ints[:, rows] = fresh.ints[:, pick]
         for name in ("nest", "start", "position"):
             getattr(self, name)[rows] += shift
-        self.status[rows] = fresh.status
-        self.axis[rows] = fresh.axis
-        self.coords[:, rows] = fresh.coords
-        self.per_env[:, rows] = fresh.per_env  # t, n_arrived and swap_count of a new episode
+        self.status[rows] = fresh.status[pick]
+        self.axis[rows] = fresh.axis[pick]
+        self.coords[:, rows] = fresh.coords[:, pick]
+        self.per_env[:, rows] = fresh.per_env[:, pick]  # t, n_arrived and swap_count of a new episode
         if self.geodesic:
-            self.nest_distance.reshape(self.batch, n * cells)[rows] = fresh.nest_distance.reshape(k, n * cells)
+            distances = fresh.nest_distance.reshape(k, n * cells)
+            self.nest_distance.reshape(self.batch, n * cells)[rows] = distances[pick]
         old, kept = self.movers, np.setdiff1d(np.arange(self.batch), envs)
         self.movers = self._build_movers(self.scenarios)  # phase 0 for the new ones
         m = min(old.phase.shape[1], self.movers.phase.shape[1])

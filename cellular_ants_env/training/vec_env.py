@@ -114,12 +114,16 @@ class CellularAntsVecEnv(VecEnv):
         ended = np.flatnonzero(result.done).tolist()
         if ended:
             n = self.n_robots
-            for b in ended:
+            slots = (np.asarray(ended)[:, None] * n + np.arange(n)).reshape(-1)
+            dones[slots] = True
+            terminal = obs[slots]  # one copy of every ended slot's last observation, one row each
+            for k, b in enumerate(ended):
                 metrics = self.sim.episode_metrics(b)
-                dones[b * n : (b + 1) * n] = True
-                for slot in range(b * n, (b + 1) * n):
-                    infos[slot]["terminal_observation"] = obs[slot].copy()
-                    infos[slot]["TimeLimit.truncated"] = not metrics["success"]
+                truncated = not metrics["success"]
+                for j, slot in enumerate(range(b * n, (b + 1) * n)):
+                    info = infos[slot]
+                    info["terminal_observation"] = terminal[k * n + j]
+                    info["TimeLimit.truncated"] = truncated
                 infos[b * n]["cellular_ants"] = metrics
             fresh = [self.source.draw(self._rng) for _ in ended]
             for b, scenario in zip(ended, fresh):
