@@ -3,11 +3,16 @@
 Measures each scenario through the PettingZoo ``ParallelEnv`` API (dicts in and out, resets
 included when an episode ends) and through the raw simulation (integer arrays), then the
 raw step cost as the grid grows at a fixed robot count and as the robot count grows on a
-fixed grid. Scenarios come from the registry. Medians over repeats; writes JSON to
-``benchmarks/results/throughput.json`` and prints Markdown tables.
+fixed grid. Scenarios come from the registry. With the compiled kernel (the default when
+numba is installed) it also times the numpy path on the two target cases, POGEMA's PettingZoo
+wrapper in the same run (``benchmarks/pogema_peer.py``, in its own virtualenv), and the
+kernel's first-call compile time in a new process with an empty and with a warm cache.
+Medians over repeats; writes JSON to ``benchmarks/results/throughput.json`` and prints
+Markdown tables.
 
-    python benchmarks/throughput.py            # full run (about 5 minutes)
-    python benchmarks/throughput.py --quick    # a few seconds
+    python benchmarks/throughput.py            # full run (about 6 minutes)
+    python benchmarks/throughput.py --quick    # under a minute
+    python benchmarks/throughput.py --no-peer  # without POGEMA
 """
 
 from __future__ import annotations
@@ -17,14 +22,18 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pogema_peer
 
 import cellular_ants_env as ca
+from cellular_ants_env.core import compiled
 from cellular_ants_env.files import write_text
 from cellular_ants_env.speed import api_seconds_per_step, raw_seconds_per_step
 
@@ -34,12 +43,36 @@ ROBOT_CASES = ("open_256x256_r10", "open_256x256_r100", "open_256x256_r1000", "o
 RESULTS = Path(__file__).resolve().parent / "results" / "throughput.json"
 
 
+#: our case -> POGEMA's comparable case (benchmarks/pogema_peer.py) for the targets
+PEER_CASES = {"paper_rect": "paper_size", "open_256x256_r1000": "open_256x256_r1000"}
 time_api, time_raw = api_seconds_per_step, raw_seconds_per_step
+# a new process: import, one env, its first step (the kernel's compile or cache load)
+_FIRST_STEP = (
+    "import time; t = time.perf_counter(); import cellular_ants_env as ca; "
+    "env = ca.parallel_env('paper_rect'); env.reset(seed=0); env.step({a: 0 for a in env.agents}); "
+    "print(time.perf_counter() - t)"
+)
 
 
-def median_time(fn: Any, scenario: str, steps: int, repeats: int, swaps: bool = True) -> float:
-    fn(scenario, max(10, steps // 10), 0, swaps)  # warm-up
-    return statistics.median(fn(scenario, steps, r, swaps) for r in range(repeats))
+def median_time(fn: Any, scenario: str, steps: int, repeats: int, swaps: bool = True, kernels: str = "auto") -> float:
+    fn(scenario, max(10, steps // 10), 0, swaps, kernels)  # warm-up
+    return statistics.median(fn(scenario, steps, r, swaps, kernels) for r in range(repeats))
+
+
+def first_step_seconds() -> dict[str, float]:
+    """Seconds from a new process's start of import to the end of its first env step, with an
+    empty kernel cache (the compile) and again with the cache it left (warm), and with
+    ``kernels="numpy"`` for comparison."""
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("empty_cache", "warm_cache"):
+            done = subprocess.run([sys.executable, "-c", _FIRST_STEP], capture_output=True, text=True, env=env)
+            out[label] = float(done.stdout.strip())
+    numpy_only = _FIRST_STEP.replace("'paper_rect')", "'paper_rect', kernels='numpy')")
+    done = subprocess.run([sys.executable, "-c", numpy_only], capture_output=True, text=True, check=True)
+    out["numpy_path"] = float(done.stdout.strip())
+    return out
 
 
 def steps_for(n_robots: int, budget: int) -> int:
@@ -51,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="short run (a few seconds)")
     parser.add_argument("--repeats", type=int, default=None, help="repeats per measurement (median)")
     parser.add_argument("--out", type=Path, default=RESULTS, help=f"JSON output (default {RESULTS})")
+    parser.add_argument("--no-peer", action="store_true", help="do not time POGEMA")
+    parser.add_argument("--pogema-venv", type=Path, default=pogema_peer.DEFAULT_VENV, help="POGEMA's virtualenv")
     args = parser.parse_args(argv)
     repeats = args.repeats or (3 if args.quick else 7)
     budget = 200_000 if args.quick else 2_000_000  # agent-steps per measurement
@@ -68,6 +103,19 @@ def main(argv: list[str] | None = None) -> int:
             row[f"raw_env_steps_per_s{suffix}"] = 1 / raw
             row[f"raw_agent_steps_per_s{suffix}"] = n / raw
         rows.append(row)
+    numpy_path = {}  # the numpy path on the target cases (A/B against the kernel)
+    if compiled.AVAILABLE:
+        for name in PEER_CASES:
+            steps = steps_for(ca.get_scenario(name).n_robots, budget // 4)
+            numpy_path[name] = 1 / median_time(time_api, name, steps, repeats, True, "numpy")
+    peer: dict[str, Any] = {}
+    if not args.no_peer:
+        peer_steps = {
+            "paper_size": 20_000 if not args.quick else 2_000,
+            "open_256x256_r1000": 300 if not args.quick else 30,
+        }
+        times = pogema_peer.measure(peer_steps, repeats, args.pogema_venv)
+        peer = {case: 1 / statistics.median(ts) for case, ts in times.items()}  # env-steps/s
     scaling = []
     for name in dict.fromkeys(AREA_CASES + ROBOT_CASES):
         s = ca.get_scenario(name)
@@ -76,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             {"scenario": name, "cells": s.height * s.width, "robots": s.n_robots, "raw_us_per_step": raw * 1e6}
         )
 
+    first = first_step_seconds() if compiled.AVAILABLE else {}
     payload = {
         "machine": {
             "python": sys.version.split()[0],
@@ -85,8 +134,12 @@ def main(argv: list[str] | None = None) -> int:
         },
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "repeats": repeats,
+        "kernels": "numba" if compiled.AVAILABLE else "numpy",
         "throughput": rows,
+        "numpy_path_api_env_steps_per_s": numpy_path,
+        "pogema": {"version": pogema_peer.POGEMA, "cases": pogema_peer.CASES, "env_steps_per_s": peer},
         "scaling": scaling,
+        "first_step_seconds": first,
     }
     write_text(args.out, json.dumps(payload, indent=2))
     for suffix, title in (("", "default (slot swaps on)"), ("_no_swaps", "slot_swaps=False")):
@@ -105,6 +158,22 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---:|---:|---:|")
     for r in scaling:
         print(f"| {r['scenario']} | {r['cells']:,} | {r['robots']:,} | {r['raw_us_per_step']:,.1f} |")
+    if peer:
+        print("\nagainst POGEMA's PettingZoo wrapper, same run (env-steps/s, slot swaps on):")
+        print("| our scenario | ours | ours, numpy path | POGEMA case | POGEMA | ratio | ratio, numpy path |")
+        print("|---|---:|---:|---|---:|---:|---:|")
+        for ours, theirs in PEER_CASES.items():
+            r = next(row for row in rows if row["scenario"] == ours)
+            mine, slow = r["api_env_steps_per_s"], numpy_path.get(ours, float("nan"))
+            print(
+                f"| {ours} | {mine:,.0f} | {slow:,.0f} | {theirs} | {peer[theirs]:,.0f} "
+                f"| {mine / peer[theirs]:.1f}x | {slow / peer[theirs]:.1f}x |"
+            )
+    if first:
+        print(
+            f"\nnew process, import to first step done: {first['empty_cache']:.2f} s with an empty kernel cache, "
+            f"{first['warm_cache']:.2f} s warm, {first['numpy_path']:.2f} s on the numpy path"
+        )
     print(f"\nwritten to {args.out}")
     return 0
 

@@ -19,14 +19,15 @@ from typing import Any
 
 import numpy as np
 
+from cellular_ants_env.core import compiled
 from cellular_ants_env.files import write_text
 from cellular_ants_env.training.vec_env import CellularAntsVecEnv
 
 RESULTS = Path(__file__).resolve().parent / "results" / "vec_throughput.json"
 
 
-def agent_steps_per_s(n_envs: int, swaps: bool, steps: int, seed: int) -> float:
-    env = CellularAntsVecEnv("paper_rect", n_envs=n_envs, seed=seed, slot_swaps=swaps)
+def agent_steps_per_s(n_envs: int, swaps: bool, steps: int, seed: int, kernels: str = "auto") -> float:
+    env = CellularAntsVecEnv("paper_rect", n_envs=n_envs, seed=seed, slot_swaps=swaps, kernels=kernels)
     env.reset()
     pool = np.random.default_rng(seed).integers(0, 9, size=(16, env.num_envs))
     for k in range(5):
@@ -44,16 +45,21 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     repeats, steps = (3, 100) if args.quick else (7, 300)
     rows: list[dict[str, Any]] = []
-    for n_envs in (64, 256):
-        for swaps in (True, False):
-            rate = statistics.median(agent_steps_per_s(n_envs, swaps, steps, r) for r in range(repeats))
-            rows.append({"n_envs": n_envs, "slots": n_envs * 10, "slot_swaps": swaps, "agent_steps_per_s": rate})
+    default = "numba" if compiled.AVAILABLE else "numpy"
+    cases = [(n_envs, swaps, default) for n_envs in (64, 256) for swaps in (True, False)]
+    if compiled.AVAILABLE:
+        cases.append((256, True, "numpy"))  # the numpy path, for the A/B
+    for n_envs, swaps, kernels in cases:
+        rate = statistics.median(agent_steps_per_s(n_envs, swaps, steps, r, kernels) for r in range(repeats))
+        rows.append(
+            {"n_envs": n_envs, "slots": n_envs * 10, "slot_swaps": swaps, "kernels": kernels, "agent_steps_per_s": rate}
+        )
     write_text(args.out, json.dumps({"repeats": repeats, "steps": steps, "results": rows}, indent=2))
-    print("| environments | slots | slot swaps | agent-steps/s |")
-    print("|---:|---:|---|---:|")
+    print("| environments | slots | slot swaps | kernels | agent-steps/s |")
+    print("|---:|---:|---|---|---:|")
     for r in rows:
         shown = "on" if r["slot_swaps"] else "off"
-        print(f"| {r['n_envs']} | {r['slots']:,} | {shown} | {r['agent_steps_per_s']:,.0f} |")
+        print(f"| {r['n_envs']} | {r['slots']:,} | {shown} | {r['kernels']} | {r['agent_steps_per_s']:,.0f} |")
     print(f"\nwritten to {args.out}")
     return 0
 

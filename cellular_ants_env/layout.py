@@ -1,8 +1,10 @@
 """The observation layout: every field of a robot's observation vector, by name.
 
 An observation is a flat ``float32`` vector. Policies read fields by name through
-``ObservationLayout`` (``layout.get(obs, "to_nest")``), never by magic slices. All values
-are exact small integers (or halves, for ``slot_offset``) stored as floats.
+``ObservationLayout`` (``layout.get(obs, "to_nest")``), never by magic slices. The first 14
+fields are exact small integers (or halves, for ``slot_offset``) stored as floats; the last four
+(since env v3) are bounded whatever the map's size, for policies that must carry over from
+small maps to large ones (the offsets above grow with the map).
 
 | field         | size | meaning                                                                  |
 |---------------|------|--------------------------------------------------------------------------|
@@ -20,6 +22,10 @@ are exact small integers (or halves, for ``slot_offset``) stored as floats.
 | slot_offset   | 1    | formation slot minus the centre slot: < 0 left (west), > 0 right (east)   |
 | waiting       | 1    | 1 while the robot waits off-grid for its release (cells are all 0 then)   |
 | arrived       | 1    | 1 once the robot is on its nest                                           |
+| nest_dir      | 2    | unit vector toward the nest (``to_nest`` over its length), (0, 0) on it   |
+| nest_near     | 1    | 8 / (8 + Chebyshev distance to the nest): 1 on it, 0.5 eight cells away   |
+| left_near     | 2    | ``left`` clipped to -4..4 cells, over 4: in -1..1, 0 if absent            |
+| right_near    | 2    | ``right`` clipped the same way                                            |
 
 A neighbour is present when that slot exists, its robot is on the grid (released) and
 within the radio range (and the robot itself is on the grid); otherwise its offset and flag
@@ -50,7 +56,16 @@ FIELD_SIZES: tuple[tuple[str, int], ...] = (
     ("slot_offset", 1),
     ("waiting", 1),
     ("arrived", 1),
+    ("nest_dir", 2),
+    ("nest_near", 1),
+    ("left_near", 2),
+    ("right_near", 2),
 )
+#: The fields of env v0-v2 (the first 51 values): what a checkpoint trained on them reads.
+V2_FIELDS: tuple[tuple[str, int], ...] = FIELD_SIZES[:14]
+#: ``nest_near = NEAR_CELLS / (NEAR_CELLS + distance)``; ``left_near`` / ``right_near`` clip at ``MATE_CELLS``.
+NEAR_CELLS: float = 8.0
+MATE_CELLS: int = 4
 #: Diagonal action -> the Moore indices of the two cells beside the move (it passes between them).
 DIAGONAL_SIDES: dict[int, tuple[int, int]] = {
     int(a): (int(MOORE_OF_ACTION[a] // 3 * 3 + 1), int(3 + MOORE_OF_ACTION[a] % 3))
@@ -129,7 +144,23 @@ class ObservationLayout:
         for name in OFFSET_FIELDS:
             low[self.slices[name]], high[self.slices[name]] = -span, span
         low[self.slices["slot_offset"]], high[self.slices["slot_offset"]] = -half, half
+        for name in ("nest_dir", "left_near", "right_near"):
+            low[self.slices[name]] = -1.0
         return low, high
+
+    def columns(self, fields: tuple[tuple[str, int], ...] | list[tuple[str, int]]) -> npt.NDArray[np.int64]:
+        """Indices into this layout's observation of ``fields`` (``(name, size)`` pairs, e.g. the
+        fields a checkpoint was trained on), in their order; a ``ValueError`` names a field this
+        layout does not have or has with another size."""
+        own = dict(FIELD_SIZES)
+        picked = []
+        for name, size in fields:
+            if own.get(name) != size:
+                allowed = ", ".join(f"{n} {k}" for n, k in FIELD_SIZES)
+                raise ValueError(f"observation field {name!r} of size {size} is not in this layout ({allowed})")
+            sl = self.slices[name]
+            picked.extend(range(sl.start, sl.stop))
+        return np.array(picked, dtype=np.int64)
 
     def get(self, obs: npt.NDArray[np.float32], name: str) -> npt.NDArray[np.float32]:
         """Field ``name`` of one observation ``(D,)`` or of a batch ``(..., D)``."""

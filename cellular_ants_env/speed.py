@@ -12,9 +12,9 @@ from cellular_ants_env.config import EnvConfig
 from cellular_ants_env.core.scenario import MAX_STEPS
 
 
-def api_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
+def api_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True, kernels: str = "auto") -> float:
     """Seconds per env step through the ParallelEnv API (random actions, resets included)."""
-    env = ca.parallel_env(scenario, slot_swaps=swaps)
+    env = ca.parallel_env(scenario, slot_swaps=swaps, kernels=kernels)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     pool = [
@@ -29,10 +29,11 @@ def api_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = Tru
     return (time.perf_counter() - start) / steps
 
 
-def raw_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True) -> float:
+def raw_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True, kernels: str = "auto") -> float:
     """Seconds per step of the raw simulation on integer arrays (B = 1, no resets)."""
     s = ca.get_scenario(scenario)
-    sim = GridBackend([s], EnvConfig(max_cycles=MAX_STEPS, slot_swaps=swaps))  # never truncates here
+    config = EnvConfig(max_cycles=MAX_STEPS, slot_swaps=swaps, kernels=kernels)  # type: ignore[arg-type]
+    sim = GridBackend([s], config)  # never truncates here
     sim.reset([s])
     pool = np.random.default_rng(seed).integers(0, 9, size=(64, 1, s.n_robots))
     start = time.perf_counter()

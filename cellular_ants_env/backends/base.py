@@ -19,10 +19,10 @@ from cellular_ants_env.layout import ObservationLayout
 def estimate_bytes(scenarios: list[Scenario], geodesic: bool) -> int:
     """Bytes the simulation of ``scenarios`` needs, about: per padded cell its code, last deposit
     and move-claim scratch (13 bytes) and, with geodesic progress, a distance per robot (4 bytes
-    each), plus the observations (51 floats per robot)."""
+    each), plus the observations (58 floats per robot)."""
     first = scenarios[0]
     cells = (first.height + 2) * (first.width + 2)
-    per_env = cells * 13 + first.n_robots * 51 * 4
+    per_env = cells * 13 + first.n_robots * 58 * 4
     if geodesic:
         per_env += first.n_robots * cells * 4
     return len(scenarios) * per_env

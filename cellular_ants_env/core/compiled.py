@@ -18,13 +18,14 @@ numba's user-wide cache directory; ``NUMBA_CACHE_DIR`` overrides both).
 
 from __future__ import annotations
 
+import math
 from typing import Any, Final
 
 import numpy as np
 
 from cellular_ants_env.core.observe import CODE_CHANNELS
 from cellular_ants_env.core.world import CLOSED, MOVER, ROBOT, WALL
-from cellular_ants_env.layout import FIELD_SIZES
+from cellular_ants_env.layout import FIELD_SIZES, MATE_CELLS, NEAR_CELLS
 from cellular_ants_env.types import ACTIVE, ARRIVED, MOORE_OF_ACTION, MOVE_LENGTHS, MOVES, WAITING
 
 try:
@@ -62,7 +63,14 @@ O_OBSTACLE, O_ROBOT, O_NEST, O_PHER = _AT["obstacle"], _AT["robot"], _AT["nest"]
 O_HEADING, O_TO_NEST, O_TO_START = _AT["heading"], _AT["to_nest"], _AT["to_start"]
 O_LEFT, O_RIGHT, O_LEFT_P, O_RIGHT_P = _AT["left"], _AT["right"], _AT["left_present"], _AT["right_present"]
 O_SLOT, O_WAITING, O_ARRIVED = _AT["slot_offset"], _AT["waiting"], _AT["arrived"]
+O_NEST_DIR, O_NEST_NEAR, O_LEFT_NEAR, O_RIGHT_NEAR = (
+    _AT["nest_dir"],
+    _AT["nest_near"],
+    _AT["left_near"],
+    _AT["right_near"],
+)
 NO_CLAIM: Final[int] = np.iinfo(np.int64).max
+MATE: Final[float] = float(MATE_CELLS)
 NOT_MOVER: Final[int] = 255 ^ MOVER
 #: ``params`` of :func:`grid_step`, by position
 P_CELLS, P_PADDED_WIDTH, P_GROUP_SIZE, P_SLOT_SWAPS, P_CORNER_CUTTING, P_GEODESIC = 0, 1, 2, 3, 4, 5
@@ -443,6 +451,15 @@ def grid_step(
                 o[at] = dr
                 o[at + 1] = dc
                 o[O_LEFT_P + side] = 1.0
+            # the size-free fields (observe.size_free_fields: float64, stored as float32)
+            dr, dc = nest_rc[b, i, 0] - r0, nest_rc[b, i, 1] - c0
+            squared = dr * dr + dc * dc
+            o[O_NEST_DIR] = dr / math.sqrt(squared) if squared > 0 else 0.0
+            o[O_NEST_DIR + 1] = dc / math.sqrt(squared) if squared > 0 else 0.0
+            o[O_NEST_NEAR] = NEAR_CELLS / (NEAR_CELLS + max(abs(dr), abs(dc)))
+            for k in range(4):  # left (row, col), right (row, col): clipped, over MATE_CELLS
+                v = o[O_LEFT + k]
+                o[O_LEFT_NEAR + k] = min(max(v, -MATE), MATE) / MATE
             o[O_SLOT] = slot[b, i] - half
             o[O_WAITING] = 1.0 if waiting else 0.0
             arrived = status[b, i] == ARRIVED

@@ -7,6 +7,7 @@ array: nothing in it is a view of the world's state. Fields that change only on 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,7 @@ import numpy.typing as npt
 
 from cellular_ants_env.core.kernels import moore_offsets
 from cellular_ants_env.core.world import FRAME, MOVER, NEST, NEST_RC, ROBOT, START_RC, WALL, World
-from cellular_ants_env.layout import ObservationLayout
+from cellular_ants_env.layout import MATE_CELLS, NEAR_CELLS, ObservationLayout
 from cellular_ants_env.types import ARRIVED, MOVES, WAITING
 
 #: ``CODE_CHANNELS[k, code]``: channel ``k`` (obstacle, robot, nest) of a cell's bit set; the
@@ -135,7 +136,24 @@ class Observer:
             out[..., sl["left_present"]] *= heard[..., 0:1]
             out[..., sl["right_present"]] *= heard[..., 1:2]
         out[..., self.points] = rel
+        size_free_fields(out, rel, self.layout)
         return out
+
+
+def size_free_fields(out: npt.NDArray[np.float32], rel: npt.NDArray[np.int64], layout: ObservationLayout) -> None:
+    """Write ``nest_dir``, ``nest_near``, ``left_near`` and ``right_near`` into ``out``
+    ``(B, N, D)`` from ``rel`` ``(B, N, 8)``: the (row, col) offsets to the nest, the start and
+    the left and right neighbours as observed. Computed in float64, stored as float32 (the
+    compiled kernel does the same arithmetic)."""
+    sl = layout.slices
+    to_nest = rel[..., 0:2]
+    squared = (to_nest * to_nest).sum(axis=-1)  # exact integers
+    length = np.sqrt(squared.astype(np.float64))
+    out[..., sl["nest_dir"]] = np.where(squared[..., None] > 0, to_nest / np.maximum(length, 1.0)[..., None], 0.0)
+    out[..., sl["nest_near"]] = (NEAR_CELLS / (NEAR_CELLS + np.abs(to_nest).max(axis=-1)))[..., None]
+    mates = np.clip(rel[..., 4:8], -MATE_CELLS, MATE_CELLS) / float(MATE_CELLS)
+    out[..., sl["left_near"]] = mates[..., 0:2]
+    out[..., sl["right_near"]] = mates[..., 2:4]
 
 
 def observe_reference(world: World, layout: ObservationLayout, radio_range: int | None) -> npt.NDArray[np.float32]:
@@ -181,4 +199,10 @@ def observe_reference(world: World, layout: ObservationLayout, radio_range: int 
             o[sl["slot_offset"]] = world.slot[b, i] - (world.group_size - 1) / 2.0
             o[sl["waiting"]] = waiting
             o[sl["arrived"]] = world.status[b, i] == ARRIVED
+            dr, dc = nr - r, nc - c
+            if dr or dc:
+                o[sl["nest_dir"]] = (dr / math.sqrt(dr * dr + dc * dc), dc / math.sqrt(dr * dr + dc * dc))
+            o[sl["nest_near"]] = NEAR_CELLS / (NEAR_CELLS + max(abs(dr), abs(dc)))
+            for name in ("left", "right"):
+                o[sl[f"{name}_near"]] = [min(max(v, -MATE_CELLS), MATE_CELLS) / MATE_CELLS for v in o[sl[name]]]
     return out

@@ -26,7 +26,7 @@ ActionDict = dict[str, Any]
 class CellularAntsEnv(ParallelEnv):
     """Cellular robotic ants crossing an unknown area in formation.
 
-    **Spec card** (version ``v2``)
+    **Spec card** (version ``v3``)
 
     * *Description*: ``n_groups`` subgroups of robots in a straight-line formation cross a
       grid with static and moving obstacles to their nests. Each robot sees its Moore
@@ -50,7 +50,9 @@ class CellularAntsEnv(ParallelEnv):
     * *Observations*: ``Box`` of ``float32``, fields listed by ``ObservationLayout``
       (``env.layout``): the Moore cells' obstacle, robot, pheromone-level and nest channels,
       heading, offset to the nest, offset from the slot's start, slot offset from the centre,
-      the two formation neighbours' offsets (radio), waiting and arrived flags.
+      the two formation neighbours' offsets (radio), waiting and arrived flags, and four fields
+      that do not grow with the map (direction and nearness of the nest, the neighbours'
+      offsets clipped to 4 cells).
     * *Rewards*: per robot, ``RewardWeights``: progress in geodesic steps toward its nest,
       collision penalty, formation penalty, arrival bonus, step cost.
     * *Termination*: with ``on_arrival="stay"`` every agent is terminated on the step the
@@ -89,10 +91,12 @@ class CellularAntsEnv(ParallelEnv):
       robots); infos hold numbers and arrays only, with an action mask, and no ``episode``.
       v2: the observation's obstacle channel reads 2 on the frame (the grid's edge, the CA's
       fixed boundary state) and 1 on obstacles (v1: 1 on both); the option ``corner_cutting``.
+      v3: four size-free fields end the observation (``nest_dir``, ``nest_near``, ``left_near``,
+      ``right_near``: bounded whatever the map's size); the first 51 values are v2's.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "cellular_ants_v2",
+        "name": "cellular_ants_v3",
         "render_modes": list(RENDER_MODES),
         "render_fps": 5,
         "is_parallelizable": True,

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.layout import FIELD_SIZES, ObservationLayout
+from cellular_ants_env.layout import FIELD_SIZES, V2_FIELDS, ObservationLayout
 from cellular_ants_env.types import N_ACTIONS
 
 #: The actor's weights in an SB3 ``MlpPolicy`` state dict: hidden layer k and the action layer.
@@ -70,20 +70,39 @@ class PolicyNetwork:
                 layers.append(torch.nn.Tanh())
         return torch.nn.Sequential(*layers).eval()
 
-    def check_fits(self, layout: ObservationLayout) -> None:
-        """Refuse unless the checkpoint reads ``layout``'s observations and acts in ``Discrete(9)``."""
-        ours = tuple((name, size) for name, size in FIELD_SIZES)
-        if self.observation_size != layout.size or (self.layout is not None and self.layout != ours):
-            theirs = self.layout if self.layout is not None else f"{self.observation_size} values"
+    def fields(self) -> tuple[tuple[str, int], ...]:
+        """The observation fields the network reads, in order: the layout recorded beside it, or,
+        without one, env v0-v2's 51 values (the checkpoints written before env v3)."""
+        if self.layout is not None:
+            return self.layout
+        return V2_FIELDS
+
+    def check_fits(self, layout: ObservationLayout) -> npt.NDArray[np.int64]:
+        """The columns of ``layout``'s observations the network reads (its fields, picked by
+        name); refuse unless they are all there, their sizes add up to the network's input and
+        it acts in ``Discrete(9)``."""
+        fields = self.fields()
+        size = sum(k for _, k in fields)
+        try:
+            columns = layout.columns(fields)
+        except ValueError as err:
+            raise CheckpointError(f"checkpoint {self.path}: it reads {_describe(fields)}: {err}") from None
+        if size != self.observation_size:
+            recorded = (
+                "its recorded observation fields"
+                if self.layout is not None
+                else ("with no layout recorded beside it, the fields of env v0-v2")
+            )
             raise CheckpointError(
-                f"checkpoint {self.path}: its observation layout is {_describe(theirs)}; "
-                f"this env's is {_describe(ours)} ({layout.size} values)"
+                f"checkpoint {self.path}: its network reads {self.observation_size} values, but {recorded} "
+                f"({_describe(fields)}) hold {size}; this env's observation layout is {_describe(FIELD_SIZES)}"
             )
         if self.n_actions != N_ACTIONS:
             raise CheckpointError(
                 f"checkpoint {self.path}: it has {self.n_actions} actions; "
                 f"this env's action space is Discrete({N_ACTIONS})"
             )
+        return columns
 
 
 def _describe(layout: Any) -> str:

@@ -31,7 +31,7 @@ class PPOPolicy(BasePolicy):
             from cellular_ants_env.training.checkpoint import read_policy
 
             network = read_policy(path if path is not None else SHIPPED)
-            network.check_fits(self.layout)
+            self._columns = network.check_fits(self.layout)  # the fields it was trained on, by name
             self._net = network.module()
             self._torch = torch
         else:
@@ -45,7 +45,7 @@ class PPOPolicy(BasePolicy):
             actions, _ = self.model.predict(obs, deterministic=True)
             return actions.astype("int64").reshape(-1)
         with self._torch.no_grad():
-            logits = self._net(self._torch.as_tensor(obs, dtype=self._torch.float32))
+            logits = self._net(self._torch.as_tensor(obs[:, self._columns], dtype=self._torch.float32))
         return logits.argmax(dim=-1).numpy().astype("int64").reshape(-1)
 
 

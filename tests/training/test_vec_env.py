@@ -191,7 +191,7 @@ def test_a_checkpoint_of_another_layout_is_refused(tmp_path: Path) -> None:
     other = PPO("MlpPolicy", gymnasium.make("CartPole-v1"), n_steps=16, batch_size=16, device="cpu")
     other.save(tmp_path / "cartpole.zip")  # observations of shape (4,)
     env = ca.parallel_env("paper_rect")
-    with pytest.raises(ValueError, match=r"observation layout is 4 values; this env.s is obstacle 9, robot 9"):
+    with pytest.raises(ValueError, match=r"network reads 4 values, but with no layout recorded .* hold 51; this env.s"):
         PPOPolicy(env, path=tmp_path / "cartpole.zip")
 
 
