@@ -153,7 +153,7 @@ class ObservationLayout:
         fields a checkpoint was trained on), in their order; a ``ValueError`` names a field this
         layout does not have or has with another size."""
         own = dict(FIELD_SIZES)
-        picked = []
+        picked: list[int] = []
         for name, size in fields:
             if own.get(name) != size:
                 allowed = ", ".join(f"{n} {k}" for n, k in FIELD_SIZES)
