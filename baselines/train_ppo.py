@@ -3,7 +3,13 @@
     python baselines/train_ppo.py --config baselines/ppo_config.json --seed 0 \\
         --total-steps 5000000 --out baselines/runs/ppo_seed0 [--resume]
 
-Trains on the training seeds of a procedural family (a new map per environment and episode).
+Trains on the training seeds of procedural families (a new map per environment and episode):
+``"scenario"`` names one family (or a list of families and presets of one size), or ``"parts"``
+lists several such mixtures of different sizes, ``{"scenario": ..., "n_envs": ...}`` each, whose
+slots one policy learns on together (``training/mixture.py``). ``"fields"`` names the
+observation fields the policy reads (default: all; e.g. the size-free ones without the raw
+offsets), recorded beside the checkpoint so that evaluation reads the same; ``"rewards"`` sets
+the reward weights (``RewardWeights``).
 Every ``checkpoint_every_steps`` it writes ``checkpoint.zip`` (atomically, with ``checkpoint.json``
 beside it: the config, seed, steps, package and library versions); every ``eval.every_steps``
 it evaluates the deterministic policy on validation maps (the family's seeds 2,000,000 and up,
@@ -31,7 +37,8 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from cellular_ants_env.evaluation.runner import provenance
 from cellular_ants_env.files import atomic_path, write_text
-from cellular_ants_env.training.checkpoint import layout_record
+from cellular_ants_env.layout import FIELD_SIZES
+from cellular_ants_env.training.mixture import MixtureVecEnv
 from cellular_ants_env.training.vec_env import CellularAntsVecEnv
 
 
@@ -42,21 +49,42 @@ def save_model(model: PPO, path: Path, meta: dict[str, Any]) -> None:
     write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True))
 
 
-def evaluate_maps(model: PPO, family: str, maps: int) -> dict[str, float]:
+def evaluate_maps(model: PPO, family: str, maps: int, fields: list[tuple[str, int]]) -> dict[str, float]:
     """Deterministic policy on the family's first ``maps`` validation maps (seeds 2,000,000 and up,
     in no evaluation suite): success, robots home and collisions."""
     from cellular_ants_env.training.policy import PPOPolicy
     from cellular_ants_env.training.validation import validation_scores
 
-    return validation_scores(family, maps, lambda env: PPOPolicy(env, model=model))
+    return validation_scores(family, maps, lambda env: PPOPolicy(env, model=model, fields=fields))
+
+
+def training_env(config: dict[str, Any], seed: int) -> tuple[MixtureVecEnv, list[list[Any]]]:
+    """The vector env of ``config`` (its ``parts``, or its one ``scenario``) and the fields it shows."""
+    parts = config.get("parts") or [{"scenario": config["scenario"], "n_envs": config["n_envs"]}]
+    options = {"slot_swaps": config["slot_swaps"]}
+    if "rewards" in config:
+        options["rewards"] = config["rewards"]
+    vecs = [
+        CellularAntsVecEnv(
+            part["scenario"], n_envs=part["n_envs"], max_cycles=config.get("max_cycles"), seed=seed + k, **options
+        )
+        for k, part in enumerate(parts)
+    ]
+    sizes = dict(FIELD_SIZES)
+    names = config.get("fields") or [name for name, _ in FIELD_SIZES]
+    unknown = [n for n in names if n not in sizes]
+    if unknown:
+        raise ValueError(f"fields: unknown observation field(s) {unknown}; allowed: {', '.join(sizes)}")
+    fields = [[name, sizes[name]] for name in names]
+    return MixtureVecEnv(vecs, [(n, k) for n, k in fields]), fields
 
 
 class Progress(BaseCallback):  # type: ignore[misc]
     """Progress line, periodic evaluation and checkpoints."""
 
-    def __init__(self, out: Path, config: dict[str, Any], seed: int, total: int) -> None:
+    def __init__(self, out: Path, config: dict[str, Any], seed: int, total: int, fields: list[list[Any]]) -> None:
         super().__init__()
-        self.out, self.config, self.seed, self.total = out, config, seed, total
+        self.out, self.config, self.seed, self.total, self.fields = out, config, seed, total, fields
         self.next_eval = self.next_ckpt = 0
         self.best: tuple[float, float, float] = (-1.0, -1.0, float("-inf"))
         self.started = time.time()
@@ -68,7 +96,7 @@ class Progress(BaseCallback):  # type: ignore[misc]
             "config": self.config,
             "seed": self.seed,
             "steps": int(self.num_timesteps),
-            "observation_layout": layout_record(),  # read by the safe loader (training/checkpoint.py)
+            "observation_layout": self.fields,  # read by the safe loader (training/checkpoint.py)
             **provenance(),
         }
 
@@ -104,7 +132,8 @@ class Progress(BaseCallback):  # type: ignore[misc]
             save_model(self.model, self.out / "checkpoint.zip", self.meta())
             self.next_ckpt += self.config["checkpoint_every_steps"]
         if done >= self.next_eval:
-            result = evaluate_maps(self.model, self.config["eval"]["family"], self.config["eval"]["maps"])
+            fields = [(name, size) for name, size in self.fields]
+            result = evaluate_maps(self.model, self.config["eval"]["family"], self.config["eval"]["maps"], fields)
             entry = {"steps": done, "seconds": time.time() - self.started, **result}
             with open(self.out / "curve.jsonl", "a") as handle:
                 handle.write(json.dumps(entry) + "\n")
@@ -132,15 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     config = json.loads(args.config.read_text())
     torch.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
-    env = VecMonitor(
-        CellularAntsVecEnv(
-            config["scenario"],
-            n_envs=config["n_envs"],
-            max_cycles=config["max_cycles"],
-            seed=args.seed,
-            slot_swaps=config["slot_swaps"],
-        )
-    )
+    mixture, fields = training_env(config, args.seed)
+    env = VecMonitor(mixture)
     ppo = dict(config["ppo"])
     net_arch = ppo.pop("net_arch")
     checkpoint = args.out / "checkpoint.zip"
@@ -150,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
         model = PPO.load(checkpoint, env=env, device="cpu")
     else:
         model = PPO("MlpPolicy", env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": net_arch}, **ppo)
-    callback = Progress(args.out, config, args.seed, args.total_steps)
+    callback = Progress(args.out, config, args.seed, args.total_steps, fields)
     if args.max_minutes is not None:
         callback.deadline = time.time() + 60 * args.max_minutes
     model.learn(total_timesteps=args.total_steps, callback=callback, reset_num_timesteps=not args.resume)

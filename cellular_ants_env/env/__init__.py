@@ -12,23 +12,25 @@ from cellular_ants_env.env.parallel import CellularAntsEnv
 
 
 def parallel_env(
-    scenario: str | Scenario = "paper_rect",
+    scenario: str | Scenario | list[str | Scenario] = "paper_rect",
     backend: str = "grid",
     max_cycles: int | None = None,
     render_mode: str | None = None,
     **overrides: Any,
 ) -> CellularAntsEnv:
     """A ``ParallelEnv`` of ``scenario`` (a preset name, ``"<family>/<seed>"``, a family name
-    that draws a training map at every reset, or a ``Scenario``) on ``backend`` ``"grid"``
-    or ``"physics"``. ``overrides`` may set the scenario's ``levels``,
+    that draws a training map at every reset, a ``Scenario``, or a list of those that share a
+    size and team: each reset draws one entry, uniformly) on ``backend`` ``"grid"`` or
+    ``"physics"``. ``overrides`` may set the scenario's ``levels``,
     ``evaporation_period``, ``release_interval`` and ``max_steps``, and the env's
     ``radio_range``, ``rewards`` (a ``RewardWeights`` or a dict of its fields), ``progress``,
-    ``slot_swaps`` and ``physics`` (a ``PhysicsConfig`` or a dict of its fields)."""
+    ``slot_swaps``, ``corner_cutting``, ``kernels`` and ``physics`` (a ``PhysicsConfig`` or a
+    dict of its fields)."""
     return CellularAntsEnv(scenario, backend=backend, max_cycles=max_cycles, render_mode=render_mode, **overrides)
 
 
 def env(
-    scenario: str | Scenario = "paper_rect",
+    scenario: str | Scenario | list[str | Scenario] = "paper_rect",
     backend: str = "grid",
     max_cycles: int | None = None,
     render_mode: str | None = None,

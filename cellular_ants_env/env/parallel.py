@@ -104,7 +104,7 @@ class CellularAntsEnv(ParallelEnv):
 
     def __init__(
         self,
-        scenario: str | Scenario = "paper_rect",
+        scenario: str | Scenario | list[str | Scenario] = "paper_rect",
         backend: str = "grid",
         max_cycles: int | None = None,
         render_mode: str | None = None,
@@ -172,7 +172,7 @@ class CellularAntsEnv(ParallelEnv):
         if "scenario" in options:
             scenario = self._source.named(options["scenario"])
             check_compatible([scenario], self.world.shape())  # before anything changes
-        elif self._source.family is not None:
+        elif self._source.draws:
             scenario = self._source.draw(self._rng)
         self.scenario = scenario
         self.simulation.reseed(self._rng)

@@ -223,11 +223,6 @@ def _layout_beside(path: Path) -> tuple[tuple[str, int], ...] | None:
     return tuple((name, size) for name, size in layout)
 
 
-def layout_record() -> list[list[Any]]:
-    """The observation layout as the JSON beside a checkpoint records it."""
-    return [[name, size] for name, size in FIELD_SIZES]
-
-
 def read_policy(path: str | Path) -> PolicyNetwork:
     """The actor of an SB3 checkpoint file or of an RLlib checkpoint directory, read safely."""
     from cellular_ants_env.training.rllib_checkpoint import is_rllib_checkpoint, read_rllib_checkpoint

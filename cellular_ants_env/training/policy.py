@@ -12,6 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray
 
 SHIPPED = Path(__file__).resolve().parent / "checkpoints" / "ppo.zip"
@@ -22,7 +24,15 @@ class PPOPolicy(BasePolicy):
 
     name = "ppo"
 
-    def __init__(self, env: Any, seed: int | None = None, *, path: str | Path | None = None, model: Any = None) -> None:
+    def __init__(
+        self,
+        env: Any,
+        seed: int | None = None,
+        *,
+        path: str | Path | None = None,
+        model: Any = None,
+        fields: tuple[tuple[str, int], ...] | list[tuple[str, int]] | None = None,
+    ) -> None:
         super().__init__(env, seed)
         self.model = model
         if model is None:
@@ -34,15 +44,16 @@ class PPOPolicy(BasePolicy):
             self._columns = network.check_fits(self.layout)  # the fields it was trained on, by name
             self._net = network.module()
             self._torch = torch
-        else:
-            expected = self.layout.size
+        else:  # a model in memory reads ``fields`` (default: every field of the layout)
+            self._columns = self.layout.columns(fields) if fields is not None else np.arange(self.layout.size)
+            expected = len(self._columns)
             got = model.observation_space.shape
             if got != (expected,):
                 raise ValueError(f"the model expects observations of shape {got}, this env gives ({expected},)")
 
     def act_batch(self, obs: ObsArray) -> ActArray:
         if self.model is not None:
-            actions, _ = self.model.predict(obs, deterministic=True)
+            actions, _ = self.model.predict(obs[:, self._columns], deterministic=True)
             return actions.astype("int64").reshape(-1)
         with self._torch.no_grad():
             logits = self._net(self._torch.as_tensor(obs[:, self._columns], dtype=self._torch.float32))

@@ -38,7 +38,7 @@ class CellularAntsVecEnv(VecEnv):
 
     def __init__(
         self,
-        scenario: str | Scenario = "paper_rect",
+        scenario: str | Scenario | list[str | Scenario] = "paper_rect",
         n_envs: int = 64,
         max_cycles: int | None = None,
         seed: int | None = None,
