@@ -38,18 +38,19 @@ from stable_baselines3.common.vec_env import VecMonitor
 from cellular_ants_env.evaluation.runner import provenance
 from cellular_ants_env.files import atomic_path, write_text
 from cellular_ants_env.layout import FIELD_SIZES
+from cellular_ants_env.training.checkpoint import ALGORITHMS
 from cellular_ants_env.training.mixture import MixtureVecEnv
 from cellular_ants_env.training.vec_env import CellularAntsVecEnv
 
 
-def save_model(model: PPO, path: Path, meta: dict[str, Any]) -> None:
+def save_model(model: Any, path: Path, meta: dict[str, Any]) -> None:
     """The model and its ``.json`` metadata, each replaced atomically."""
     with atomic_path(path) as tmp:  # ends in .zip, so SB3 saves to it as it is
         model.save(tmp)
     write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True))
 
 
-def evaluate_maps(model: PPO, family: str, maps: int, fields: list[tuple[str, int]]) -> dict[str, float]:
+def evaluate_maps(model: Any, family: str, maps: int, fields: list[tuple[str, int]]) -> dict[str, float]:
     """Deterministic policy on the family's first ``maps`` validation maps (seeds 2,000,000 and up,
     in no evaluation suite): success, robots home and collisions."""
     from cellular_ants_env.training.policy import PPOPolicy
@@ -82,9 +83,12 @@ def training_env(config: dict[str, Any], seed: int) -> tuple[MixtureVecEnv, list
 class Progress(BaseCallback):  # type: ignore[misc]
     """Progress line, periodic evaluation and checkpoints."""
 
-    def __init__(self, out: Path, config: dict[str, Any], seed: int, total: int, fields: list[list[Any]]) -> None:
+    def __init__(
+        self, out: Path, config: dict[str, Any], seed: int, total: int, fields: list[list[Any]], algo: str = "ppo"
+    ) -> None:
         super().__init__()
         self.out, self.config, self.seed, self.total, self.fields = out, config, seed, total, fields
+        self.algo = algo
         self.next_eval = self.next_ckpt = 0
         self.best: tuple[float, float, float] = (-1.0, -1.0, float("-inf"))
         self.started = time.time()
@@ -97,6 +101,7 @@ class Progress(BaseCallback):  # type: ignore[misc]
             "seed": self.seed,
             "steps": int(self.num_timesteps),
             "observation_layout": self.fields,  # read by the safe loader (training/checkpoint.py)
+            "algorithm": self.algo,  # maskable_ppo: evaluation chooses among the allowed moves
             **provenance(),
         }
 
@@ -157,6 +162,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.zip")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--max-minutes", type=float, default=None, help="stop (and save) after this wall time")
+    parser.add_argument(
+        "--algo",
+        choices=ALGORITHMS,
+        default="ppo",
+        help="ppo (stable-baselines3) or maskable_ppo (sb3-contrib: PPO over the env's action masks)",
+    )
     args = parser.parse_args(argv)
     config = json.loads(args.config.read_text())
     torch.set_num_threads(args.threads)
@@ -166,13 +177,18 @@ def main(argv: list[str] | None = None) -> int:
     ppo = dict(config["ppo"])
     net_arch = ppo.pop("net_arch")
     checkpoint = args.out / "checkpoint.zip"
+    algorithm: Any = PPO
+    if args.algo == "maskable_ppo":
+        from sb3_contrib import MaskablePPO
+
+        algorithm = MaskablePPO
     if args.resume:
         if not checkpoint.exists():
             parser.error(f"--resume: no checkpoint at {checkpoint}")
-        model = PPO.load(checkpoint, env=env, device="cpu")
+        model = algorithm.load(checkpoint, env=env, device="cpu")
     else:
-        model = PPO("MlpPolicy", env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": net_arch}, **ppo)
-    callback = Progress(args.out, config, args.seed, args.total_steps, fields)
+        model = algorithm("MlpPolicy", env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": net_arch}, **ppo)
+    callback = Progress(args.out, config, args.seed, args.total_steps, fields, args.algo)
     if args.max_minutes is not None:
         callback.deadline = time.time() + 60 * args.max_minutes
     model.learn(total_timesteps=args.total_steps, callback=callback, reset_num_timesteps=not args.resume)

@@ -54,6 +54,8 @@ class PolicyNetwork:
     observation_size: int
     n_actions: int
     layout: tuple[tuple[str, int], ...] | None  # from the JSON beside the weights, when there is one
+    #: trained with action masks (sb3-contrib's MaskablePPO): acts among the allowed moves only
+    masked: bool = False
 
     def module(self) -> Any:
         """The network as a torch module (linear layers with tanh between, no final activation)."""
@@ -146,7 +148,7 @@ def read_checkpoint(path: str | Path) -> PolicyNetwork:
     observation_size = weights[0][0].shape[1]
     n_actions = weights[-1][0].shape[0]
     _check_spaces(where, data, observation_size, n_actions)
-    return PolicyNetwork(str(path), weights, observation_size, n_actions, _layout_beside(path))
+    return PolicyNetwork(str(path), weights, observation_size, n_actions, _layout_beside(path), _masked_beside(path))
 
 
 def _check_policy_kwargs(where: str, kwargs: Any) -> None:
@@ -203,6 +205,27 @@ def _check_spaces(where: str, data: dict[str, Any], observation_size: int, n_act
     count = str(act.get("n")) if isinstance(act, dict) and "n" in act else None
     if count is not None and count != str(n_actions):
         raise CheckpointError(f"{where}: its action space has {count} actions, its weights give {n_actions}")
+
+
+def _masked_beside(path: Path) -> bool:
+    """Whether the ``.json`` beside the checkpoint says it was trained with action masks
+    (``"algorithm": "maskable_ppo"``); ``"ppo"`` or no record: not."""
+    meta = path.with_suffix(".json")
+    if not meta.is_file():
+        return False
+    try:
+        algorithm = json.loads(meta.read_text()).get("algorithm", "ppo")
+    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError):
+        raise CheckpointError(f"checkpoint metadata {str(meta)!r} is not a JSON object") from None
+    if algorithm not in ALGORITHMS:
+        raise CheckpointError(
+            f"checkpoint metadata {str(meta)!r}: algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}"
+        )
+    return bool(algorithm == "maskable_ppo")
+
+
+#: What ``"algorithm"`` beside a checkpoint may say (``baselines/train_ppo.py --algo``).
+ALGORITHMS = ("ppo", "maskable_ppo")
 
 
 def _layout_beside(path: Path) -> tuple[tuple[str, int], ...] | None:

@@ -35,6 +35,7 @@ class PPOPolicy(BasePolicy):
     ) -> None:
         super().__init__(env, seed)
         self.model = model
+        self._corner_cutting = bool(getattr(getattr(env, "config", None), "corner_cutting", True))
         if model is None:
             import torch
 
@@ -42,6 +43,7 @@ class PPOPolicy(BasePolicy):
 
             network = read_policy(path if path is not None else SHIPPED)
             self._columns = network.check_fits(self.layout)  # the fields it was trained on, by name
+            self._masked = network.masked  # MaskablePPO: choose among the moves the robot's masks allow
             self._net = network.module()
             self._torch = torch
         else:  # a model in memory reads ``fields`` (default: every field of the layout)
@@ -53,10 +55,17 @@ class PPOPolicy(BasePolicy):
 
     def act_batch(self, obs: ObsArray) -> ActArray:
         if self.model is not None:
+            if type(self.model).__name__ == "MaskablePPO":  # sb3-contrib: among the allowed moves
+                masks = self.layout.action_masks(obs, self._corner_cutting) > 0
+                actions, _ = self.model.predict(obs[:, self._columns], deterministic=True, action_masks=masks)
+                return actions.astype("int64").reshape(-1)
             actions, _ = self.model.predict(obs[:, self._columns], deterministic=True)
             return actions.astype("int64").reshape(-1)
         with self._torch.no_grad():
             logits = self._net(self._torch.as_tensor(obs[:, self._columns], dtype=self._torch.float32))
+            if self._masked:
+                allowed = self._torch.as_tensor(self.layout.action_masks(obs, self._corner_cutting) > 0)
+                logits = logits.masked_fill(~allowed, float("-inf"))
         return logits.argmax(dim=-1).numpy().astype("int64").reshape(-1)
 
 

@@ -152,6 +152,10 @@ class CellularAntsVecEnv(VecEnv):
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
     ) -> list[Any]:
+        """Only ``"action_masks"`` (what sb3-contrib's MaskablePPO calls): each slot's mask."""
+        if method_name == "action_masks":
+            masks = self.action_masks()
+            return [masks[i] for i in self._get_indices(indices)]
         raise AttributeError(f"the slots of CellularAntsVecEnv are not separate envs; no method {method_name!r}")
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:

@@ -77,7 +77,8 @@ def test_a_seeded_mixture_repeats_itself() -> None:
 
 
 @pytest.mark.slow
-def test_train_ppo_on_parts_records_the_fields_it_read(tmp_path: Path) -> None:
+@pytest.mark.parametrize("algo", ["ppo", "maskable_ppo"])
+def test_train_ppo_on_parts_records_the_fields_it_read(tmp_path: Path, algo: str) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "baselines"))
     import train_ppo
 
@@ -94,13 +95,17 @@ def test_train_ppo_on_parts_records_the_fields_it_read(tmp_path: Path) -> None:
     path = tmp_path / "config.json"
     path.write_text(json.dumps(config))
     out = tmp_path / "run"
-    assert train_ppo.main(["--config", str(path), "--total-steps", "1500", "--out", str(out)]) == 0
-    recorded = json.loads((out / "checkpoint.json").read_text())["observation_layout"]
-    assert [name for name, _ in recorded] == SIZE_FREE
+    assert train_ppo.main(["--config", str(path), "--total-steps", "1500", "--out", str(out), "--algo", algo]) == 0
+    meta = json.loads((out / "checkpoint.json").read_text())
+    assert [name for name, _ in meta["observation_layout"]] == SIZE_FREE and meta["algorithm"] == algo
     from cellular_ants_env.training.policy import PPOPolicy
 
     env = ca.parallel_env("large/1000000")  # another size: the policy reads its fields by name
     obs, _ = env.reset(seed=0)
     policy = PPOPolicy(env, path=out / "checkpoint.zip")
-    actions = policy.act_batch(np.stack([obs[a] for a in env.agents]))
+    batch = np.stack([obs[a] for a in env.agents])
+    actions = policy.act_batch(batch)
     assert actions.shape == (len(env.agents),) and actions.min() >= 0 and actions.max() <= 8
+    if algo == "maskable_ppo":  # only moves the robots' own masks allow
+        masks = env.layout.action_masks(batch)
+        assert all(masks[k, a] == 1 for k, a in enumerate(actions.tolist()))
