@@ -30,7 +30,11 @@ from cellular_ants_env.backends import BACKEND_NAMES, backend_class, make_backen
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
 from cellular_ants_env.errors import check_choice, check_int
+from cellular_ants_env.layout import MASK_ROWS, mask_bits
 from cellular_ants_env.types import N_ACTIONS
+
+#: ``MASK_TABLE[bits]``: the bool action mask of a bit set (``layout.mask_bits``)
+MASK_TABLE = np.array(MASK_ROWS, dtype=bool)
 
 
 class CellularAntsVecEnv(VecEnv):
@@ -73,6 +77,7 @@ class CellularAntsVecEnv(VecEnv):
         )
         self._actions = np.zeros((self.n_envs, self.n_robots), dtype=np.int64)
         self._obs: npt.NDArray[np.float32] | None = None
+        self._mask_bits: npt.NDArray[np.int64] | None = None  # (num_envs,) of the latest observations
 
     # ------------------------------------------------------------------ VecEnv API
     def reset(self) -> npt.NDArray[np.float32]:
@@ -83,6 +88,7 @@ class CellularAntsVecEnv(VecEnv):
         self.scenarios = [self.source.draw(self._rng) for _ in range(self.n_envs)]
         obs = self.sim.reset(self.scenarios)
         self._obs = obs.reshape(self.num_envs, -1)
+        self._mask_bits = mask_bits(self.layout.action_masks(self._obs, self._corner_cutting))
         return self._obs.copy()
 
     def step_async(self, actions: npt.ArrayLike) -> None:
@@ -107,6 +113,7 @@ class CellularAntsVecEnv(VecEnv):
         if self._obs is None:
             raise RuntimeError("step() called before reset(); call reset() first")
         result = self.sim.step(self._actions)
+        bits = result.action_mask_bits
         rewards = result.rewards.astype(np.float32).reshape(-1)
         obs = result.observations.reshape(self.num_envs, -1)
         dones = np.zeros(self.num_envs, dtype=bool)
@@ -129,8 +136,13 @@ class CellularAntsVecEnv(VecEnv):
             for b, scenario in zip(ended, fresh):
                 self.scenarios[b] = scenario
             obs = self.sim.reset_envs(ended, fresh).reshape(self.num_envs, -1)
+            bits = None
+        # the masks are kept as bits, so the observations (fresh every step) go out uncopied
+        self._mask_bits = (
+            mask_bits(self.layout.action_masks(obs, self._corner_cutting)) if bits is None else bits.reshape(-1)
+        )
         self._obs = obs
-        return obs.copy(), rewards, dones, infos
+        return obs, rewards, dones, infos
 
     def close(self) -> None:
         """Nothing to release."""
@@ -165,6 +177,6 @@ class CellularAntsVecEnv(VecEnv):
     def action_masks(self) -> npt.NDArray[np.bool_]:
         """``(num_envs, 9)`` legal actions for sb3-contrib's MaskablePPO: the same masks as the
         ParallelEnv's ``infos[agent]["action_mask"]`` (``ObservationLayout.action_masks``)."""
-        if self._obs is None:
+        if self._mask_bits is None:
             raise RuntimeError("action_masks() called before reset()")
-        return self.layout.action_masks(self._obs, self._corner_cutting).astype(bool)
+        return MASK_TABLE[self._mask_bits]
