@@ -107,6 +107,7 @@ def test_presets_match_the_numpy_step(name: str, swaps: bool) -> None:
     assert eventful > 0  # the run did reach releases, arrivals or swaps
 
 
+@pytest.mark.slow  # all ten families in batches: about 10 s (the presets and options run by default)
 @pytest.mark.parametrize("family", sorted(FAMILIES))
 def test_families_match_in_batches(family: str) -> None:
     spec = FAMILIES[family]

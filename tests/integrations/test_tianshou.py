@@ -39,6 +39,7 @@ def test_tianshou_collects_a_whole_episode_of_our_aec_env() -> None:
     assert {"cell", "nest", "waiting", "arrived", "action_mask"} <= set(buffer.info.keys())
 
 
+@pytest.mark.slow  # Tianshou's collector steps the AEC env agent by agent (several seconds)
 def test_tianshou_goes_on_after_robots_arrive() -> None:
     small = cellular_ants_env.Scenario.from_ascii("S.S\n...\nN.N", n_groups=2, release_interval=2, max_steps=60)
     stats, buffer = collect_one_episode(small)
