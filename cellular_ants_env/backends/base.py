@@ -13,16 +13,18 @@ from cellular_ants_env.config import EnvConfig
 from cellular_ants_env.core.observe import Observer
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import World
-from cellular_ants_env.layout import ObservationLayout
+from cellular_ants_env.layout import FIELD_SIZES, ObservationLayout
+
+OBSERVATION_SIZE = sum(size for _, size in FIELD_SIZES)
 
 
 def estimate_bytes(scenarios: list[Scenario], geodesic: bool) -> int:
     """Bytes the simulation of ``scenarios`` needs, about: per padded cell its code, last deposit
     and move-claim scratch (13 bytes) and, with geodesic progress, a distance per robot (4 bytes
-    each), plus the observations (58 floats per robot)."""
+    each), plus the observations (one float32 per layout value and robot)."""
     first = scenarios[0]
     cells = (first.height + 2) * (first.width + 2)
-    per_env = cells * 13 + first.n_robots * 58 * 4
+    per_env = cells * 13 + first.n_robots * OBSERVATION_SIZE * 4
     if geodesic:
         per_env += first.n_robots * cells * 4
     return len(scenarios) * per_env

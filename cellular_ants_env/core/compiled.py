@@ -25,7 +25,7 @@ import numpy as np
 
 from cellular_ants_env.core.observe import CODE_CHANNELS
 from cellular_ants_env.core.world import CLOSED, MOVER, ROBOT, WALL
-from cellular_ants_env.layout import FIELD_SIZES, MATE_CELLS, NEAR_CELLS
+from cellular_ants_env.layout import MATE_CELLS, NEAR_CELLS, ObservationLayout
 from cellular_ants_env.types import ACTIVE, ARRIVED, MOORE_OF_ACTION, MOVE_LENGTHS, MOVES, WAITING
 
 try:
@@ -49,16 +49,7 @@ def _jit(fn: Any) -> Any:
         return numba.njit(cache=False, nogil=True)(fn)
 
 
-def _offsets() -> dict[str, int]:
-    out, start = {}, 0
-    for name, size in FIELD_SIZES:
-        out[name] = start
-        start += size
-    return out
-
-
-_AT = _offsets()
-OBS_SIZE: Final[int] = sum(size for _, size in FIELD_SIZES)
+_AT = {name: sl.start for name, sl in ObservationLayout(1, 1, 1, 1).slices.items()}  # offsets: size-free
 O_OBSTACLE, O_ROBOT, O_NEST, O_PHER = _AT["obstacle"], _AT["robot"], _AT["nest"], _AT["pheromone"]
 O_HEADING, O_TO_NEST, O_TO_START = _AT["heading"], _AT["to_nest"], _AT["to_start"]
 O_LEFT, O_RIGHT, O_LEFT_P, O_RIGHT_P = _AT["left"], _AT["right"], _AT["left_present"], _AT["right_present"]
@@ -85,6 +76,15 @@ MOVE_RC: Final = np.array(MOVES)
 MOVE_LENGTHS_ARR: Final = np.array(MOVE_LENGTHS)
 #: ``CHANNELS[k, code]``: channel ``k`` (obstacle, robot, nest) of a cell code (``observe.CODE_CHANNELS``)
 CHANNELS: Final = np.array(CODE_CHANNELS)
+
+
+@_jit
+def _arrive(b: int, i: int, status: Any, arrival_step: Any, n_arrived: Any, arrived_now: Any, t: Any) -> None:
+    """Robot ``i`` of environment ``b`` is on its nest now (``World._arrive``)."""
+    status[b, i] = ARRIVED
+    arrival_step[b, i] = t[b]
+    n_arrived[b] += 1
+    arrived_now[b, i] = True
 
 
 @_jit
@@ -220,10 +220,7 @@ def grid_step(
         heading[b, i] = a
         path_length[b, i] += move_lengths[a]
         if entered[k] == nest[b, i]:
-            status[b, i] = ARRIVED
-            arrival_step[b, i] = t[b]
-            n_arrived[b] += 1
-            arrived_now[b, i] = True
+            _arrive(b, i, status, arrival_step, n_arrived, arrived_now, t)
             any_arrival = True
     if any_arrival:
         counters[C_ARRIVAL_EVENTS] += 1
@@ -287,10 +284,7 @@ def grid_step(
                 g = swapped[k]
                 b, i = g // n, g % n
                 if position[b, i] == nest[b, i]:
-                    status[b, i] = ARRIVED
-                    arrival_step[b, i] = t[b]
-                    n_arrived[b] += 1
-                    arrived_now[b, i] = True
+                    _arrive(b, i, status, arrival_step, n_arrived, arrived_now, t)
                     swap_arrival = True
             if swap_arrival:
                 counters[C_ARRIVAL_EVENTS] += 1

@@ -19,14 +19,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from cellular_ants_env.layout import FIELD_SIZES
-from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+from cellular_ants_env.training.vec_env import CellularAntsVecEnv, SlotVecEnv
 from cellular_ants_env.types import N_ACTIONS
 
 
-class MixtureVecEnv(VecEnv):
+class MixtureVecEnv(SlotVecEnv):
     """The slots of ``parts`` one after another (see the module docstring)."""
 
     def __init__(self, parts: Sequence[CellularAntsVecEnv], fields: Sequence[tuple[str, int]] | None = None) -> None:
@@ -85,24 +85,6 @@ class MixtureVecEnv(VecEnv):
     def close(self) -> None:
         for part in self.parts:
             part.close()
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(f"the slots of MixtureVecEnv share batched simulations; cannot set {attr_name!r} per slot")
-
-    def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
-    ) -> list[Any]:
-        """Only ``"action_masks"`` (what sb3-contrib's MaskablePPO calls): each slot's mask."""
-        if method_name == "action_masks":
-            masks = self.action_masks()
-            return [masks[i] for i in self._get_indices(indices)]
-        raise AttributeError(f"the slots of MixtureVecEnv are not separate envs; no method {method_name!r}")
-
-    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[npt.NDArray[np.uint8] | None]:
         return [image for part in self.parts for image in part.get_images()]

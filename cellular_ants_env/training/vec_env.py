@@ -37,7 +37,35 @@ from cellular_ants_env.types import N_ACTIONS
 MASK_TABLE = np.array(MASK_ROWS, dtype=bool)
 
 
-class CellularAntsVecEnv(VecEnv):
+class SlotVecEnv(VecEnv):
+    """What the vector envs whose slots are robots of batched simulations share: their slots are
+    not separate envs, so attributes are the vector env's own, none can be set per slot, and the
+    one method a slot answers is ``action_masks`` (what sb3-contrib's MaskablePPO calls)."""
+
+    def action_masks(self) -> npt.NDArray[np.bool_]:
+        raise NotImplementedError
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        name = type(self).__name__
+        raise AttributeError(f"the slots of {name} share batched simulations; cannot set {attr_name!r} per slot")
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+    ) -> list[Any]:
+        """Only ``"action_masks"``: each slot's mask."""
+        if method_name == "action_masks":
+            masks = self.action_masks()
+            return [masks[i] for i in self._get_indices(indices)]
+        raise AttributeError(f"the slots of {type(self).__name__} are not separate envs; no method {method_name!r}")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+
+class CellularAntsVecEnv(SlotVecEnv):
     """``n_envs`` batched environments of ``scenario``, one slot per robot (see module doc)."""
 
     def __init__(
@@ -154,24 +182,6 @@ class CellularAntsVecEnv(VecEnv):
     def get_images(self) -> Sequence[npt.NDArray[np.uint8] | None]:
         frames = [self.sim.render_rgb(b) for b in range(self.n_envs)]
         return [frames[slot // self.n_robots] for slot in range(self.num_envs)]
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(f"the slots of CellularAntsVecEnv share one simulation; cannot set {attr_name!r} per slot")
-
-    def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
-    ) -> list[Any]:
-        """Only ``"action_masks"`` (what sb3-contrib's MaskablePPO calls): each slot's mask."""
-        if method_name == "action_masks":
-            masks = self.action_masks()
-            return [masks[i] for i in self._get_indices(indices)]
-        raise AttributeError(f"the slots of CellularAntsVecEnv are not separate envs; no method {method_name!r}")
-
-    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
 
     # ------------------------------------------------------------------ helpers
     def action_masks(self) -> npt.NDArray[np.bool_]:
