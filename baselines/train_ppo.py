@@ -12,8 +12,8 @@ offsets), recorded beside the checkpoint so that evaluation reads the same; ``"r
 the reward weights (``RewardWeights``).
 Every ``checkpoint_every_steps`` it writes ``checkpoint.zip`` (atomically, with ``checkpoint.json``
 beside it: the config, seed, steps, package and library versions); every ``eval.every_steps``
-it evaluates the deterministic policy on validation maps (the family's seeds 2,000,000 and up,
-which no evaluation suite contains), appends the result to ``curve.jsonl`` and keeps the best as
+it evaluates the deterministic policy on validation maps (``eval.families``: each family's
+seeds 2,000,000 and up, which no evaluation suite contains), appends the result to ``curve.jsonl`` and keeps the best as
 ``best.zip`` (chosen on validation maps; the leaderboard ranks the final checkpoint on held-out
 maps). ``--resume`` continues from ``checkpoint.zip`` without
 losing it: it loads the checkpoint with SB3's own loader, which unpickles and so executes code
@@ -50,13 +50,33 @@ def save_model(model: Any, path: Path, meta: dict[str, Any]) -> None:
     write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True))
 
 
-def evaluate_maps(model: Any, family: str, maps: int, fields: list[tuple[str, int]]) -> dict[str, float]:
-    """Deterministic policy on the family's first ``maps`` validation maps (seeds 2,000,000 and up,
-    in no evaluation suite): success, robots home and collisions."""
+def eval_families(config: dict[str, Any]) -> list[str]:
+    """The validation families of ``config["eval"]``: ``"families"`` (a list) or one ``"family"``,
+    checked against the procedural families."""
+    from cellular_ants_env.scenarios import FAMILIES
+
+    spec = config["eval"]
+    names = spec.get("families", [spec["family"]] if "family" in spec else None)
+    if not isinstance(names, list) or not names:
+        raise ValueError('eval: give "families" (a list of family names) or "family"')
+    unknown = [n for n in names if n not in FAMILIES]
+    if unknown:
+        raise ValueError(f"eval.families: unknown family {unknown}; allowed: {', '.join(sorted(FAMILIES))}")
+    return names
+
+
+def evaluate_maps(model: Any, families: list[str], maps: int, fields: list[tuple[str, int]]) -> dict[str, Any]:
+    """Deterministic policy on each family's first ``maps`` validation maps (seeds 2,000,000 and
+    up, in no evaluation suite): success, robots home and collisions, per family and their mean."""
     from cellular_ants_env.training.policy import PPOPolicy
     from cellular_ants_env.training.validation import validation_scores
 
-    return validation_scores(family, maps, lambda env: PPOPolicy(env, model=model, fields=fields))
+    per = {
+        family: validation_scores(family, maps, lambda env: PPOPolicy(env, model=model, fields=fields))
+        for family in families
+    }
+    mean = {m: sum(r[m] for r in per.values()) / len(per) for m in ("success", "robots_home", "collisions")}
+    return {**mean, "families": per}
 
 
 def training_env(config: dict[str, Any], seed: int) -> tuple[MixtureVecEnv, list[list[Any]]]:
@@ -89,6 +109,7 @@ class Progress(BaseCallback):  # type: ignore[misc]
         super().__init__()
         self.out, self.config, self.seed, self.total, self.fields = out, config, seed, total, fields
         self.algo = algo
+        self.families = eval_families(config)
         self.next_eval = self.next_ckpt = 0
         self.best: tuple[float, float, float] = (-1.0, -1.0, float("-inf"))
         self.started = time.time()
@@ -138,7 +159,7 @@ class Progress(BaseCallback):  # type: ignore[misc]
             self.next_ckpt += self.config["checkpoint_every_steps"]
         if done >= self.next_eval:
             fields = [(name, size) for name, size in self.fields]
-            result = evaluate_maps(self.model, self.config["eval"]["family"], self.config["eval"]["maps"], fields)
+            result = evaluate_maps(self.model, self.families, self.config["eval"]["maps"], fields)
             entry = {"steps": done, "seconds": time.time() - self.started, **result}
             with open(self.out / "curve.jsonl", "a") as handle:
                 handle.write(json.dumps(entry) + "\n")
@@ -172,7 +193,11 @@ def main(argv: list[str] | None = None) -> int:
     config = json.loads(args.config.read_text())
     torch.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
-    mixture, fields = training_env(config, args.seed)
+    try:
+        eval_families(config)
+        mixture, fields = training_env(config, args.seed)
+    except ValueError as err:
+        parser.error(f"{args.config}: {err}")
     env = VecMonitor(mixture)
     ppo = dict(config["ppo"])
     net_arch = ppo.pop("net_arch")
