@@ -1,101 +1,198 @@
-"""The learned baselines across training seeds, next to the extended CA rules, on the grid.
+"""The learned baselines across their training seeds, beside the extended CA rules: on every grid
+suite of protocol 3 and the Webots lattice on the grid, and the transfer to bodies.
 
-For every run folder given (``baselines/train_ppo.py --out``; its ``checkpoint.json`` says the
-algorithm), evaluates the final checkpoint on the grid suites of protocol 3 (held-out maps)
-and on the Webots lattice on the grid (``webots_rect``, ``webots_circle``, ``webots_dynamic``,
-seeds 0-9 each), and ranks each algorithm by the mean over its seeds, with the range across
-seeds, beside the extended CA rules on the same episodes. Writes JSON and prints a Markdown
-table: all robots home (share of episodes), refused moves per episode and the formation error.
+Policies: ``ca_rules``, every shipped seed of each learned baseline (``ppo``, ``maskable_ppo``:
+``policies/registry.py``) and, with ``--runs``, run folders of ``baselines/train_ppo.py``
+(their final ``checkpoint.zip``; ablations), on the grid only unless ``--physics``.
 
-    python benchmarks/learned_baselines.py RUN [RUN ...] [--quick] [--workers 2] [--out FILE]
+Episodes: the protocol's suites, plus ``webots_grid`` (``webots_rect``, ``webots_circle``,
+``webots_dynamic``, seeds 0-9, on the grid: the ``webots`` suite's episodes without bodies).
+An episode already in the leaderboard's log (``--log``, default the committed
+``benchmarks/results/episodes.jsonl``, read only) is taken from it; the others run here and go
+to this script's own log (``--episodes``), so a killed run resumes and nothing runs twice.
+
+Writes JSON and prints two Markdown tables: per grid suite, all robots home (share of
+episodes, mean over the seeds and each seed's range), refused moves per episode and formation
+error, with whether each learned row meets the targets against the CA rules (all home >= CA,
+refused moves <= CA + 1, formation error <= 2 x CA); and the transfer table: the physics
+suites beside the same episodes on the grid.
+
+    python benchmarks/learned_baselines.py [--runs RUN ...] [--quick] [--workers 2] [--physics]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
+from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from cellular_ants_env.evaluation.protocol import suites
-from cellular_ants_env.evaluation.runner import evaluate
+from cellular_ants_env.evaluation.log import EpisodeLog, record_key
+from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, Suite, suites
+from cellular_ants_env.evaluation.runner import CHECKPOINT_PREFIX, evaluate, file_hash, policy_factory
+from cellular_ants_env.evaluation.stats import aggregate, label
 from cellular_ants_env.files import write_text
+from cellular_ants_env.policies.registry import LEARNED, member_checkpoint, members
 
-RESULTS = Path(__file__).resolve().parent / "results" / "learned_baselines.json"
+RESULTS = Path(__file__).resolve().parent / "results"
 WEBOTS_ON_GRID = ("webots_rect", "webots_circle", "webots_dynamic")
-METRICS = ("success", "collisions", "formation_error")
+#: Physics suite -> the grid suite whose episodes it repeats on bodies (hard_physics: its maps).
+TRANSFER = {"paper_physics": "paper", "webots": "webots_grid", "hard_physics": "hard_grid"}
 
 
-def grid_suites(quick: bool) -> dict[str, tuple[tuple[str, int], ...]]:
-    """Suite name -> episodes: protocol 3's grid suites and the Webots lattice on the grid."""
-    out = {s.name: s.episodes for s in suites(quick) if s.backend == "grid"}
-    out["webots_grid"] = tuple((name, seed) for name in WEBOTS_ON_GRID for seed in range(2 if quick else 10))
+def all_suites(quick: bool) -> list[Suite]:
+    """Protocol 3's suites, ``webots_grid``, and ``hard_grid`` (``hard_physics``'s maps on the grid)."""
+    out = list(suites(quick))
+    webots = next(s for s in out if s.name == "webots")
+    hard = next(s for s in out if s.name == "hard_physics")
+    out.append(Suite("webots_grid", webots.episodes, "grid"))
+    out.append(Suite("hard_grid", hard.episodes, "grid"))
     return out
 
 
-def summary(records: list[dict[str, Any]]) -> dict[str, float]:
-    """Mean of each metric over the episodes (success as the share of all-home episodes)."""
-    return {m: statistics.fmean(float(r["metrics"][m]) for r in records) for m in METRICS}
+def key(suite: Suite, policy: str, checkpoint: str | None, scenario: str, seed: int) -> tuple[Any, ...]:
+    """An episode's key in the logs (``evaluation.log.KEY_FIELDS``). ``hard_grid``'s episodes are
+    those of the grid suites of their families, so they are looked up there."""
+    name = suite.name
+    if name == "hard_grid":
+        name = scenario.split("/")[0]
+    return (PROTOCOL_VERSION, policy, checkpoint, name, scenario, seed, suite.backend)
 
 
-def run(policy: str, episodes: dict[str, Any], workers: int) -> dict[str, dict[str, float]]:
-    """``policy`` (a name or ``checkpoint:PATH``) on every suite of ``episodes``."""
-    return {
-        name: summary(evaluate(policy, [], episodes=list(eps), workers=workers, suite=name))
-        for name, eps in episodes.items()
-    }
+def collect(
+    entries: list[tuple[str, str | None, bool]],
+    wanted: list[Suite],
+    leaderboard: dict[tuple[Any, ...], dict[str, Any]],
+    log: EpisodeLog,
+    workers: int,
+) -> list[dict[str, Any]]:
+    """Every (policy, suite) episode's record: from the leaderboard's log, this script's log, or run."""
+    out = []
+    mine: dict[tuple[Any, ...], dict[str, Any]] | None = None
+    for policy, checkpoint, physics in entries:
+        for suite in wanted:
+            if suite.backend == "physics" and not physics:
+                continue
+            keys = [key(suite, policy, checkpoint, sc, seed) for sc, seed in suite.episodes]
+            todo: dict[str, list[tuple[str, int]]] = defaultdict(list)  # by the suite they are logged in
+            for k, pair in zip(keys, suite.episodes, strict=True):
+                if k not in leaderboard and k not in log:
+                    todo[k[3]].append(pair)
+            for logged, pairs in todo.items():
+                evaluate(
+                    policy,
+                    [],
+                    episodes=pairs,
+                    backend=suite.backend,
+                    workers=workers,
+                    suite=logged,
+                    checkpoint=checkpoint,
+                    progress=False,
+                    on_record=log.append,
+                    protocol=PROTOCOL_VERSION,
+                )
+            if todo or mine is None:
+                mine = {record_key(r): r for r in log.records}
+            for k in keys:
+                record = dict(leaderboard.get(k) or mine[k])
+                record["suite"] = suite.name
+                out.append(record)
+    return out
+
+
+def met(row: dict[str, Any], ca: dict[str, Any]) -> str:
+    """Which of the three targets a learned row meets against the CA rules on the same suite."""
+    marks = [
+        row["success"]["mean"].value >= ca["success"]["mean"].value,
+        row["collisions"]["mean"].value <= ca["collisions"]["mean"].value + 1,
+        row["formation_error"]["mean"].value <= 2 * ca["formation_error"]["mean"].value,
+    ]
+    return "".join("y" if m else "n" for m in marks)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("runs", nargs="+", type=Path, help="run folders of baselines/train_ppo.py")
+    parser.add_argument("--runs", nargs="*", type=Path, default=[], help="run folders of baselines/train_ppo.py")
     parser.add_argument("--quick", action="store_true", help="the quick suites")
+    parser.add_argument("--physics", action="store_true", help="the --runs on the physics suites too")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--log", type=Path, default=RESULTS / "episodes.jsonl", help="the leaderboard's log (read)")
+    parser.add_argument("--episodes", type=Path, default=RESULTS / "learned_episodes.jsonl", help="this script's log")
+    parser.add_argument("--out", type=Path, default=RESULTS / "learned_baselines.json")
     args = parser.parse_args(argv)
-    episodes = grid_suites(args.quick)
     for folder in args.runs:
         if not (folder / "checkpoint.zip").is_file():
-            parser.error(f"{folder}: no checkpoint.zip (a run folder of baselines/train_ppo.py)")
-    results: dict[str, Any] = {"ca_rules": {"seeds": {"-": run("ca_rules", episodes, args.workers)}}}
+            parser.error(f"--runs: {folder} has no checkpoint.zip (a run folder of baselines/train_ppo.py)")
+    entries: list[tuple[str, str | None, bool]] = [("ca_rules", None, True)]
+    names = {"ca_rules": "ca_rules"}
+    for name in LEARNED:
+        for member in members(name):
+            entries.append((member, file_hash(member_checkpoint(member)), True))
+        names[name] = name
     for folder in args.runs:
-        meta = json.loads((folder / "checkpoint.json").read_text())
-        algo = meta.get("algorithm", "ppo")
-        entry = results.setdefault(algo, {"seeds": {}})
-        entry["seeds"][str(meta["seed"])] = {
-            "steps": meta["steps"],
-            **run(f"checkpoint:{folder / 'checkpoint.zip'}", episodes, args.workers),
+        spec = f"{CHECKPOINT_PREFIX}{folder / 'checkpoint.zip'}"
+        policy_factory(spec)  # loads it safely and checks it fits, before anything runs
+        digest = file_hash(folder / "checkpoint.zip")
+        entries.append((spec, digest, args.physics))
+        names[label({"policy": spec, "checkpoint": digest})] = folder.name
+    leaderboard: dict[tuple[Any, ...], dict[str, Any]] = {}
+    if args.log.is_file():
+        with EpisodeLog(args.log) as board:
+            leaderboard = {record_key(r): r for r in board.records}
+    wanted = all_suites(args.quick)
+    with EpisodeLog(args.episodes) as log:
+        records = collect(entries, wanted, leaderboard, log, args.workers)
+    rows = {(names[r["policy"]], r["suite"]): r for r in aggregate(records)}
+    grid = [s.name for s in wanted if s.backend == "grid" and s.name != "hard_grid"]
+    shown = list(names.values())
+    results: dict[str, Any] = {"quick": args.quick, "protocol": PROTOCOL_VERSION, "rows": {}}
+    for (name, suite), row in rows.items():
+        results["rows"].setdefault(name, {})[suite] = {
+            "episodes": row["episodes"],
+            "seeds": row["seeds"],
+            "by_seed": row["by_seed"],
+            **{
+                m: {"value": e.value, "low": e.low, "high": e.high}
+                for m in ("success", "clean", "collisions", "formation_error", "makespan_ratio")
+                for e in [row[m]["mean"]]
+            },
         }
-    for entry in results.values():
-        per_seed = [v for v in entry["seeds"].values()]
-        entry["suites"] = {
-            name: {
-                m: {
-                    "mean": statistics.fmean(s[name][m] for s in per_seed),
-                    "min": min(s[name][m] for s in per_seed),
-                    "max": max(s[name][m] for s in per_seed),
-                }
-                for m in METRICS
-            }
-            for name in episodes
-        }
-    write_text(args.out, json.dumps({"quick": args.quick, "results": results}, indent=2))
-    names = list(results)
-    print("all robots home / refused moves per episode / formation error; mean over seeds [min-max]")
-    print("| suite | " + " | ".join(names) + " |")
-    print("|---|" + "---|" * len(names))
-    for suite in episodes:
+    write_text(args.out, json.dumps(results, indent=2))
+    print(
+        "Grid: all robots home (mean over seeds [lowest-highest seed]) / refused moves per episode / "
+        "formation error; targets met against the CA rules (home, refused, formation: y/n)"
+    )
+    print("| suite | " + " | ".join(shown) + " |")
+    print("|---|" + "---|" * len(shown))
+    for suite in grid:
         cells = []
-        for algo in names:
-            s = results[algo]["suites"][suite]
-            seeds = len(results[algo]["seeds"])
-            span = f" [{s['success']['min']:.2f}-{s['success']['max']:.2f}]" if seeds > 1 else ""
+        for name in shown:
+            found = rows.get((name, suite))
+            if found is None:
+                cells.append("-")
+                continue
+            span = f" [{min(found['by_seed']):.2f}-{max(found['by_seed']):.2f}]" if found["seeds"] > 1 else ""
+            mark = "" if name == "ca_rules" else f" ({met(found, rows[('ca_rules', suite)])})"
             cells.append(
-                f"{s['success']['mean']:.2f}{span} / {s['collisions']['mean']:.1f} / {s['formation_error']['mean']:.2f}"
+                f"{found['success']['mean'].value:.2f}{span} / {found['collisions']['mean'].value:.1f} / "
+                f"{found['formation_error']['mean'].value:.2f}{mark}"
             )
         print(f"| {suite} | " + " | ".join(cells) + " |")
+    print("\nTransfer to bodies: all robots home, grid -> bodies, and refused moves (grid) / contacts (bodies)")
+    print("| suite (episodes) | policy | all home, grid | all home, bodies | refused moves, grid | contacts, bodies |")
+    print("|---|---|---:|---:|---:|---:|")
+    for physics, on_grid in TRANSFER.items():
+        for name in shown:
+            body, flat = rows.get((name, physics)), rows.get((name, on_grid))
+            if body is None or flat is None:
+                continue
+            print(
+                f"| {physics} ({body['episodes'] // body['seeds']}) | {name} | {flat['success']['mean'].value:.2f} "
+                f"| {body['success']['mean'].value:.2f} | {flat['collisions']['mean'].value:.1f} "
+                f"| {body['collisions']['mean'].value:.1f} |"
+            )
     print(f"\nwritten to {args.out}")
     return 0
 

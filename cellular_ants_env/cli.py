@@ -24,7 +24,7 @@ from cellular_ants_env.evaluation.runner import (
     file_hash,
     policy_factory,
 )
-from cellular_ants_env.policies.registry import POLICIES
+from cellular_ants_env.policies.registry import POLICIES, policy_names
 
 
 def record_frames(scenario: str, policy: str, seed: int, backend: str = "grid") -> tuple[list[np.ndarray], Any]:
@@ -249,7 +249,7 @@ class OneLineParser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="cellular-ants", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    policies = f"{', '.join(POLICIES)}, 'checkpoint:PATH' or 'package.module:factory'"
+    policies = f"{policy_names()}, 'checkpoint:PATH' or 'package.module:factory'"
 
     demo = sub.add_parser(
         "demo", help="run the paper's rectangle scenario with the CA rules, print metrics, write a GIF"

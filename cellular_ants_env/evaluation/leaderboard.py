@@ -27,6 +27,7 @@ from cellular_ants_env.evaluation.runner import (
 )
 from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise
 from cellular_ants_env.files import write_text
+from cellular_ants_env.policies.registry import member_checkpoint, members, row_name
 
 REFERENCE = "ca_rules"
 
@@ -52,7 +53,10 @@ def run_leaderboard(
     check_executor(executor, ray_address)
     for spec in policies:
         policy_factory(spec)
-    entries: list[tuple[str, str | None]] = [(p, None) for p in policies]
+    entries: list[tuple[str, str | None]] = []
+    for spec in policies:  # a learned baseline: each shipped training seed, ranked as one row
+        for member in members(spec):
+            entries.append((member, file_hash(member_checkpoint(member)) if row_name(member) else None))
     for path in checkpoints:
         policy = f"{CHECKPOINT_PREFIX}{path}"
         policy_factory(policy)  # loads it safely and checks it fits, before anything is written
@@ -124,23 +128,29 @@ def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION) 
         "mean and the IQM, each with a 95% stratified bootstrap interval. 'distinct' counts the different "
         "outcomes among the episodes (a deterministic policy on one map gives one). Normalised to the CA "
         "rules: 'success / CA' is the all-home rate over theirs (higher is better), 'makespan / CA' the "
-        "makespan-ratio IQM over theirs (lower is better). Per-episode records: episodes.jsonl.",
+        "makespan-ratio IQM over theirs (lower is better). A learned baseline's row pools its shipped "
+        "training seeds ('seeds'; 'all home by seed' lists each seed's rate): its intervals are across "
+        "seeds and episodes (seeds resampled, then each seed's episodes), and a proportion's interval "
+        "also holds the pooled Wilson interval. Per-episode records: episodes.jsonl.",
         "",
-        f"| policy | suite | episodes | distinct | all home [95% CI] | clean [95% CI] | {head} "
-        "| success / CA | makespan / CA |",
-        "|---|---|---:|---:|" + "---:|" * (2 + 2 * len(SCORES) + 2),
+        f"| policy | suite | episodes | seeds | distinct | all home [95% CI] | clean [95% CI] | {head} "
+        "| success / CA | makespan / CA | all home by seed |",
+        "|---|---|---:|---:|---:|" + "---:|" * (2 + 2 * len(SCORES) + 2) + "---|",
     ]
 
     def shown(value: float | None) -> str:
         return "-" if value is None else f"{value:.2f}"
 
+    def by_seed(row: dict[str, Any]) -> str:
+        return " / ".join(f"{v:.2f}" for v in row["by_seed"]) if row["seeds"] > 1 else "-"
+
     for r in rows:
         cells = [f"{_ci(r[m]['mean'])} | {_ci(r[m]['iqm'])}" for m in SCORES]
         key = (r["policy"], r["suite"])
         lines.append(
-            f"| {r['policy']} | {r['suite']} | {r['episodes']} | {r['distinct']} | {_ci(r['success']['mean'])} "
-            f"| {_ci(r['clean']['mean'])} | {' | '.join(cells)} "
-            f"| {shown(success.get(key))} | {shown(makespan.get(key))} |"
+            f"| {r['policy']} | {r['suite']} | {r['episodes']} | {r['seeds']} | {r['distinct']} "
+            f"| {_ci(r['success']['mean'])} | {_ci(r['clean']['mean'])} | {' | '.join(cells)} "
+            f"| {shown(success.get(key))} | {shown(makespan.get(key))} | {by_seed(r)} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -148,16 +158,16 @@ def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION) 
 def csv_table(rows: list[dict[str, Any]]) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    header = ["policy", "suite", "episodes", "distinct"]
+    header = ["policy", "suite", "episodes", "seeds", "distinct"]
     for m in PROPORTIONS:
         header += [f"{m}_rate", f"{m}_low", f"{m}_high"]
     for m in SCORES:
         header += [f"{m}_iqm", f"{m}_iqm_low", f"{m}_iqm_high", f"{m}_mean", f"{m}_mean_low", f"{m}_mean_high"]
     success = normalise(rows, REFERENCE, "success", "mean")
     makespan = normalise(rows, REFERENCE, "makespan_ratio")
-    writer.writerow([*header, "success_rate_over_ca", "makespan_ratio_iqm_over_ca"])
+    writer.writerow([*header, "success_rate_over_ca", "makespan_ratio_iqm_over_ca", "success_rate_by_seed"])
     for r in rows:
-        values: list[Any] = [r["policy"], r["suite"], r["episodes"], r["distinct"]]
+        values: list[Any] = [r["policy"], r["suite"], r["episodes"], r["seeds"], r["distinct"]]
         for m in PROPORTIONS:
             e = r[m]["mean"]
             values += [e.value, e.low, e.high]
@@ -172,7 +182,8 @@ def csv_table(rows: list[dict[str, Any]]) -> str:
             ]
         key = (r["policy"], r["suite"])
         extra = [success.get(key), makespan.get(key)]
-        writer.writerow([*values, *("" if v is None else v for v in extra)])
+        seeds = " ".join(f"{v:.4f}" for v in r["by_seed"]) if r["seeds"] > 1 else ""
+        writer.writerow([*values, *("" if v is None else v for v in extra), seeds])
     return buffer.getvalue()
 
 

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from cellular_ants_env.evaluation.stats import label
 from cellular_ants_env.files import atomic_path
 
 
@@ -58,7 +59,7 @@ def write_plots(rows: list[dict[str, Any]], records: list[dict[str, Any]], out: 
     fig, ax = plt.subplots(figsize=(4.5, 3.2))
     taus = np.linspace(0, 1, 101)
     for policy in policies:
-        scores = np.array([r["metrics"]["success_rate"] for r in records if r["policy"] == policy])
+        scores = np.array([r["metrics"]["success_rate"] for r in records if label(r) == policy])
         if len(scores):
             ax.plot(taus, [(scores >= t).mean() for t in taus], label=policy)
     ax.set_xlabel("robots home, at least (share)")

@@ -29,17 +29,21 @@ from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.errors import check_choice, check_int
 from cellular_ants_env.evaluation.protocol import METRICS, ON_ARRIVAL, PROTOCOL_VERSION, PROTOCOL_VERSIONS
 from cellular_ants_env.policies.base import BasePolicy
-from cellular_ants_env.policies.registry import POLICIES
+from cellular_ants_env.policies.registry import LEARNED, POLICIES, shipped_checkpoint
 
 
 def _default_policies() -> tuple[str, ...]:
-    """random, greedy, the CA rules, and the shipped PPO checkpoint when ``[train]`` is installed."""
+    """random, greedy, the CA rules, and each learned baseline whose shipped checkpoints are all
+    there, when torch (the ``[train]`` extra) is installed."""
     import importlib.util
 
-    from cellular_ants_env.training.policy import SHIPPED
-
     base = ("random", "greedy", "ca_rules")
-    return (*base, "ppo") if SHIPPED.is_file() and importlib.util.find_spec("stable_baselines3") else base
+    if importlib.util.find_spec("torch") is None:
+        return base
+    learned = [
+        name for name, seeds in LEARNED.items() if all(shipped_checkpoint(name, seed).is_file() for seed in seeds)
+    ]
+    return (*base, *learned)
 
 
 #: The policies the leaderboard ranks by default.

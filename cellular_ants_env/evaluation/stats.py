@@ -20,7 +20,7 @@ Scores can be normalised by a reference policy's (the CA rules).
 
 from __future__ import annotations
 
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -95,34 +95,111 @@ PROPORTIONS: dict[str, Callable[[dict[str, Any]], bool]] = {
 }
 
 
+def seed_bootstrap(runs: list[list[np.ndarray]], statistic: str, seed: int = 0, resamples: int = 2000) -> Estimate:
+    """``statistic`` (``"mean"`` or ``"iqm"``) of the pooled values of several training seeds,
+    with a 95% interval across seeds and episodes: each resample draws the seeds with
+    replacement, then each drawn seed's episodes with replacement, within each stratum
+    (``runs[m][k]``: seed ``m``'s values in stratum ``k``, the same counts for every seed), or
+    across the seed's episodes when a stratum holds one episode; percentile interval."""
+    pooled = np.concatenate([np.concatenate(run) for run in runs])
+    value = float(np.mean(pooled) if statistic == "mean" else iqm(pooled))
+    if len(pooled) < 2 or np.all(pooled == pooled[0]):
+        return Estimate(value, value, value)
+    if any(len(stratum) < 2 for stratum in runs[0]):
+        runs = [[np.concatenate(run)] for run in runs]
+    rng = np.random.default_rng(seed)
+    n_seeds = len(runs)
+    picks = rng.integers(n_seeds, size=(resamples, n_seeds))
+    parts = []
+    for k in range(len(runs[0])):
+        values = np.stack([run[k] for run in runs])  # (seeds, episodes of the stratum)
+        n = values.shape[1]
+        episodes = rng.integers(n, size=(resamples, n_seeds, n))
+        parts.append(values[picks[:, :, None], episodes].reshape(resamples, n_seeds * n))
+    data = np.concatenate(parts, axis=1)
+    per = data.mean(axis=1) if statistic == "mean" else stats.trim_mean(data, 0.25, axis=1)
+    low, high = np.percentile(per, [2.5, 97.5])
+    return Estimate(value, float(low), float(high))
+
+
+def _seed_runs(eps: list[dict[str, Any]]) -> dict[tuple[str, Any], list[dict[str, Any]]]:
+    """The episodes of a row by training seed (policy name and checkpoint of each record)."""
+    runs: dict[tuple[str, Any], list[dict[str, Any]]] = defaultdict(list)
+    for e in eps:
+        runs[(str(e["policy"]), e.get("checkpoint"))].append(e)
+    return dict(sorted(runs.items(), key=lambda item: (item[0][0], str(item[0][1]))))
+
+
+def _strata(eps: list[dict[str, Any]], metric: str) -> list[np.ndarray]:
+    """A metric's values by scenario (sorted), as arrays."""
+    by_scenario: dict[str, list[float]] = defaultdict(list)
+    for e in eps:
+        by_scenario[e["scenario"]].append(float(e["metrics"][metric]))
+    return [np.array(v) for _, v in sorted(by_scenario.items())]
+
+
 def aggregate(records: list[dict[str, Any]], metrics: tuple[str, ...] = HEADLINE) -> list[dict[str, Any]]:
-    """One row per (policy, suite): episodes, distinct outcomes, the proportions ``success`` and
-    ``clean`` (``{"mean": Wilson estimate}``) and, for every other metric, mean and IQM with
-    bootstrap CIs (``{"mean": ..., "iqm": ...}``)."""
+    """One row per (policy, suite): episodes, training seeds, distinct outcomes, the proportions
+    ``success`` and ``clean`` (``{"mean": Wilson estimate}``) and, for every other metric, mean
+    and IQM with bootstrap CIs (``{"mean": ..., "iqm": ...}``).
+
+    A row of a learned baseline over several training seeds (its members' records, see
+    ``label``) that ran the same episodes gets intervals across seeds and episodes
+    (``seed_bootstrap``); a proportion's interval is the wider of that and the Wilson interval
+    of the pooled episodes (which does not collapse at 300 of 300), and ``by_seed`` holds each
+    seed's all-home rate."""
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in records:
         groups[(label(r), r["suite"])].append(r)
     rows = []
     for (policy, suite), eps in sorted(groups.items()):
         outcomes = {(e["scenario"], tuple(sorted(e["metrics"].items()))) for e in eps}
-        row: dict[str, Any] = {"policy": policy, "suite": suite, "episodes": len(eps), "distinct": len(outcomes)}
+        runs = _seed_runs(eps)
+        row: dict[str, Any] = {
+            "policy": policy,
+            "suite": suite,
+            "episodes": len(eps),
+            "seeds": len(runs),
+            "distinct": len(outcomes),
+        }
+        counts_of = [sorted(Counter(e["scenario"] for e in run).items()) for run in runs.values()]
+        across = len(runs) > 1 and all(c == counts_of[0] for c in counts_of)
         for name, counts in PROPORTIONS.items():
-            row[name] = {"mean": wilson(sum(counts(e["metrics"]) for e in eps), len(eps))}
-        by_scenario: dict[str, list[float]] = defaultdict(list)
+            pooled = wilson(sum(counts(e["metrics"]) for e in eps), len(eps))
+            if across:
+                split = [
+                    [
+                        np.array([float(counts(e["metrics"])) for e in run if e["scenario"] == sc])
+                        for sc, _ in counts_of[0]
+                    ]
+                    for run in runs.values()
+                ]
+                boot = seed_bootstrap(split, "mean")
+                pooled = Estimate(pooled.value, min(pooled.low, boot.low), max(pooled.high, boot.high))
+            row[name] = {"mean": pooled}
+        row["by_seed"] = [sum(PROPORTIONS["success"](e["metrics"]) for e in run) / len(run) for run in runs.values()]
         for metric in metrics:
             if metric in PROPORTIONS:
                 continue
-            by_scenario.clear()
-            for e in eps:
-                by_scenario[e["scenario"]].append(float(e["metrics"][metric]))
-            strata = [np.array(v) for _, v in sorted(by_scenario.items())]
-            row[metric] = {"mean": bootstrap(strata, "mean"), "iqm": bootstrap(strata, "iqm")}
+            if across:
+                split = [_strata(run, metric) for run in runs.values()]
+                row[metric] = {"mean": seed_bootstrap(split, "mean"), "iqm": seed_bootstrap(split, "iqm")}
+            else:
+                strata = _strata(eps, metric)
+                row[metric] = {"mean": bootstrap(strata, "mean"), "iqm": bootstrap(strata, "iqm")}
         rows.append(row)
     return rows
 
 
 def label(record: dict[str, Any]) -> str:
-    """A policy's name in tables: the name, plus the checkpoint hash's first 8 digits."""
+    """A policy's name in tables: a learned baseline's name for each of its training seeds'
+    members (``"ppo/seed1"`` -> ``"ppo"``), else the name plus the checkpoint hash's first 8
+    digits when there is one."""
+    from cellular_ants_env.policies.registry import row_name
+
+    row = row_name(str(record["policy"]))
+    if row is not None:
+        return row
     checkpoint = record.get("checkpoint")
     return f"{record['policy']}@{checkpoint[:8]}" if checkpoint else str(record["policy"])
 

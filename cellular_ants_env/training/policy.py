@@ -1,6 +1,7 @@
 """A trained stable-baselines3 model as a policy of the project's protocol.
 
-``PPOPolicy(env)`` loads the shipped checkpoint (``training/checkpoints/ppo.zip``);
+``PPOPolicy(env)`` loads the shipped PPO checkpoint of the first seed
+(``training/checkpoints/ppo_seed0.zip``; the registry names every shipped one);
 ``PPOPolicy(env, path=...)`` another one, through the safe loader of
 :mod:`cellular_ants_env.training.checkpoint` (no code from the file runs);
 ``PPOPolicy(env, model=...)`` wraps an SB3 model in memory. Actions are the deterministic ones.
@@ -15,8 +16,10 @@ from typing import Any
 import numpy as np
 
 from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray
+from cellular_ants_env.policies.registry import shipped_checkpoint
 
-SHIPPED = Path(__file__).resolve().parent / "checkpoints" / "ppo.zip"
+#: The checkpoint ``PPOPolicy(env)`` loads: the shipped PPO of training seed 0.
+SHIPPED = shipped_checkpoint("ppo", 0)
 
 
 class PPOPolicy(BasePolicy):
@@ -67,8 +70,3 @@ class PPOPolicy(BasePolicy):
                 allowed = self._torch.as_tensor(self.layout.action_masks(obs, self._corner_cutting) > 0)
                 logits = logits.masked_fill(~allowed, float("-inf"))
         return logits.argmax(dim=-1).numpy().astype("int64").reshape(-1)
-
-
-def ppo_policy(env: Any, seed: int | None = None) -> PPOPolicy:
-    """Factory of the shipped checkpoint (the ``"ppo"`` policy name)."""
-    return PPOPolicy(env, seed=seed)

@@ -291,7 +291,16 @@ def test_an_earlier_protocol_runs_by_number(tmp_path: Path) -> None:
     table = (tmp_path / "LEADERBOARD.md").read_text()
     assert table.startswith("Protocol 1.") and "| random | paper | 9 | " in table
     header = (tmp_path / "LEADERBOARD.csv").read_text().splitlines()[0].split(",")
-    assert header[:7] == ["policy", "suite", "episodes", "distinct", "success_rate", "success_low", "success_high"]
+    assert header[:8] == [
+        "policy",
+        "suite",
+        "episodes",
+        "seeds",
+        "distinct",
+        "success_rate",
+        "success_low",
+        "success_high",
+    ]
     with pytest.raises(ValueError, match="protocol version must be one of '1', '2', '3'"):
         run_leaderboard(tmp_path / "other", ("random",), version="9")
     assert not (tmp_path / "other").exists()  # refused before anything is written
