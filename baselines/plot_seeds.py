@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         ax.set_xlabel("agent-steps (millions)", fontsize=8)
     axes[0][-1].legend(fontsize=7)
     fig.suptitle(
-        "validation maps (seeds 2,000,000+, in no suite): mean over seeds, band = lowest to highest", fontsize=9
+        "validation maps (seeds 2,000,000+, in no suite): mean over seeds, band = lowest to highest", fontsize=9, y=1.04
     )
     with atomic_path(out) as tmp:
         fig.savefig(tmp, dpi=100, bbox_inches="tight", format="png")

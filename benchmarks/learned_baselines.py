@@ -117,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", nargs="*", type=Path, default=[], help="run folders of baselines/train_ppo.py")
     parser.add_argument("--quick", action="store_true", help="the quick suites")
     parser.add_argument("--physics", action="store_true", help="the --runs on the physics suites too")
+    parser.add_argument("--no-shipped", action="store_true", help="leave out the shipped learned baselines")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--log", type=Path, default=RESULTS / "episodes.jsonl", help="the leaderboard's log (read)")
     parser.add_argument("--episodes", type=Path, default=RESULTS / "learned_episodes.jsonl", help="this script's log")
@@ -127,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--runs: {folder} has no checkpoint.zip (a run folder of baselines/train_ppo.py)")
     entries: list[tuple[str, str | None, bool]] = [("ca_rules", None, True)]
     names = {"ca_rules": "ca_rules"}
-    for name in LEARNED:
+    for name in () if args.no_shipped else LEARNED:
         for member in members(name):
             entries.append((member, file_hash(member_checkpoint(member)), True))
         names[name] = name

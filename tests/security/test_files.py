@@ -87,6 +87,7 @@ def crafted(tmp_path: Path, marker: Path, *, into: str) -> Path:
             elif name == "policy.pth" and into == "weights":
                 content = bad
             dst.writestr(name, content)
+    out.with_suffix(".json").write_bytes(SHIPPED.with_suffix(".json").read_bytes())  # its fields, as shipped
     return out
 
 
