@@ -37,7 +37,6 @@ from cellular_ants_env.files import write_text
 from cellular_ants_env.policies.registry import LEARNED, member_checkpoint, members
 
 RESULTS = Path(__file__).resolve().parent / "results"
-WEBOTS_ON_GRID = ("webots_rect", "webots_circle", "webots_dynamic")
 #: Physics suite -> the grid suite whose episodes it repeats on bodies (hard_physics: its maps).
 TRANSFER = {"paper_physics": "paper", "webots": "webots_grid", "hard_physics": "hard_grid"}
 

@@ -33,6 +33,7 @@ except ImportError:  # pragma: no cover - depends on the installed extras
     raise ImportError("the leaderboard statistics need scipy: pip install 'cellular-ants-env[bench]'") from None
 
 from cellular_ants_env.evaluation.protocol import HEADLINE
+from cellular_ants_env.policies.registry import row_name
 
 
 def iqm(values: np.ndarray) -> float:
@@ -130,12 +131,16 @@ def _seed_runs(eps: list[dict[str, Any]]) -> dict[tuple[str, Any], list[dict[str
     return dict(sorted(runs.items(), key=lambda item: (item[0][0], str(item[0][1]))))
 
 
-def _strata(eps: list[dict[str, Any]], metric: str) -> list[np.ndarray]:
-    """A metric's values by scenario (sorted), as arrays."""
+def _strata(eps: list[dict[str, Any]], value: Callable[[dict[str, Any]], float]) -> list[np.ndarray]:
+    """``value(metrics)`` of each episode, by scenario (sorted), as arrays."""
     by_scenario: dict[str, list[float]] = defaultdict(list)
     for e in eps:
-        by_scenario[e["scenario"]].append(float(e["metrics"][metric]))
+        by_scenario[e["scenario"]].append(float(value(e["metrics"])))
     return [np.array(v) for _, v in sorted(by_scenario.items())]
+
+
+def _metric(name: str) -> Callable[[dict[str, Any]], float]:
+    return lambda m: float(m[name])
 
 
 def aggregate(records: list[dict[str, Any]], metrics: tuple[str, ...] = HEADLINE) -> list[dict[str, Any]]:
@@ -167,14 +172,7 @@ def aggregate(records: list[dict[str, Any]], metrics: tuple[str, ...] = HEADLINE
         for name, counts in PROPORTIONS.items():
             pooled = wilson(sum(counts(e["metrics"]) for e in eps), len(eps))
             if across:
-                split = [
-                    [
-                        np.array([float(counts(e["metrics"])) for e in run if e["scenario"] == sc])
-                        for sc, _ in counts_of[0]
-                    ]
-                    for run in runs.values()
-                ]
-                boot = seed_bootstrap(split, "mean")
+                boot = seed_bootstrap([_strata(run, counts) for run in runs.values()], "mean")
                 pooled = Estimate(pooled.value, min(pooled.low, boot.low), max(pooled.high, boot.high))
             row[name] = {"mean": pooled}
         row["by_seed"] = [sum(PROPORTIONS["success"](e["metrics"]) for e in run) / len(run) for run in runs.values()]
@@ -182,10 +180,10 @@ def aggregate(records: list[dict[str, Any]], metrics: tuple[str, ...] = HEADLINE
             if metric in PROPORTIONS:
                 continue
             if across:
-                split = [_strata(run, metric) for run in runs.values()]
+                split = [_strata(run, _metric(metric)) for run in runs.values()]
                 row[metric] = {"mean": seed_bootstrap(split, "mean"), "iqm": seed_bootstrap(split, "iqm")}
             else:
-                strata = _strata(eps, metric)
+                strata = _strata(eps, _metric(metric))
                 row[metric] = {"mean": bootstrap(strata, "mean"), "iqm": bootstrap(strata, "iqm")}
         rows.append(row)
     return rows
@@ -195,8 +193,6 @@ def label(record: dict[str, Any]) -> str:
     """A policy's name in tables: a learned baseline's name for each of its training seeds'
     members (``"ppo/seed1"`` -> ``"ppo"``), else the name plus the checkpoint hash's first 8
     digits when there is one."""
-    from cellular_ants_env.policies.registry import row_name
-
     row = row_name(str(record["policy"]))
     if row is not None:
         return row
