@@ -414,13 +414,13 @@ class World:
             reached = entered == self.nest.reshape(-1)[moved]
             if reached.any():
                 arrived_now = self._arrive(moved[reached])
-            if self.slot_swaps:
-                swapped = self._swap_crossed()
-                if len(swapped):
-                    on_nest = self.position.reshape(-1)[swapped] == self.nest.reshape(-1)[swapped]
-                    if on_nest.any():
-                        now_arrived = self._arrive(swapped[on_nest])
-                        arrived_now = now_arrived if arrived_now is self.no_arrival else arrived_now | now_arrived
+        if self.slot_swaps:  # on every step: a pair left crossed (a chained pair) swaps without a move
+            swapped = self._swap_crossed()
+            if len(swapped):
+                on_nest = self.position.reshape(-1)[swapped] == self.nest.reshape(-1)[swapped]
+                if on_nest.any():
+                    now_arrived = self._arrive(swapped[on_nest])
+                    arrived_now = now_arrived if arrived_now is self.no_arrival else arrived_now | now_arrived
         return arrived_now, swapped
 
     def mark_trail(self, cells: IntArr) -> None:

@@ -9,21 +9,17 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import pytest
 
 import cellular_ants_env as ca
 from cellular_ants_env.backends.grid import GridBackend
 from cellular_ants_env.config import EnvConfig
 from cellular_ants_env.core import compiled
-from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.layout import mask_bits
 from cellular_ants_env.scenarios.procedural import FAMILIES
-from cellular_ants_env.types import MOVES
+from tests.core.random_worlds import run_both
 
 pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed (the fast extra)")
 
-ACTION_OF_STEP = {(int(dr), int(dc)): a for a, (dr, dc) in enumerate(MOVES.tolist())}
 PRESETS = (
     "paper_rect",
     "paper_ellipse",
@@ -33,71 +29,6 @@ PRESETS = (
     "webots_dynamic",
     "open_32x32_r100",
 )
-
-
-def heading_home(backend: GridBackend, rng: np.random.Generator, noise: float) -> np.ndarray:
-    """``(B, N)`` actions: one step toward each robot's nest, a random action with probability ``noise``."""
-    w = backend.world
-    step = np.sign(w.nest_rc - w.robot_rc)
-    actions = np.array([ACTION_OF_STEP[(int(r), int(c))] for r, c in step.reshape(-1, 2)]).reshape(w.batch, -1)
-    noisy = rng.random(actions.shape) < noise
-    return np.where(noisy, rng.integers(0, 9, size=actions.shape), actions)
-
-
-def state(backend: GridBackend) -> dict[str, Any]:
-    w, s = backend.world, backend.scoring
-    return {
-        "code": w.code, "deposit": w.deposit, "ints": w.ints, "status": w.status, "coords": w.coords,
-        "neighbour": w.neighbour, "per_env": w.per_env, "movers": w.movers.block, "t_max": w.t_max,
-        "next_release": w.next_release, "events": w.events, "link_events": w.link_events,
-        "claims": w.claims, "collisions": s.collisions, "path_length": s.path_length,
-        "formation_sum": s.formation_sum, "formation_steps": s.formation_steps, "remaining": s.remaining,
-        "swapped": w.swapped if w.link_events else None,
-    }  # fmt: skip
-
-
-def assert_same(a: dict[str, Any], b: dict[str, Any], where: str) -> None:
-    for key in a:
-        x, y = a[key], b[key]
-        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
-            assert x is not None and y is not None, f"{where}: {key}"
-            assert x.dtype == y.dtype and np.array_equal(x, y), f"{where}: {key} differs\n{x}\n{y}"
-        else:
-            assert x == y, f"{where}: {key} {x!r} != {y!r}"
-
-
-def run_both(scenarios: list[Scenario], steps: int, seed: int, noise: float = 0.3, **config: Any) -> int:
-    """Step a compiled and a numpy backend side by side; returns how many steps swapped or arrived."""
-    fast = GridBackend(scenarios, EnvConfig(kernels="numba", **config))
-    slow = GridBackend(scenarios, EnvConfig(kernels="numpy", **config))
-    assert fast.compiled and not slow.compiled
-    obs_f, obs_s = fast.reset(scenarios), slow.reset(scenarios)
-    assert np.array_equal(obs_f, obs_s)
-    rng = np.random.default_rng(seed)
-    eventful = 0
-    for k in range(steps):
-        actions = heading_home(slow, rng, noise)
-        before = (slow.world.events, slow.world.link_events)
-        rf, rs = fast.step(actions.copy()), slow.step(actions.copy())
-        where = f"{scenarios[0].name} step {k}"
-        for field in ("observations", "rewards", "terminated", "truncated", "done", "collided"):
-            x, y = getattr(rf, field), getattr(rs, field)
-            assert x.dtype == y.dtype and np.array_equal(x, y), f"{where}: {field}\n{x}\n{y}"
-        assert (rf.terminated is fast.world.no_arrival) == (rs.terminated is slow.world.no_arrival), where
-        assert rf.action_mask_bits is not None and rs.action_mask_bits is None
-        masks = slow.layout.action_masks(
-            rs.observations.reshape(-1, rs.observations.shape[-1]), slow.world.corner_cutting
-        )
-        assert np.array_equal(rf.action_mask_bits.reshape(-1), mask_bits(masks)), f"{where}: action masks"
-        assert_same(state(fast), state(slow), where)
-        for b in range(len(scenarios)):
-            assert fast.episode_metrics(b) == slow.episode_metrics(b), where
-        eventful += (slow.world.events, slow.world.link_events) != before
-        finished = [b for b in range(len(scenarios)) if rs.done[b]]
-        if finished:  # start new episodes there, as the vector env does
-            fresh = [scenarios[(b + k) % len(scenarios)] for b in finished]
-            assert np.array_equal(fast.reset_envs(finished, fresh), slow.reset_envs(finished, fresh))
-    return eventful
 
 
 @pytest.mark.parametrize("swaps", [True, False])
