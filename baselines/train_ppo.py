@@ -35,7 +35,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecMonitor
 
-from cellular_ants_env.evaluation.runner import provenance
+from cellular_ants_env.evaluation.episode import provenance
 from cellular_ants_env.files import atomic_path, write_text
 from cellular_ants_env.layout import FIELD_SIZES
 from cellular_ants_env.training.checkpoint import ALGORITHMS

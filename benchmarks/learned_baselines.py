@@ -2,7 +2,7 @@
 suite of protocol 3 and the Webots lattice on the grid, and the transfer to bodies.
 
 Policies: ``ca_rules``, every shipped seed of each learned baseline (``ppo``, ``maskable_ppo``:
-``policies/registry.py``) and, with ``--runs``, run folders of ``baselines/train_ppo.py``
+``training/shipped.py``) and, with ``--runs``, run folders of ``baselines/train_ppo.py``
 (their final ``checkpoint.zip``; ablations), on the grid only unless ``--physics``.
 
 Episodes: the protocol's suites, plus ``webots_grid`` (``webots_rect``, ``webots_circle``,
@@ -29,12 +29,13 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
 from cellular_ants_env.evaluation.log import EpisodeLog, record_key
 from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, Suite, suites
-from cellular_ants_env.evaluation.runner import CHECKPOINT_PREFIX, evaluate, file_hash, policy_factory
+from cellular_ants_env.evaluation.runner import evaluate
 from cellular_ants_env.evaluation.stats import aggregate, label
 from cellular_ants_env.files import write_text
-from cellular_ants_env.policies.registry import LEARNED, member_checkpoint, members
+from cellular_ants_env.training.shipped import LEARNED, member_checkpoint, members
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: Physics suite -> the grid suite whose episodes it repeats on bodies (hard_physics: its maps).

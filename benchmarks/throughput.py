@@ -33,7 +33,7 @@ import numpy as np
 import pogema_peer
 
 import cellular_ants_env as ca
-from cellular_ants_env.core import compiled
+from cellular_ants_env.core import jit
 from cellular_ants_env.files import write_text
 from cellular_ants_env.speed import api_seconds_per_step, raw_seconds_per_step
 
@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
             row[f"raw_agent_steps_per_s{suffix}"] = n / raw
         rows.append(row)
     numpy_path = {}  # the numpy path on the target cases (A/B against the kernel)
-    if compiled.AVAILABLE:
+    if jit.AVAILABLE:
         for name in PEER_CASES:
             steps = steps_for(ca.get_scenario(name).n_robots, budget // 4)
             numpy_path[name] = 1 / median_time(time_api, name, steps, repeats, True, "numpy")
@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             {"scenario": name, "cells": s.height * s.width, "robots": s.n_robots, "raw_us_per_step": raw * 1e6}
         )
 
-    first = first_step_seconds() if compiled.AVAILABLE else {}
+    first = first_step_seconds() if jit.AVAILABLE else {}
     payload = {
         "machine": {
             "python": sys.version.split()[0],
@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         },
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "repeats": repeats,
-        "kernels": "numba" if compiled.AVAILABLE else "numpy",
+        "kernels": "numba" if jit.AVAILABLE else "numpy",
         "throughput": rows,
         "numpy_path_api_env_steps_per_s": numpy_path,
         "pogema": {"version": pogema_peer.POGEMA, "cases": pogema_peer.CASES, "env_steps_per_s": peer},

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from cellular_ants_env.core import compiled
+from cellular_ants_env.core import jit
 from cellular_ants_env.files import write_text
 from cellular_ants_env.training.vec_env import CellularAntsVecEnv
 
@@ -45,9 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     repeats, steps = (3, 100) if args.quick else (7, 300)
     rows: list[dict[str, Any]] = []
-    default = "numba" if compiled.AVAILABLE else "numpy"
+    default = "numba" if jit.AVAILABLE else "numpy"
     cases = [(n_envs, swaps, default) for n_envs in (64, 256) for swaps in (True, False)]
-    if compiled.AVAILABLE:
+    if jit.AVAILABLE:
         cases.append((256, True, "numpy"))  # the numpy path, for the A/B
     for n_envs, swaps, kernels in cases:
         rate = statistics.median(agent_steps_per_s(n_envs, swaps, steps, r, kernels) for r in range(repeats))

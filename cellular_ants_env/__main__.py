@@ -14,8 +14,8 @@ from pathlib import Path
 
 import cellular_ants_env
 from cellular_ants_env.cli import print_record
+from cellular_ants_env.evaluation.registry import POLICIES
 from cellular_ants_env.files import write_text
-from cellular_ants_env.policies.registry import POLICIES
 from cellular_ants_env.rollout import EpisodeRecord, rollout
 
 

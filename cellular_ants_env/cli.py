@@ -16,15 +16,10 @@ import numpy as np
 
 import cellular_ants_env
 from cellular_ants_env.backends import BACKEND_NAMES
+from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
 from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, PROTOCOL_VERSIONS, get_suite, suite_names
-from cellular_ants_env.evaluation.runner import (
-    CHECKPOINT_PREFIX,
-    DEFAULT_POLICIES,
-    evaluate,
-    file_hash,
-    policy_factory,
-)
-from cellular_ants_env.policies.registry import POLICIES, policy_names
+from cellular_ants_env.evaluation.registry import POLICIES, policy_names
+from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate
 
 
 def record_frames(scenario: str, policy: str, seed: int, backend: str = "grid") -> tuple[list[np.ndarray], Any]:

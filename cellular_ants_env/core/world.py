@@ -348,7 +348,25 @@ class World:
 
     # ------------------------------------------------------------------ step
     def step(self, actions: IntArr) -> StepOutcome:
-        """Advance every environment by one CA step. ``actions`` is ``(B, N)`` in 0..8."""
+        """Advance every environment by one CA step. ``actions`` is ``(B, N)`` in 0..8.
+
+        The stages, in order (the compiled kernel's stages have the same names):
+        :meth:`resolve_moves`, :meth:`begin_step`, the moves (``_move``), :meth:`swap_crossed`,
+        :meth:`advance_movers`, :meth:`release`."""
+        moved, entered, collided = self.resolve_moves(actions)
+        headings = actions.reshape(-1)[moved]
+        self.begin_step()
+        rc = self.robot_rc.reshape(-1, 2)[moved] + np.take(MOVES, headings, axis=0)  # one Moore cell each
+        arrived_now, swapped = self.swap_crossed(self._move(moved, entered, rc, headings))
+        self.advance_movers()
+        self.release()
+        return StepOutcome(moved, MOVE_LENGTHS[headings], collided.reshape(actions.shape), arrived_now, swapped)
+
+    def resolve_moves(self, actions: IntArr) -> tuple[IntArr, IntArr, BoolArr]:
+        """Which robots move, from the state at the start of the step (``kernels.resolve_moves``):
+        the global indices of the robots that move, the cells they enter and the ``(B * N,)``
+        collisions (a closed target, a squeeze between obstacles without corner cutting, or a
+        cell a robot of lower global index claimed first)."""
         if self.events != self._cached_events:
             self._cache_masks()
         flat_actions = actions.reshape(-1)
@@ -357,20 +375,18 @@ class World:
         moving = self._active_flat & (flat_actions != 0)
         target_open = (self.code[target] & CLOSED) == 0
         if not self.corner_cutting:
-            beside = position[:, None] + self.beside[flat_actions]  # (B * N, 2)
-            squeezed = ((self.code[beside] & (WALL | MOVER)) != 0).all(axis=1) & self._diagonal[flat_actions]
-            target_open &= ~squeezed
+            target_open &= ~self.squeezed(position, flat_actions)
         moved, collided = resolve_moves(target, moving, target_open, self.claims)
-        headings = flat_actions[moved]
-        self.begin_step()
-        rc = self.robot_rc.reshape(-1, 2)[moved] + np.take(MOVES, headings, axis=0)  # one Moore cell each
-        arrived_now, swapped = self._move(moved, target[moved], rc, headings)
-        self.advance_movers()
-        self.release()
-        return StepOutcome(moved, MOVE_LENGTHS[headings], collided.reshape(actions.shape), arrived_now, swapped)
+        return moved, target[moved], collided
+
+    def squeezed(self, cells: IntArr, actions: IntArr) -> BoolArr:
+        """The corner-cutting rule on cell codes: whether diagonal move ``actions`` from the
+        global flat ``cells`` passes between two cells a body cannot cross (walls or movers)."""
+        beside = cells[:, None] + self.beside[actions]  # (K, 2)
+        return ((self.code[beside] & (WALL | MOVER)) != 0).all(axis=1) & self._diagonal[actions]
 
     def after_compiled_step(self, t_max: int, next_release: int, events: int, swapped: IntArr | None) -> None:
-        """Bookkeeping after :func:`cellular_ants_env.core.compiled.grid_step` changed the arrays
+        """Bookkeeping after :func:`cellular_ants_env.backends.grid.kernel.grid_step` changed the arrays
         in place: the clock, the release schedule, the event counters and the latest swap."""
         self.t_max = t_max
         self.next_release = next_release
@@ -396,12 +412,12 @@ class World:
         """
         local = entered - self.grid_base[moved // self.n_robots]
         rc = np.stack(np.divmod(local, self.padded_width), axis=1) - 1
-        return self._move(moved, entered, rc, headings)
+        return self.swap_crossed(self._move(moved, entered, rc, headings))
 
-    def _move(self, moved: IntArr, entered: IntArr, rc: IntArr, headings: IntArr) -> tuple[BoolArr, IntArr]:
-        """:meth:`move_robots` with the ``(K, 2)`` unpadded cells ``rc`` of ``entered`` known."""
+    def _move(self, moved: IntArr, entered: IntArr, rc: IntArr, headings: IntArr) -> BoolArr:
+        """The moves happen (``(K, 2)`` unpadded cells ``rc`` of ``entered`` known): the cells
+        left are marked, robots on their nests arrive; returns the ``(B, N)`` arrivals."""
         code, position = self.code, self.position.reshape(-1)
-        swapped = NO_ROBOTS
         arrived_now = self.no_arrival
         if len(moved):
             left = position[moved]
@@ -414,13 +430,21 @@ class World:
             reached = entered == self.nest.reshape(-1)[moved]
             if reached.any():
                 arrived_now = self._arrive(moved[reached])
-        if self.slot_swaps:  # on every step: a pair left crossed (a chained pair) swaps without a move
-            swapped = self._swap_crossed()
-            if len(swapped):
-                on_nest = self.position.reshape(-1)[swapped] == self.nest.reshape(-1)[swapped]
-                if on_nest.any():
-                    now_arrived = self._arrive(swapped[on_nest])
-                    arrived_now = now_arrived if arrived_now is self.no_arrival else arrived_now | now_arrived
+        return arrived_now
+
+    def swap_crossed(self, arrived_now: BoolArr) -> tuple[BoolArr, IntArr]:
+        """With slot swaps on, crossed formation pairs swap (``_swap_crossed``) on every step,
+        whether or not anyone moved (a pair left crossed by a chained pair swaps later), and
+        a robot now on its new nest arrives. Returns the arrivals (``arrived_now`` and those)
+        and the robots that swapped."""
+        if not self.slot_swaps:
+            return arrived_now, NO_ROBOTS
+        swapped = self._swap_crossed()
+        if len(swapped):
+            on_nest = self.position.reshape(-1)[swapped] == self.nest.reshape(-1)[swapped]
+            if on_nest.any():
+                now_arrived = self._arrive(swapped[on_nest])
+                arrived_now = now_arrived if arrived_now is self.no_arrival else arrived_now | now_arrived
         return arrived_now, swapped
 
     def mark_trail(self, cells: IntArr) -> None:

@@ -7,10 +7,11 @@ None), ``suite``, ``scenario``, ``seed``, ``backend``, the scenario's ``params``
 ``groups``, library ``versions`` and the git ``commit``.
 """
 
+from cellular_ants_env.evaluation.episode import policy_factory, run_episode
 from cellular_ants_env.evaluation.log import EpisodeLog
 from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, Suite, get_suite, suites
-from cellular_ants_env.evaluation.runner import evaluate, policy_factory, run_episode
-from cellular_ants_env.policies.registry import POLICIES
+from cellular_ants_env.evaluation.registry import POLICIES
+from cellular_ants_env.evaluation.runner import evaluate
 
 __all__ = [
     "POLICIES",

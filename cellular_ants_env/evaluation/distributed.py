@@ -46,7 +46,7 @@ class EpisodeWorker:
         return os.getpid()
 
     def run(self, job: Job) -> dict[str, Any]:
-        from cellular_ants_env.evaluation.runner import run_episode
+        from cellular_ants_env.evaluation.episode import run_episode
 
         return run_episode(*job)
 

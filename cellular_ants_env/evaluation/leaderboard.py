@@ -15,19 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from cellular_ants_env.errors import check_choice
+from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
 from cellular_ants_env.evaluation.log import EpisodeLog, record_key
 from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, PROTOCOL_VERSIONS, suites
-from cellular_ants_env.evaluation.runner import (
-    CHECKPOINT_PREFIX,
-    DEFAULT_POLICIES,
-    check_executor,
-    evaluate,
-    file_hash,
-    policy_factory,
-)
+from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, check_executor, evaluate
 from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise
 from cellular_ants_env.files import write_text
-from cellular_ants_env.policies.registry import member_checkpoint, members, row_name
+from cellular_ants_env.training.shipped import member_checkpoint, members, row_name
 
 REFERENCE = "ca_rules"
 

@@ -7,29 +7,26 @@ number of workers, and come back in the order of the episodes asked for.
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import importlib
 import os
-import platform
 import signal
-import subprocess
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from functools import lru_cache
 from itertools import product
-from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
 from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.errors import check_choice, check_int
-from cellular_ants_env.evaluation.protocol import METRICS, ON_ARRIVAL, PROTOCOL_VERSION, PROTOCOL_VERSIONS
-from cellular_ants_env.policies.base import BasePolicy
-from cellular_ants_env.policies.registry import LEARNED, POLICIES, shipped_checkpoint
+from cellular_ants_env.evaluation.episode import (
+    policy_factory,
+    run_episode,
+)
+from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, PROTOCOL_VERSIONS
+from cellular_ants_env.training.shipped import LEARNED, shipped_checkpoint
 
 
 def _default_policies() -> tuple[str, ...]:
@@ -48,151 +45,6 @@ def _default_policies() -> tuple[str, ...]:
 
 #: The policies the leaderboard ranks by default.
 DEFAULT_POLICIES = _default_policies()
-
-
-#: A policy spec ``"checkpoint:PATH"`` loads a learned checkpoint through the safe loader.
-CHECKPOINT_PREFIX = "checkpoint:"
-
-
-def policy_factory(spec: str) -> Callable[..., BasePolicy]:
-    """The factory a policy spec names: a name of ``POLICIES``, ``"checkpoint:PATH"`` (an SB3
-    checkpoint, loaded without running code from it) or ``"package.module:factory"``
-    (``factory(env, seed=...)`` returns a policy of the project's protocol)."""
-    if spec in POLICIES:
-        return POLICIES[spec]
-    if spec.startswith(CHECKPOINT_PREFIX):
-        return checkpoint_factory(spec[len(CHECKPOINT_PREFIX) :])
-    module, sep, attr = spec.partition(":")
-    if not sep:
-        raise ValueError(
-            f"unknown policy {spec!r}; allowed: {', '.join(POLICIES)}, 'checkpoint:PATH' or 'package.module:factory'"
-        )
-    try:
-        factory = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as err:
-        raise ValueError(f"policy {spec!r} cannot be loaded: {err}") from None
-    if not callable(factory):
-        raise ValueError(f"policy {spec!r} is not callable")
-    return factory
-
-
-def checkpoint_factory(path: str | Path) -> Callable[..., BasePolicy]:
-    """A factory of the policy in checkpoint ``path``, checked now (it loads, it fits the env's
-    observation layout and actions); each worker loads it again, safely."""
-    from cellular_ants_env.layout import ObservationLayout
-    from cellular_ants_env.training.checkpoint import read_policy
-
-    read_policy(path).check_fits(ObservationLayout(1, 1, 1, 1))  # the layout's fields do not depend on sizes
-
-    def make(env: Any, seed: int | None = None) -> BasePolicy:
-        from cellular_ants_env.training.policy import PPOPolicy
-
-        return PPOPolicy(env, seed=seed, path=path)
-
-    return make
-
-
-def file_hash(path: str | Path) -> str:
-    """SHA-256 of a checkpoint file (its identity in the records); of an RLlib checkpoint
-    directory, of the files the loader reads (our JSON and every ``module_state.msgpack``)."""
-    digest = hashlib.sha256()
-    path = Path(path)
-    files = [path]
-    if path.is_dir():
-        files = sorted(
-            p for p in path.rglob("*") if p.is_file() and p.name in ("cellular_ants.json", "module_state.msgpack")
-        )
-    for file in files:
-        digest.update(str(file.relative_to(path) if file != path else "").encode())
-        with open(file, "rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-    return digest.hexdigest()
-
-
-@lru_cache(maxsize=1)
-def provenance() -> dict[str, Any]:
-    """Package and library versions and the git commit (None outside a checkout)."""
-    import gymnasium
-    import numpy
-    import pettingzoo
-
-    import cellular_ants_env
-
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=5,
-            cwd=Path(__file__).resolve().parent,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        commit = None
-    return {
-        "versions": {
-            "cellular_ants_env": cellular_ants_env.__version__,
-            "numpy": numpy.__version__,
-            "pettingzoo": pettingzoo.__version__,
-            "gymnasium": gymnasium.__version__,
-            "python": platform.python_version(),
-        },
-        "commit": commit,
-    }
-
-
-def run_episode(
-    policy: str,
-    scenario: str,
-    seed: int,
-    backend: str = "grid",
-    suite: str | None = None,
-    checkpoint: str | None = None,
-    protocol: str = PROTOCOL_VERSION,
-) -> dict[str, Any]:
-    """One episode as a record (see the module docstring of ``cellular_ants_env.evaluation``)."""
-    import cellular_ants_env
-    from cellular_ants_env.rollout import rollout
-
-    env = cellular_ants_env.parallel_env(scenario, backend=backend, on_arrival=ON_ARRIVAL)
-    record = rollout(env, policy_factory(policy)(env, seed=seed), seed)
-    s = env.scenario
-    metrics = dict(record.metrics)
-    metrics["makespan_ratio"] = metrics["makespan"] / max(metrics["makespan_lower_bound"], 1)
-    metrics["communications"] = sum(g.communications for g in record.groups)
-    missing = set(METRICS) - set(metrics)
-    if missing:  # the protocol's metrics are a contract of the records
-        raise RuntimeError(f"episode metrics lack {sorted(missing)}")
-    return {
-        "protocol": protocol,
-        "policy": policy,
-        "checkpoint": checkpoint,
-        "suite": suite,
-        "scenario": scenario,
-        "seed": seed,
-        "backend": backend,
-        "params": {
-            "height": s.height,
-            "width": s.width,
-            "n_robots": s.n_robots,
-            "n_groups": s.n_groups,
-            "levels": s.levels,
-            "evaporation_period": s.evaporation_period,
-            "release_interval": s.release_interval,
-            "max_steps": s.max_steps,
-        },
-        "metrics": metrics,
-        "groups": [
-            {
-                "arrival_steps": g.arrival_steps,
-                "communications": g.communications,
-                "arrived_together": g.arrived_together,
-            }
-            for g in record.groups
-        ],
-        **provenance(),
-    }
 
 
 def die_with_parent(parent: int) -> None:

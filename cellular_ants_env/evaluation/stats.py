@@ -33,7 +33,7 @@ except ImportError:  # pragma: no cover - depends on the installed extras
     raise ImportError("the leaderboard statistics need scipy: pip install 'cellular-ants-env[bench]'") from None
 
 from cellular_ants_env.evaluation.protocol import HEADLINE
-from cellular_ants_env.policies.registry import row_name
+from cellular_ants_env.training.shipped import row_name
 
 
 def iqm(values: np.ndarray) -> float:

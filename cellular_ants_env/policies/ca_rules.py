@@ -54,7 +54,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.errors import check_float, check_int
 from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray
 from cellular_ants_env.policies.rules import (
     ACO,
@@ -73,6 +72,7 @@ from cellular_ants_env.policies.rules import (
     WAIT,
     Rules,
     rule_additions,
+    rule_parameters,
 )
 from cellular_ants_env.types import RING_OF_MOORE, moore_index
 
@@ -266,23 +266,9 @@ class CARulePolicy(BasePolicy):
             ``rules.ADDITIONS``), ``"paper"`` (only what the chapter specifies) or a collection
             of addition names.
         without: additions to switch off (e.g. ``("turn_back",)``), for ablations.
-        alpha, beta: exponents of the pheromone and of the heuristic in the ACO rule (Eq. 9.4).
-        sync_distance: within this many cells of the nest formation control comes before the
-            pheromone (ours: every subgroup arrives together); 0 turns that off.
-        wait_margin: a robot waits for a formation neighbour behind it, but not for one within
-            this many cells (it would be in that neighbour's way).
-        patience: steps a robot gives way to a contender it only hears of.
-        seen_patience: steps it gives way to a robot it sees.
-        turn_back: the detour allowed before a bypass along the grid's edge that leads away
-            from the nest turns back (``turn_back``).
-        turn_growth: the factor by which the allowed detour grows at every turn.
-        max_flips: cap of the turn-back count (so the allowed detour stays finite).
-        jam_limit: steps with a robot on the chosen cell before the robot scans around it.
-        mover_wait: steps a blocked robot waits for obstacles that move.
-        still_limit: steps a formation neighbour may stand still before the robot stops waiting
-            for it (``formation_bound``).
-        side_step: steps a robot's greedy move may hold a robot before it steps around it
-            (``side_step``).
+        **parameters: the rules' parameters by name (``rules.PARAMETERS``, each declared with its
+            default, bounds and meaning: the chapter's ``alpha``, ``beta`` and ``wait_margin``,
+            then those of each addition, ``rules.DECLARED``); an unknown name is an error.
     """
 
     name = "ca_rules"
@@ -294,38 +280,15 @@ class CARulePolicy(BasePolicy):
         *,
         rules: Rules = "extended",
         without: tuple[str, ...] | list[str] | str = (),
-        alpha: float = 1.0,
-        beta: float = 2.0,
-        sync_distance: int = 3,
-        wait_margin: int = 2,
-        patience: int = 2,
-        seen_patience: int = 4,
-        turn_back: int = 1,
-        turn_growth: int = 4,
-        max_flips: int = 16,
-        jam_limit: int = 1,
-        mover_wait: int = 5,
-        still_limit: int = 4,
-        side_step: int = 3,
+        **parameters: float,
     ) -> None:
         super().__init__(env, seed)
         #: The additions to the chapter's rules in use (``rules.ADDITIONS`` names).
         self.additions = rule_additions(rules, without)
         #: ``"paper"``, ``"extended"`` or ``"custom"`` (another set of additions).
         self.rules = next((name for name, adds in RULE_SETS.items() if adds == self.additions), "custom")
-        self.alpha = check_float("alpha", alpha, minimum=0.0)
-        self.beta = check_float("beta", beta, minimum=0.0)
-        self.sync_distance = check_int("sync_distance", sync_distance, minimum=0)
-        self.wait_margin = check_int("wait_margin", wait_margin, minimum=0)
-        self.patience = check_int("patience", patience, minimum=0)
-        self.seen_patience = check_int("seen_patience", seen_patience, minimum=0)
-        self.turn_back = check_int("turn_back", turn_back, minimum=0)
-        self.turn_growth = check_int("turn_growth", turn_growth, minimum=1, maximum=16)
-        self.max_flips = check_int("max_flips", max_flips, minimum=0, maximum=40)
-        self.jam_limit = check_int("jam_limit", jam_limit, minimum=1)
-        self.mover_wait = check_int("mover_wait", mover_wait, minimum=0)
-        self.still_limit = check_int("still_limit", still_limit, minimum=1)
-        self.side_step = check_int("side_step", side_step, minimum=1)
+        #: Every parameter of the rules (``rules.PARAMETERS``: the given values checked, defaults for the rest).
+        self.parameters = rule_parameters(parameters)
         channels = ("obstacle", "robot", "nest", "pheromone")  # the ring cells of each, by name
         self._ring_columns = np.concatenate(
             [np.arange(self.layout.slices[c].start, self.layout.slices[c].stop)[RING_MOORE] for c in channels]
@@ -444,16 +407,16 @@ class CARulePolicy(BasePolicy):
         not_back = NOT_BACK[p.heading_ring]
         candidates = forward & not_back & (p.pheromone > 0) & ~p.robot & ~p.obstacle
         pheromone_ahead = candidates.any(axis=1)
-        near_nest = (p.remaining <= self.sync_distance) & ("final_approach" in self.additions)
+        near_nest = (p.remaining <= self.parameters["sync_distance"]) & ("final_approach" in self.additions)
         behind = np.zeros(k, dtype=bool)  # a neighbour behind, not so close that we are in its way
         bounded = "formation_bound" in self.additions
         for m, (mate, heard) in enumerate(p.mates):
-            close = chebyshev(mate) <= self.wait_margin
+            close = chebyshev(mate) <= self.parameters["wait_margin"]
             along = mate[:, 0] * p.travel[:, 0] + mate[:, 1] * p.travel[:, 1]
             waits_for = heard & (along < 0) & ~close
             if bounded:  # not for a neighbour that stands still, nor for ever
                 # (on the final approach a neighbour standing still is waiting for the line: wait on)
-                stood_too_long = (mem.still[:, m] >= self.still_limit) & ~near_nest
+                stood_too_long = (mem.still[:, m] >= self.parameters["still_limit"]) & ~near_nest
                 waits_for &= ~stood_too_long & (mem.formation_waits < 2 * chebyshev(mate) + 4)
             behind |= waits_for
         facts = mem.bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
@@ -465,15 +428,28 @@ class CARulePolicy(BasePolicy):
         self, p: Percept, mem: Memory, decision: IntArr, was_bypassing: BoolArr
     ) -> tuple[IntArr, IntArr, BoolArr, BoolArr, BoolArr]:
         """Collision avoidance: wait for moving obstacles, start a bypass where the greedy move
-        is blocked, turn back a runaway bypass, follow the wall. Returns each robot's target
-        ring cell (-1: stay; the greedy move for formation control), the decision (``WAIT``
-        where it waits for a mover), who follows a wall, who starts a bypass and who waits for
-        a mover. Updates ``mem.bypass``, ``side``, ``hit`` and ``flips``."""
-        lane = np.arange(len(decision))
-        greedy_blocked = p.obstacle[lane, p.greedy_safe]
-        # a blocked robot first waits a step and looks again: if the obstacles around it changed
-        # while it stood still, they are moving and it keeps waiting (up to ``mover_wait``
-        # steps) for them to pass; if not, it bypasses
+        is blocked, turn back a runaway bypass, follow the wall, step around a robot. Returns
+        each robot's target ring cell (-1: stay; the greedy move for formation control), the
+        decision (``WAIT`` where it waits for a mover), who follows a wall, who starts a bypass
+        and who waits for a mover. Updates ``mem.bypass``, ``side``, ``hit`` and ``flips``."""
+        greedy_blocked = p.obstacle[np.arange(len(decision)), p.greedy_safe]
+        decision, wait_for_mover = self._wait_for_movers(p, mem, decision, was_bypassing, greedy_blocked)
+        starting = self._start_bypass(p, mem, decision, was_bypassing, greedy_blocked)
+        if "turn_back" in self.additions:
+            self._turn_back(p, mem, decision)
+        mem.flips = np.where(starting | ~mem.bypass, 0, mem.flips)
+        target, follow, greedy_move = self._follow_wall(p, mem, decision, starting)
+        if "side_step" in self.additions:
+            target = self._side_step(p, mem, target, greedy_move)
+        return target, decision, follow, starting, wait_for_mover
+
+    def _wait_for_movers(
+        self, p: Percept, mem: Memory, decision: IntArr, was_bypassing: BoolArr, greedy_blocked: BoolArr
+    ) -> tuple[IntArr, BoolArr]:
+        """``look_twice`` and ``mover_wait``: a blocked robot first waits a step and looks again;
+        if the obstacles around it changed while it stood still, they are moving and it keeps
+        waiting (up to ``mover_wait`` steps) for them to pass; if not, it bypasses. Returns the
+        decision (``WAIT`` for those) and who waits for a mover."""
         blocked_here = (decision == GREEDY_OR_BYPASS) & greedy_blocked
         probe = blocked_here & (mem.waited == 0) & ~was_bypassing  # a fresh hit: look once more
         probe &= "look_twice" in self.additions
@@ -483,10 +459,14 @@ class CARulePolicy(BasePolicy):
             moved = mem.last_to_nest[looked] - p.to_nest[looked]
             changed[looked] = obstacles_changed(p.obstacle[looked], mem.seen[looked], moved)
         keep_waiting = blocked_here & changed & ("mover_wait" in self.additions)
-        wait_for_mover = (probe | keep_waiting) & (mem.waited < self.mover_wait)
-        decision = np.where(wait_for_mover, WAIT, decision)
+        wait_for_mover = (probe | keep_waiting) & (mem.waited < self.parameters["mover_wait"])
+        return np.where(wait_for_mover, WAIT, decision), wait_for_mover
 
-        # start a bypass on the side of the slot; the centre robot takes the side with more free cells
+    def _start_bypass(
+        self, p: Percept, mem: Memory, decision: IntArr, was_bypassing: BoolArr, greedy_blocked: BoolArr
+    ) -> BoolArr:
+        """The chapter's bypass start: on the side of the slot (the centre robot takes the side
+        with more free cells); a re-hit keeps its side (Bug2). Returns who starts one."""
         starting = (decision == GREEDY_OR_BYPASS) & greedy_blocked
         toward_plus = p.slot > 0
         centre = np.flatnonzero(starting & (p.slot == 0))
@@ -502,28 +482,34 @@ class CARulePolicy(BasePolicy):
         mem.side = np.where(fresh, (turn > 0).astype(np.int64), mem.side)
         mem.hit = np.where(starting, p.remaining, mem.hit)
         mem.bypass = mem.bypass | starting
+        return starting
 
-        # a detour along the grid's edge that leads ever farther from the nest (a wall that joins
-        # the edge) turns back: the robot reverses along the wall and bypasses on the other side
-        # (the allowed detour grows at every turn, so some turn finds the way round); round an
-        # obstacle that does not touch the edge the robot follows the wall to the end, as Bug2
-        # does (it gets round any such obstacle, a trap too); a robot jammed head-on in a corridor
-        # turns back too, unless it already did
-        allowance = self.turn_back * np.power(float(self.turn_growth), mem.flips)
+    def _turn_back(self, p: Percept, mem: Memory, decision: IntArr) -> None:
+        """``turn_back``: a detour along the grid's edge that leads ever farther from the nest (a
+        wall that joins the edge) turns back: the robot reverses along the wall and bypasses on
+        the other side (the allowed detour grows at every turn, so some turn finds the way
+        round); round an obstacle that does not touch the edge the robot follows the wall to the
+        end, as Bug2 does; a robot jammed head-on in a corridor turns back too, unless it did."""
+        allowance = self.parameters["turn_back"] * np.power(float(self.parameters["turn_growth"]), mem.flips)
         along_edge = p.frame.any(axis=1)
         runaway = ((p.remaining > mem.hit + allowance) & along_edge) | (
-            (mem.stuck >= self.jam_limit) & (mem.flips == 0)
+            (mem.stuck >= self.parameters["jam_limit"]) & (mem.flips == 0)
         )
-        flip = (decision == FOLLOW_WALL) & runaway & ("turn_back" in self.additions)
+        flip = (decision == FOLLOW_WALL) & runaway
         mem.side = np.where(flip, 1 - mem.side, mem.side)
-        mem.flips = np.where(starting | ~mem.bypass, 0, mem.flips + flip)
+        mem.flips = mem.flips + flip
 
-        # wall following is Moore-neighbour tracing: the scan starts at the wall cell remembered
-        # from the last step (always adjacent) and turns away from it to the first free cell
-        # (when that cell has come free, a moving obstacle or a corner, the scan starts 90 degrees
-        # from the heading toward the wall side instead); a robot that has been on the chosen
-        # cell scans around robots too
-        jammed = (mem.stuck >= self.jam_limit) & ("jam" in self.additions)
+    def _follow_wall(
+        self, p: Percept, mem: Memory, decision: IntArr, starting: BoolArr
+    ) -> tuple[IntArr, BoolArr, BoolArr]:
+        """Wall following is Moore-neighbour tracing: the scan starts at the wall cell remembered
+        from the last step (always adjacent) and turns away from it to the first free cell (when
+        that cell has come free, a moving obstacle or a corner, the scan starts 90 degrees from
+        the heading toward the wall side instead); with ``jam``, a robot that has been on the
+        chosen cell scans around robots too. Returns the targets (the greedy move for the
+        others), who follows a wall and who takes the greedy move."""
+        lane = np.arange(len(decision))
+        jammed = (mem.stuck >= self.parameters["jam_limit"]) & ("jam" in self.additions)
         pattern = np.where(jammed, bits(p.obstacle | p.robot), bits(p.obstacle))
         follow = decision == FOLLOW_WALL
         wall_blocked = (mem.wall >= 0) & p.obstacle[lane, np.maximum(mem.wall, 0)]
@@ -537,15 +523,17 @@ class CARulePolicy(BasePolicy):
         scanned = SCAN_TABLE[pattern, scan_start, mem.side]
         greedy_move = (decision == GREEDY) | (decision == GREEDY_OR_BYPASS)
         target = np.where(follow | starting, scanned, np.where(greedy_move, p.greedy, -1))
-        if "side_step" in self.additions:
-            # a robot whose greedy move has held a robot for side_step steps steps around it: the
-            # first free cell from the greedy direction, turning to its slot's side
-            t_safe = np.maximum(target, 0)
-            held = greedy_move & (target >= 0) & p.robot[lane, t_safe] & (mem.stuck >= self.side_step)
-            turn_side = (p.slot <= 0).astype(np.int64)
-            around = SCAN_TABLE[bits(p.obstacle | p.robot), p.greedy_safe, turn_side]
-            target = np.where(held, around, target)
-        return target, decision, follow, starting, wait_for_mover
+        return target, follow, greedy_move
+
+    def _side_step(self, p: Percept, mem: Memory, target: IntArr, greedy_move: BoolArr) -> IntArr:
+        """``side_step``: a robot whose greedy move has held a robot for ``side_step`` steps steps
+        around it: the first free cell from the greedy direction, turning to its slot's side."""
+        lane = np.arange(len(target))
+        t_safe = np.maximum(target, 0)
+        held = greedy_move & (target >= 0) & p.robot[lane, t_safe] & (mem.stuck >= self.parameters["side_step"])
+        turn_side = (p.slot <= 0).astype(np.int64)
+        around = SCAN_TABLE[bits(p.obstacle | p.robot), p.greedy_safe, turn_side]
+        return np.where(held, around, target)
 
     def _give_way(self, p: Percept, mem: Memory, target: IntArr) -> tuple[BoolArr, BoolArr]:
         """Whether each robot goes to its target, and whether it gives way instead: a robot in
@@ -569,7 +557,10 @@ class CARulePolicy(BasePolicy):
             ("give_way" in self.additions)
             & has_target
             & ~blocked_now
-            & ((seen_contender & (mem.yields < self.seen_patience)) | (heard_contender & (mem.yields < self.patience)))
+            & (
+                (seen_contender & (mem.yields < self.parameters["seen_patience"]))
+                | (heard_contender & (mem.yields < self.parameters["patience"]))
+            )
         )
         return has_target & ~blocked_now & ~yielding, yielding
 
@@ -591,7 +582,7 @@ class CARulePolicy(BasePolicy):
         t_safe = np.maximum(target, 0)
         mem.bypass = mem.bypass & p.active
         mem.yields = np.where(yielding, mem.yields + 1, 0)
-        mem.flips = np.minimum(mem.flips, self.max_flips)
+        mem.flips = np.minimum(mem.flips, self.parameters["max_flips"])
         mem.stuck = np.where(has_target & p.robot[lane, t_safe], mem.stuck + 1, 0)
         mem.seen = bits(p.obstacle)
         # a neighbour stood still when its offset changed by exactly the robot's own move
@@ -622,7 +613,12 @@ class CARulePolicy(BasePolicy):
         d_col = to_nest[:, 1:2] - RING[:, 1]
         eta = 1.0 / (1.0 + np.sqrt(d_row * d_row + d_col * d_col))
         tau = pheromone.astype(np.float64)
-        weight = np.where(candidates, (tau if self.alpha == 1.0 else tau**self.alpha) * eta**self.beta, 0.0)
+        weight = np.where(
+            candidates,
+            (tau if self.parameters["alpha"] == 1.0 else tau ** self.parameters["alpha"])
+            * eta ** self.parameters["beta"],
+            0.0,
+        )
         prob = weight / np.maximum(weight.sum(axis=1, keepdims=True), 1e-300)
         quantised = np.floor(prob * self.layout.levels + 0.5)
         none = quantised.sum(axis=1) == 0  # every share rounds to 0: take the most likely cell

@@ -13,11 +13,13 @@ The Moore ring is indexed clockwise from north: 0 N, 1 NE, 2 E, 3 SE, 4 S, 5 SW,
 
 from __future__ import annotations
 
-from typing import Final
+from dataclasses import dataclass
+from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
 
+from cellular_ants_env.errors import check_float, check_int
 from cellular_ants_env.types import MOORE_OF_ACTION, MOVES
 
 #: ``RING[k] = (d_row, d_col)`` of ring direction ``k``; ``RING_MOORE[k]`` its Moore-patch index.
@@ -138,34 +140,161 @@ def scan_reference(blocked: list[bool], start: int, side: int) -> int:
 
 
 # ---------------------------------------------------------------------------- our additions
+#: The stages of ``CARulePolicy.act_batch`` a rule can act in, in order.
+STAGES: Final = ("decide", "avoid", "aco", "give_way", "remember")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A parameter of the rules: its name (a keyword of ``CARulePolicy``), default and bounds
+    (an integer parameter's value stays a Python ``int``)."""
+
+    name: str
+    default: float
+    minimum: float
+    maximum: float | None = None
+    integer: bool = True
+    doc: str = ""
+
+    def check(self, value: Any) -> float:
+        """``value`` checked (an error names the parameter and what is allowed)."""
+        if self.integer:
+            return check_int(self.name, value, minimum=int(self.minimum), maximum=_int_or_none(self.maximum))
+        number = check_float(self.name, value, minimum=self.minimum)
+        if self.maximum is not None and number > self.maximum:
+            raise ValueError(f"{self.name} must be <= {self.maximum:g}, got {number:g}")
+        return number
+
+
+def _int_or_none(value: float | None) -> int | None:
+    return None if value is None else int(value)
+
+
+@dataclass(frozen=True)
+class Addition:
+    """One addition of ours to the chapter's rules, declared whole: what it does, the stage of
+    ``CARulePolicy.act_batch`` where it acts, its parameters, the ``Memory`` fields it keeps and
+    the additions it needs. A new rule is one declaration here, one function in the stage and
+    one test."""
+
+    name: str
+    description: str
+    stage: str
+    parameters: tuple[Parameter, ...] = ()
+    memory: tuple[str, ...] = ()
+    needs: tuple[str, ...] = ()
+
+
+#: The chapter's own parameters and memory (the rules of ``rules="paper"``).
+PAPER_PARAMETERS: Final = (
+    Parameter("alpha", 1.0, 0.0, integer=False, doc="exponent of the pheromone in the ACO rule (Eq. 9.4)"),
+    Parameter("beta", 2.0, 0.0, integer=False, doc="exponent of the heuristic in the ACO rule (Eq. 9.4)"),
+    Parameter(
+        "wait_margin", 2, 0, doc="a robot waits for a formation neighbour behind it, but not one this close (cells)"
+    ),
+)
+PAPER_MEMORY: Final = ("bypass", "side", "hit", "wall", "seen", "last_to_nest")
 #: What the extended rules add to the chapter's (``CARulePolicy(rules="extended")``, the
-#: default), by name; ``rules="paper"`` has none of them. Each can be switched off by name
-#: (``CARulePolicy(env, without=("turn_back",))``) or the set given outright
+#: default), in the order they act; ``rules="paper"`` has none of them. Each can be switched
+#: off by name (``CARulePolicy(env, without=("turn_back",))``) or the set given outright
 #: (``rules=("give_way", "jam")``).
-ADDITIONS: Final[dict[str, str]] = {
-    "final_approach": "within sync_distance of the nest formation control comes before pheromone, so every "
-    "subgroup is back in line when it arrives",
-    "look_twice": "a robot whose greedy move is blocked waits one step and looks again before it bypasses",
-    "mover_wait": "while the obstacles around a blocked robot change between looks (they move) it keeps waiting, "
-    "up to mover_wait steps (needs look_twice)",
-    "turn_back": "a bypass along the grid's edge that leads ever farther from the nest turns back with a growing "
-    "allowance (turn_back * turn_growth**flips cells); a robot jammed head-on turns back once",
-    "give_way": "a robot gives way to a robot earlier in reading order that could enter the same cell, for at most "
-    "seen_patience steps to one it sees and patience to one it only hears of",
-    "jam": "a robot that has stood jam_limit steps before a robot on its wall-following path scans around robots too",
-    "bypass_end": "a bypass ends when no obstacle has been in sight for two steps (a moving obstacle went away)",
-    "side_step": "a robot whose greedy move has held a robot for side_step steps steps around it (the first free "
-    "cell from its greedy direction, turning to its slot's side)",
-    "formation_bound": "a robot does not wait for a formation neighbour that has stood still for still_limit steps "
-    "(it waits itself or is blocked; on the final approach it does), nor longer than 2 * its distance + 4 steps "
-    "in a row",
+DECLARED: Final[tuple[Addition, ...]] = (
+    Addition(
+        "final_approach",
+        "within sync_distance of the nest formation control comes before pheromone, so every subgroup is back "
+        "in line when it arrives",
+        "decide",
+        (Parameter("sync_distance", 3, 0, doc="cells from the nest where the final approach begins (0: never)"),),
+    ),
+    Addition(
+        "look_twice",
+        "a robot whose greedy move is blocked waits one step and looks again before it bypasses",
+        "avoid",
+        memory=("waited",),
+    ),
+    Addition(
+        "mover_wait",
+        "while the obstacles around a blocked robot change between looks (they move) it keeps waiting, up to "
+        "mover_wait steps (needs look_twice)",
+        "avoid",
+        (Parameter("mover_wait", 5, 0, doc="steps a blocked robot waits for obstacles that move"),),
+        memory=("waited",),
+        needs=("look_twice",),
+    ),
+    Addition(
+        "turn_back",
+        "a bypass along the grid's edge that leads ever farther from the nest turns back with a growing allowance "
+        "(turn_back * turn_growth**flips cells); a robot jammed head-on turns back once",
+        "avoid",
+        (
+            Parameter("turn_back", 1, 0, doc="detour (cells) before a bypass along the edge turns back"),
+            Parameter("turn_growth", 4, 1, 16, doc="factor by which the allowed detour grows at every turn"),
+            Parameter("max_flips", 16, 0, 40, doc="cap of the turn-back count (the detour stays finite)"),
+        ),
+        memory=("flips", "stuck"),
+    ),
+    Addition(
+        "give_way",
+        "a robot gives way to a robot earlier in reading order that could enter the same cell, for at most "
+        "seen_patience steps to one it sees and patience to one it only hears of",
+        "give_way",
+        (
+            Parameter("patience", 2, 0, doc="steps a robot gives way to a contender it only hears of"),
+            Parameter("seen_patience", 4, 0, doc="steps a robot gives way to a robot it sees"),
+        ),
+        memory=("yields",),
+    ),
+    Addition(
+        "jam",
+        "a robot that has stood jam_limit steps before a robot on its wall-following path scans around robots too",
+        "avoid",
+        (Parameter("jam_limit", 1, 1, doc="steps with a robot on the chosen cell before scanning around it"),),
+        memory=("stuck",),
+    ),
+    Addition(
+        "bypass_end",
+        "a bypass ends when no obstacle has been in sight for two steps (a moving obstacle went away)",
+        "decide",
+    ),
+    Addition(
+        "side_step",
+        "a robot whose greedy move has held a robot for side_step steps steps around it (the first free cell from "
+        "its greedy direction, turning to its slot's side)",
+        "avoid",
+        (Parameter("side_step", 3, 1, doc="steps a greedy move may hold a robot before stepping around it"),),
+        memory=("stuck",),
+    ),
+    Addition(
+        "formation_bound",
+        "a robot does not wait for a formation neighbour that has stood still for still_limit steps (it waits "
+        "itself or is blocked; on the final approach it does), nor longer than 2 * its distance + 4 steps in a row",
+        "decide",
+        (Parameter("still_limit", 4, 1, doc="steps a neighbour may stand still before nobody waits for it"),),
+        memory=("still", "mates_last", "mates_heard", "formation_waits"),
+    ),
+)
+#: The additions by name: name -> description.
+ADDITIONS: Final[dict[str, str]] = {a.name: a.description for a in DECLARED}
+#: Every parameter of the rules by name (the chapter's, then each addition's), with its defaults and bounds.
+PARAMETERS: Final[dict[str, Parameter]] = {
+    p.name: p for p in (*PAPER_PARAMETERS, *(q for a in DECLARED for q in a.parameters))
 }
-#: The additions of each rule set.
+#: Every field of the policy's memory (the chapter's, then each addition's).
+MEMORY: Final[tuple[str, ...]] = tuple(dict.fromkeys((*PAPER_MEMORY, *(m for a in DECLARED for m in a.memory))))
 RULE_SETS: Final[dict[str, frozenset[str]]] = {"paper": frozenset(), "extended": frozenset(ADDITIONS)}
 #: A rule set: a name of ``RULE_SETS`` or a collection of ``ADDITIONS`` names.
 Rules = str | tuple[str, ...] | list[str] | frozenset[str]
-#: Additions that only act with another one on.
-NEEDS: Final[dict[str, str]] = {"mover_wait": "look_twice"}
+#: Additions that only act with others on.
+NEEDS: Final[dict[str, tuple[str, ...]]] = {a.name: a.needs for a in DECLARED if a.needs}
+
+
+def rule_parameters(given: dict[str, Any]) -> dict[str, float]:
+    """Every parameter of ``PARAMETERS``: the ``given`` values checked, the defaults for the rest;
+    ``ValueError`` naming an unknown parameter and the allowed ones."""
+    unknown = sorted(set(given) - set(PARAMETERS))
+    if unknown:
+        raise ValueError(f"CARulePolicy: unknown parameter(s) {', '.join(unknown)}; allowed: {', '.join(PARAMETERS)}")
+    return {name: p.check(given[name]) if name in given else p.default for name, p in PARAMETERS.items()}
 
 
 def rule_additions(rules: Rules, without: tuple[str, ...] | list[str] | str = ()) -> frozenset[str]:
@@ -189,8 +318,9 @@ def rule_additions(rules: Rules, without: tuple[str, ...] | list[str] | str = ()
             raise ValueError(f"without: unknown addition {name!r}; allowed: {allowed}")
     chosen -= set(dropped)
     for name, needed in NEEDS.items():
-        if name in chosen and needed not in chosen:
-            raise ValueError(f"rules: addition {name!r} needs {needed!r}; add it or drop {name!r}")
+        missing = [n for n in needed if n not in chosen]
+        if name in chosen and missing:
+            raise ValueError(f"rules: addition {name!r} needs {missing[0]!r}; add it or drop {name!r}")
     return frozenset(chosen)
 
 

@@ -22,95 +22,20 @@ import io
 import json
 import re
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.layout import FIELD_SIZES, V2_FIELDS, ObservationLayout
-from cellular_ants_env.types import N_ACTIONS
+from cellular_ants_env.training.network import MAX_BYTES, CheckpointError, PolicyNetwork
+from cellular_ants_env.training.rllib_checkpoint import is_rllib_checkpoint, read_rllib_checkpoint
 
 #: The actor's weights in an SB3 ``MlpPolicy`` state dict: hidden layer k and the action layer.
 HIDDEN = re.compile(r"mlp_extractor\.policy_net\.(\d+)\.(weight|bias)")
 ACTION = re.compile(r"action_net\.(weight|bias)")
 #: Other weights of an actor-critic MLP policy (the critic), which acting does not need.
 CRITIC = re.compile(r"(mlp_extractor\.value_net\.\d+|value_net)\.(weight|bias)")
-#: Largest checkpoint read (a policy for our observations is well under 1 MB).
-MAX_BYTES = 256 * 2**20
-
-
-class CheckpointError(ValueError):
-    """A checkpoint that cannot be loaded safely or does not fit the env."""
-
-
-@dataclass(frozen=True)
-class PolicyNetwork:
-    """An MLP actor read from a checkpoint: ``act`` gives the deterministic actions."""
-
-    path: str
-    weights: tuple[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]], ...]  # hidden layers, then actions
-    observation_size: int
-    n_actions: int
-    layout: tuple[tuple[str, int], ...] | None  # from the JSON beside the weights, when there is one
-    #: trained with action masks (sb3-contrib's MaskablePPO): acts among the allowed moves only
-    masked: bool = False
-
-    def module(self) -> Any:
-        """The network as a torch module (linear layers with tanh between, no final activation)."""
-        import torch
-
-        layers: list[Any] = []
-        for k, (w, b) in enumerate(self.weights):
-            linear = torch.nn.Linear(w.shape[1], w.shape[0])
-            with torch.no_grad():
-                linear.weight.copy_(torch.from_numpy(w))
-                linear.bias.copy_(torch.from_numpy(b))
-            layers.append(linear)
-            if k < len(self.weights) - 1:
-                layers.append(torch.nn.Tanh())
-        return torch.nn.Sequential(*layers).eval()
-
-    def fields(self) -> tuple[tuple[str, int], ...]:
-        """The observation fields the network reads, in order: the layout recorded beside it, or,
-        without one, env v0-v2's 51 values (the checkpoints written before env v3)."""
-        if self.layout is not None:
-            return self.layout
-        return V2_FIELDS
-
-    def check_fits(self, layout: ObservationLayout) -> npt.NDArray[np.int64]:
-        """The columns of ``layout``'s observations the network reads (its fields, picked by
-        name); refuse unless they are all there, their sizes add up to the network's input and
-        it acts in ``Discrete(9)``."""
-        fields = self.fields()
-        size = sum(k for _, k in fields)
-        try:
-            columns = layout.columns(fields)
-        except ValueError as err:
-            raise CheckpointError(f"checkpoint {self.path}: it reads {_describe(fields)}: {err}") from None
-        if size != self.observation_size:
-            recorded = (
-                "its recorded observation fields"
-                if self.layout is not None
-                else ("with no layout recorded beside it, the fields of env v0-v2")
-            )
-            raise CheckpointError(
-                f"checkpoint {self.path}: its network reads {self.observation_size} values, but {recorded} "
-                f"({_describe(fields)}) hold {size}; this env's observation layout is {_describe(FIELD_SIZES)}"
-            )
-        if self.n_actions != N_ACTIONS:
-            raise CheckpointError(
-                f"checkpoint {self.path}: it has {self.n_actions} actions; "
-                f"this env's action space is Discrete({N_ACTIONS})"
-            )
-        return columns
-
-
-def _describe(layout: Any) -> str:
-    if isinstance(layout, str):
-        return layout
-    return ", ".join(f"{name} {size}" for name, size in layout)
 
 
 def read_checkpoint(path: str | Path) -> PolicyNetwork:
@@ -248,6 +173,8 @@ def _layout_beside(path: Path) -> tuple[tuple[str, int], ...] | None:
 
 def read_policy(path: str | Path) -> PolicyNetwork:
     """The actor of an SB3 checkpoint file or of an RLlib checkpoint directory, read safely."""
-    from cellular_ants_env.training.rllib_checkpoint import is_rllib_checkpoint, read_rllib_checkpoint
 
     return read_rllib_checkpoint(path) if is_rllib_checkpoint(path) else read_checkpoint(path)
+
+
+__all__ = ["ALGORITHMS", "MAX_BYTES", "CheckpointError", "PolicyNetwork", "read_checkpoint", "read_policy"]

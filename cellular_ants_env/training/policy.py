@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray
-from cellular_ants_env.policies.registry import shipped_checkpoint
+from cellular_ants_env.training.shipped import shipped_checkpoint
 
 #: The checkpoint ``PPOPolicy(env)`` loads: the shipped PPO of training seed 0.
 SHIPPED = shipped_checkpoint("ppo", 0)

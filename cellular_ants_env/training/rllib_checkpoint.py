@@ -16,7 +16,7 @@ arrays):
 RLlib's default PPO module is an MLP encoder (``encoder.encoder`` when the value function shares
 it, ``encoder.actor_encoder`` otherwise) with the activation after every layer, then the ``pi``
 head's linear layers: the same actor as SB3's ``MlpPolicy``, so the result is a
-:class:`~cellular_ants_env.training.checkpoint.PolicyNetwork` and acts through the same code.
+:class:`~cellular_ants_env.training.network.PolicyNetwork` and acts through the same code.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.training.checkpoint import MAX_BYTES, CheckpointError, PolicyNetwork
+from cellular_ants_env.training.network import MAX_BYTES, CheckpointError, PolicyNetwork
 
 #: The file that marks an RLlib checkpoint directory.
 MARKER = "rllib_checkpoint.json"

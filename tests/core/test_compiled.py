@@ -14,11 +14,11 @@ import pytest
 import cellular_ants_env as ca
 from cellular_ants_env.backends.grid import GridBackend
 from cellular_ants_env.config import EnvConfig
-from cellular_ants_env.core import compiled
+from cellular_ants_env.core import jit
 from cellular_ants_env.scenarios.procedural import FAMILIES
 from tests.core.random_worlds import run_both
 
-pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed (the fast extra)")
+pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason="numba is not installed (the fast extra)")
 
 PRESETS = (
     "paper_rect",
@@ -71,7 +71,7 @@ def test_the_env_and_the_vector_env_take_the_kernel_by_default() -> None:
 def test_numba_is_refused_when_missing_and_bad_values_named(monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(ValueError, match="kernels must be one of 'auto', 'numba', 'numpy'"):
         EnvConfig(kernels="jit")  # type: ignore[arg-type]
-    monkeypatch.setattr(compiled, "AVAILABLE", False)
+    monkeypatch.setattr(jit, "AVAILABLE", False)
     with pytest.raises(ValueError, match=r"cellular-ants-env\[fast\]"):
         EnvConfig(kernels="numba")
     assert not GridBackend([ca.get_scenario("paper_rect")], EnvConfig()).compiled
@@ -90,7 +90,7 @@ def test_without_a_writable_cache_directory_the_kernel_compiles_uncached(monkeyp
 
     with pytest.raises(RuntimeError, match="no locator"):
         numba_njit_cached(add)
-    jitted = compiled._jit(add)
+    jitted = jit.jit(add)
     assert jitted(2, 3) == 5 and jitted._cache.__class__.__name__ == "NullCache"
 
 

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 import cellular_ants_env as ca
-from cellular_ants_env.core import compiled
+from cellular_ants_env.core import jit
 from tests.core.random_worlds import random_scenario, run_both
 
-pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed (the fast extra)")
+pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason="numba is not installed (the fast extra)")
 
 ROW = ca.Scenario(
     name="row", height=5, width=7, starts=((1, 2), (1, 3), (1, 4)),

@@ -9,16 +9,9 @@ import numpy as np
 import pytest
 
 from cellular_ants_env.evaluation.leaderboard import csv_table, markdown_table
+from cellular_ants_env.evaluation.registry import POLICIES, policy_names
 from cellular_ants_env.evaluation.stats import aggregate, label, seed_bootstrap, wilson
-from cellular_ants_env.policies.registry import (
-    LEARNED,
-    POLICIES,
-    member_checkpoint,
-    members,
-    policy_names,
-    row_name,
-    shipped_checkpoint,
-)
+from cellular_ants_env.training.shipped import LEARNED, member_checkpoint, members, row_name, shipped_checkpoint
 
 
 def record(

@@ -174,8 +174,8 @@ def test_training_script_smoke_and_resume(tmp_path: Path, capsys: pytest.Capture
 
 @pytest.mark.parametrize("name", ["ppo", "maskable_ppo"])
 def test_every_shipped_seed_loads_and_acts(name: str) -> None:
-    from cellular_ants_env.evaluation.runner import policy_factory
-    from cellular_ants_env.policies.registry import LEARNED, member_checkpoint, members
+    from cellular_ants_env.evaluation.episode import policy_factory
+    from cellular_ants_env.training.shipped import LEARNED, member_checkpoint, members
 
     env = ca.parallel_env("webots_rect")  # 70 x 70: the size-free fields the runs read
     obs, infos = env.reset(seed=0)

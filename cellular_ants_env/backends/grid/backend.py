@@ -1,4 +1,4 @@
-"""The grid backend: the paper's cellular automaton over the batched world (numpy only).
+"""The grid backend: the paper's cellular automaton over the batched world.
 
 ``GridBackend`` steps ``B`` environments of one size together (``B = 1`` for one env): the
 world resolves the Moore moves, the observer builds the observations from the cell codes, and
@@ -15,9 +15,10 @@ import numpy.typing as npt
 
 from cellular_ants_env.backends import StepResult
 from cellular_ants_env.backends.base import CABackend
+from cellular_ants_env.backends.grid import kernel
 from cellular_ants_env.backends.scoring import EPISODE_METRICS
 from cellular_ants_env.config import EnvConfig
-from cellular_ants_env.core import compiled
+from cellular_ants_env.core import jit
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.render.frames import render_rgb
 
@@ -35,20 +36,20 @@ class GridBackend(CABackend):
     def __init__(self, scenarios: list[Scenario], config: EnvConfig) -> None:
         super().__init__(scenarios, config)
         #: whether steps run the compiled kernel (``EnvConfig.kernels``; the numpy path otherwise)
-        self.compiled = config.kernels == "numba" or (config.kernels == "auto" and compiled.AVAILABLE)
-        self._params = params = np.zeros(compiled.N_PARAMS, dtype=np.int64)
+        self.compiled = config.kernels == "numba" or (config.kernels == "auto" and jit.AVAILABLE)
+        self._params = params = np.zeros(kernel.N_PARAMS, dtype=np.int64)
         world = self.world  # what does not change from one reset to the next
-        params[compiled.P_CELLS] = world.cells_per_grid
-        params[compiled.P_PADDED_WIDTH] = world.padded_width
-        params[compiled.P_GROUP_SIZE] = world.group_size
-        params[compiled.P_SLOT_SWAPS] = world.slot_swaps
-        params[compiled.P_CORNER_CUTTING] = world.corner_cutting
-        params[compiled.P_GEODESIC] = world.geodesic
-        params[compiled.P_RADIO] = -1 if config.radio_range is None else config.radio_range
+        params[kernel.P_CELLS] = world.cells_per_grid
+        params[kernel.P_PADDED_WIDTH] = world.padded_width
+        params[kernel.P_GROUP_SIZE] = world.group_size
+        params[kernel.P_SLOT_SWAPS] = world.slot_swaps
+        params[kernel.P_CORNER_CUTTING] = world.corner_cutting
+        params[kernel.P_GEODESIC] = world.geodesic
+        params[kernel.P_RADIO] = -1 if config.radio_range is None else config.radio_range
         self._obs_size = self.layout.size
         self._state_key = (-1, -1)
         self._state: tuple[Any, ...] = ()
-        self._counters = np.zeros(compiled.N_COUNTERS + world.batch * world.n_robots, dtype=np.int64)
+        self._counters = np.zeros(kernel.N_COUNTERS + world.batch * world.n_robots, dtype=np.int64)
         self._lut_source: npt.NDArray[np.int64] | None = None
         self._lut = np.zeros(1, dtype=np.float32)
         w = config.rewards
@@ -80,16 +81,16 @@ class GridBackend(CABackend):
         return StepResult(obs, rewards, outcome.arrived_now, truncated, done, outcome.collided)
 
     def _kernel_state(self) -> tuple[Any, ...]:
-        """The state arrays :func:`~cellular_ants_env.core.compiled.grid_step` updates, in its
+        """The state arrays :func:`~cellular_ants_env.backends.grid.kernel.grid_step` updates, in its
         order, and its parameters. Arrays are replaced only by resets and events, so the tuple is
         rebuilt when the world's event counters move."""
         world, scoring, params = self.world, self.scoring, self._params
         if world.pheromone_lut is not self._lut_source:  # a reset may change the period
             self._lut_source = world.pheromone_lut
             self._lut = world.pheromone_lut.astype(np.float32)
-        params[compiled.P_T_MAX] = world.t_max  # the kernel keeps these two up to date itself
-        params[compiled.P_NEXT_RELEASE] = world.next_release
-        params[compiled.P_FIRST_DEADLINE] = scoring.first_deadline
+        params[kernel.P_T_MAX] = world.t_max  # the kernel keeps these two up to date itself
+        params[kernel.P_NEXT_RELEASE] = world.next_release
+        params[kernel.P_FIRST_DEADLINE] = scoring.first_deadline
         self._state_key = (world.events, world.link_events)
         return (
             world.code,
@@ -116,7 +117,7 @@ class GridBackend(CABackend):
         )
 
     def _step_compiled(self, actions: npt.NDArray[np.int64]) -> StepResult:
-        """:meth:`step` as one call of :func:`cellular_ants_env.core.compiled.grid_step`."""
+        """:meth:`step` as one call of :func:`cellular_ants_env.backends.grid.kernel.grid_step`."""
         world = self.world
         if (world.events, world.link_events) != self._state_key:
             self._state = self._kernel_state()
@@ -130,9 +131,9 @@ class GridBackend(CABackend):
         counters = self._counters
         if actions.dtype != np.int64 or not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions, dtype=np.int64)
-        compiled.grid_step(actions, *self._state, obs, rewards, collided, arrived_now, masks, ends, counters)
-        arrival_events, released, swaps, t_max, next_release, any_arrival = counters[: compiled.N_COUNTERS].tolist()
-        swapped = counters[compiled.N_COUNTERS : compiled.N_COUNTERS + 2 * swaps].copy() if swaps else None
+        kernel.grid_step(actions, *self._state, obs, rewards, collided, arrived_now, masks, ends, counters)
+        arrival_events, released, swaps, t_max, next_release, any_arrival = counters[: kernel.N_COUNTERS].tolist()
+        swapped = counters[kernel.N_COUNTERS : kernel.N_COUNTERS + 2 * swaps].copy() if swaps else None
         world.after_compiled_step(t_max, next_release, arrival_events + released, swapped)
         if not any_arrival:
             arrived_now = world.no_arrival

@@ -1,0 +1,52 @@
+"""The policies known by name: the one registry the CLI, the demo and evaluation read.
+
+A name maps to a factory ``factory(env, seed=...)`` returning a policy of the project's
+protocol: ``random``, ``greedy``, ``ca_rules`` and the shipped learned baselines with their
+members (:mod:`cellular_ants_env.training.shipped`). The learned ones need torch (the
+``[train]`` extra), imported only when one is built.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import partial
+from pathlib import Path
+from typing import Any, Final
+
+from cellular_ants_env.policies.base import BasePolicy, GreedyPolicy, RandomPolicy
+from cellular_ants_env.policies.ca_rules import CARulePolicy
+from cellular_ants_env.training.shipped import LEARNED, SEED_SEPARATOR, members, row_name, shipped_checkpoint
+
+
+def _learned(path: Path, env: Any, seed: int | None = None) -> BasePolicy:
+    """A shipped checkpoint as a policy (needs the ``[train]`` extra)."""
+    from cellular_ants_env.training.policy import PPOPolicy
+
+    return PPOPolicy(env, seed=seed, path=path)
+
+
+def _registry() -> dict[str, Callable[..., BasePolicy]]:
+    table: dict[str, Callable[..., BasePolicy]] = {
+        "random": RandomPolicy,
+        "greedy": GreedyPolicy,
+        "ca_rules": CARulePolicy,
+    }
+    for name, seeds in LEARNED.items():
+        table[name] = partial(_learned, shipped_checkpoint(name, seeds[0]))
+        for seed, member in zip(seeds, members(name), strict=True):
+            table[member] = partial(_learned, shipped_checkpoint(name, seed))
+    return table
+
+
+POLICIES: Final[dict[str, Callable[..., BasePolicy]]] = _registry()
+
+
+def policy_names() -> str:
+    """The names for help texts: ``ppo[/seed0-2]`` stands for a learned name and its members."""
+    out = []
+    for name in POLICIES:
+        if row_name(name) is not None:
+            continue
+        seeds = LEARNED.get(name)
+        out.append(f"{name}[{SEED_SEPARATOR}{seeds[0]}-{seeds[-1]}]" if seeds else name)
+    return ", ".join(out)
