@@ -1,7 +1,7 @@
 """Versioned ids in PettingZoo's registry (PettingZoo >= 1.27), when it has one.
 
-``pettingzoo.make("parallel", "cellular_ants/paper_rect-v3")`` and
-``pettingzoo.make("aec", "cellular_ants/paper_rect-v3")`` then build the envs; the plain
+``pettingzoo.make("parallel", "cellular_ants/paper_rect-v4")`` and
+``pettingzoo.make("aec", "cellular_ants/paper_rect-v4")`` then build the envs; the plain
 factories ``cellular_ants_env.parallel_env`` and ``cellular_ants_env.env`` work without it.
 """
 
@@ -10,7 +10,7 @@ from __future__ import annotations
 from cellular_ants_env.scenarios import FAMILIES, PRESETS
 
 NAMESPACE = "cellular_ants"
-VERSION = 3
+VERSION = 4
 #: Registered ids: one per preset and one per procedural family (a new map every reset).
 #: A family whose maps differ in size cannot be one env's scenario (``large``, ``teams``): not registered.
 ENV_IDS: tuple[str, ...] = tuple(

@@ -82,10 +82,10 @@ def test_human_window_opens_and_closes_headless(monkeypatch: pytest.MonkeyPatch)
 
 
 def test_registry_builds_both_forms() -> None:
-    assert "cellular_ants/paper_rect-v3" in ca.ENV_IDS
-    par = pettingzoo.make("parallel", "cellular_ants/paper_ellipse-v3")
+    assert "cellular_ants/paper_rect-v4" in ca.ENV_IDS
+    par = pettingzoo.make("parallel", "cellular_ants/paper_ellipse-v4")
     assert isinstance(par, ca.CellularAntsEnv) and par.scenario.name == "paper_ellipse"
-    aec = pettingzoo.make("aec", "cellular_ants/paper_dynamic-v3")
+    aec = pettingzoo.make("aec", "cellular_ants/paper_dynamic-v4")
     aec.reset(seed=0)
     assert aec.agent_selection == "robot_0"
     assert ca.register_envs()  # idempotent
