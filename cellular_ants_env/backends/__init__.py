@@ -1,10 +1,11 @@
 """Simulation backends: the ``Backend`` protocol and the registry of backends by name.
 
-A backend steps ``B`` environments of one size over integer agent indices: it owns the CA
-world (the single source of truth observations are built from), builds the observations,
-scores each step and keeps each episode's metrics. The env layer (:mod:`cellular_ants_env.env`)
-talks to a backend through this protocol alone, so a new backend is a new package under
-``backends/`` and one line in ``BACKENDS``:
+A backend steps ``B`` environments of one size over integer agent indices: it owns its state
+(the CA world, for the two backends here: the single source of truth observations are built
+from), builds the observations, scores each step and keeps each episode's metrics. The env
+layer (:mod:`cellular_ants_env.env`) talks to a backend through this protocol alone (it never
+sees a ``World``: what it needs of the robots comes as :class:`RobotFacts`), so a new backend
+is a new package under ``backends/`` and one line in ``BACKENDS``:
 
 * ``"grid"`` (:mod:`cellular_ants_env.backends.grid`): the paper's cellular automaton, any batch size;
 * ``"physics"`` (:mod:`cellular_ants_env.backends.physics`): e-puck bodies in pymunk with
@@ -24,10 +25,9 @@ import numpy.typing as npt
 
 from cellular_ants_env.errors import check_choice
 
-if TYPE_CHECKING:  # the config imports the physics options from this package: no import cycle at run time
+if TYPE_CHECKING:
     from cellular_ants_env.config import EnvConfig
     from cellular_ants_env.core.scenario import Scenario
-    from cellular_ants_env.core.world import World
     from cellular_ants_env.layout import ObservationLayout
 
 #: Backend name -> ``"module:class"`` of its implementation.
@@ -52,6 +52,28 @@ class StepResult:
     #: (B, N) action masks of the new observations as bits (``layout.mask_bits``) when the
     #: backend computed them, else None and the env computes them (``ObservationLayout.action_masks``)
     action_mask_bits: npt.NDArray[np.int64] | None = None
+    #: whether any robot arrived this step (False: ``terminated`` is all False, and may be a shared array)
+    any_arrival: bool = True
+
+
+@dataclass(frozen=True, slots=True)
+class RobotFacts:
+    """What the env layer reads of environment ``b``'s robots ``(N,)``, as the backend's own
+    arrays (views: read-only use, valid until the next step or reset).
+
+    Cells are numbered row-major over the grid padded by its one-cell frame
+    (``(row + 1) * (width + 2) + col + 1``); a waiting robot stands on its start cell.
+    """
+
+    cell: npt.NDArray[np.int64]  # the robot's cell
+    nest: npt.NDArray[np.int64]  # its current nest's cell (a slot swap changes it)
+    group: npt.NDArray[np.int64]
+    slot: npt.NDArray[np.int64]
+    status: npt.NDArray[np.int8]  # types.WAITING, ACTIVE or ARRIVED
+    arrival_step: npt.NDArray[np.int64]  # -1 until it arrives
+    robot_rc: npt.NDArray[np.int64]  # (N, 2) its (row, col)
+    nest_rc: npt.NDArray[np.int64]  # (N, 2) its nest's (row, col)
+    neighbour: npt.NDArray[np.int64]  # (N, 2) its left and right formation neighbour, -1 none
 
 
 class Backend(Protocol):
@@ -62,7 +84,6 @@ class Backend(Protocol):
         batched: whether one backend can hold more than one environment (``B > 1``).
         metric_names: the keys of :meth:`episode_metrics`.
         info_keys: the keys :meth:`extra_infos` adds to every agent's info.
-        world: the CA world (read-only for everything but the backend).
         layout: the observation layout.
         max_cycles: ``(B,)`` steps before each environment's episode is truncated.
     """
@@ -71,7 +92,6 @@ class Backend(Protocol):
     batched: ClassVar[bool]
     metric_names: tuple[str, ...]
     info_keys: tuple[str, ...]
-    world: World
     layout: ObservationLayout
     max_cycles: npt.NDArray[np.int64]
 
@@ -105,6 +125,28 @@ class Backend(Protocol):
         """``(H, W)`` grid of environment ``b`` in the paper's cell codes."""
         ...
 
+    def shape(self) -> dict[str, int]:
+        """The scenario fields that size the backend's arrays (``core.world.SHAPE_FIELDS``): a
+        scenario it is reset to must have the same values."""
+        ...
+
+    def facts(self, b: int = 0) -> RobotFacts:
+        """The robots of environment ``b`` (see :class:`RobotFacts`)."""
+        ...
+
+    def versions(self) -> tuple[int, int]:
+        """Counters for caches of :meth:`facts`: the first moves when a status changes (a
+        release, an arrival) or an episode starts, the second when slots swap."""
+        ...
+
+    def swapped(self) -> npt.NDArray[np.int64]:
+        """The robots (indices ``b * N + i``) of the latest slot swap (the second of :meth:`versions`)."""
+        ...
+
+    def render_text(self, b: int = 0) -> str:
+        """Environment ``b`` as text, one character a cell."""
+        ...
+
     def episode_metrics(self, b: int) -> dict[str, Any]:
         """Metrics of environment ``b``'s episode so far (keys ``metric_names``)."""
         ...
@@ -134,4 +176,4 @@ def make_backend(name: str, scenarios: list[Scenario], config: EnvConfig) -> Bac
     return cls(scenarios, config)  # type: ignore[call-arg]
 
 
-__all__ = ["BACKENDS", "BACKEND_NAMES", "Backend", "StepResult", "backend_class", "make_backend"]
+__all__ = ["BACKENDS", "BACKEND_NAMES", "Backend", "RobotFacts", "StepResult", "backend_class", "make_backend"]

@@ -8,12 +8,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from cellular_ants_env.backends import RobotFacts
 from cellular_ants_env.backends.scoring import Scoring
 from cellular_ants_env.config import EnvConfig
 from cellular_ants_env.core.observe import Observer
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import World
 from cellular_ants_env.layout import FIELD_SIZES, ObservationLayout
+from cellular_ants_env.render.frames import render_text
 
 OBSERVATION_SIZE = sum(size for _, size in FIELD_SIZES)
 
@@ -50,6 +52,7 @@ class CABackend:
             scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps, corner_cutting=config.corner_cutting
         )
         self.observer = Observer(self.world, self.layout, config.radio_range)
+        self._facts: tuple[tuple[Any, ...], RobotFacts] | None = None
         self.scoring = Scoring(self.world, config)
 
     @property
@@ -69,6 +72,36 @@ class CABackend:
 
     def state(self, b: int = 0) -> npt.NDArray[np.int16]:
         return self.world.paper_state(b)
+
+    def shape(self) -> dict[str, int]:
+        return self.world.shape()
+
+    def facts(self, b: int = 0) -> RobotFacts:
+        w = self.world
+        arrays = (w.ints, w.coords, w.status, w.neighbour)  # replaced by a reset (neighbours: by a numpy-path swap)
+        cached = self._facts if b == 0 else None
+        if cached is not None and all(x is y for x, y in zip(cached[0], arrays)):
+            return cached[1]
+        base = w.grid_base[b]
+        facts = RobotFacts(
+            w.position[b] - base, w.nest[b] - base, w.group[b], w.slot[b], w.status[b], w.arrival_step[b],
+            w.robot_rc[b], w.nest_rc[b], w.neighbour[b],
+        ) if b else RobotFacts(
+            w.position[0], w.nest[0], w.group[0], w.slot[0], w.status[0], w.arrival_step[0], w.robot_rc[0],
+            w.nest_rc[0], w.neighbour[0],
+        )  # fmt: skip
+        if b == 0:  # views of the world's arrays: valid until they are replaced
+            self._facts = (arrays, facts)
+        return facts
+
+    def versions(self) -> tuple[int, int]:
+        return self.world.events, self.world.link_events
+
+    def swapped(self) -> npt.NDArray[np.int64]:
+        return self.world.swapped
+
+    def render_text(self, b: int = 0) -> str:
+        return render_text(self.world, b)
 
     def extra_infos(self, robots: npt.NDArray[np.int64]) -> dict[str, list[Any]]:
         return {}

@@ -2,22 +2,24 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from cellular_ants_env.backends import BACKEND_NAMES, Backend, make_backend
+from cellular_ants_env.backends import BACKEND_NAMES, Backend, RobotFacts, make_backend
 from cellular_ants_env.core.formation import group_deviation, remaining_distance
 from cellular_ants_env.core.scenario import Scenario
-from cellular_ants_env.core.world import World, check_compatible
+from cellular_ants_env.core.world import check_compatible
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
 from cellular_ants_env.errors import check_choice
 from cellular_ants_env.layout import MASK_ROWS, ObservationLayout, mask_bits
-from cellular_ants_env.render import render_text
 from cellular_ants_env.types import ACTION_NAMES, ARRIVED, N_ACTIONS, WAITING, paper_cell_codes
+
+if TYPE_CHECKING:
+    from cellular_ants_env.core.world import World
 
 RENDER_MODES = ("rgb_array", "ansi", "human")
 ActionDict = dict[str, Any]
@@ -144,8 +146,10 @@ class CellularAntsEnv(ParallelEnv):
 
     @property
     def world(self) -> World:
-        """The underlying CA world (for renderers and evaluation tools; read-only use)."""
-        return self.simulation.world
+        """The CA world of a backend built on one (both backends here; read-only use, for
+        renderers, tools and tests): not part of the backend contract, which the env itself keeps to."""
+        world: World = getattr(self.simulation, "world")  # noqa: B009 - not in the Backend protocol
+        return world
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]
@@ -171,7 +175,7 @@ class CellularAntsEnv(ParallelEnv):
         scenario = self.scenario
         if "scenario" in options:
             scenario = self._source.named(options["scenario"])
-            check_compatible([scenario], self.world.shape())  # before anything changes
+            check_compatible([scenario], self.simulation.shape())  # before anything changes
         elif self._source.draws:
             scenario = self._source.draw(self._rng)
         self.scenario = scenario
@@ -216,7 +220,7 @@ class CellularAntsEnv(ParallelEnv):
         if self.config.on_arrival == "stay":
             # every robot stays to the end; then all terminate (all home) or all are truncated
             terminations = dict.fromkeys(agents, done and not truncated)
-        elif result.terminated is not self.simulation.world.no_arrival:
+        elif result.any_arrival:
             arrived_now = result.terminated[0, live]
             terminations = dict(zip(agents, arrived_now.tolist()))
         else:
@@ -282,15 +286,17 @@ class CellularAntsEnv(ParallelEnv):
         """The infos of ``agents`` (robots ``live``): the same keys on every step (``INFO_KEYS``
         and the backend's ``info_keys``), numbers, bools and fixed-shape arrays only; the arrays
         are read-only and may be shared between agents and steps (they are never changed)."""
-        world = self.simulation.world
-        if world.events != self._info_events or len(live) != len(self._info_fixed):
-            self._cache_info_fields(world, live)
-        elif world.link_events != self._info_link_events:
-            self._update_swapped_infos(world, live)
+        sim = self.simulation
+        facts = sim.facts(0)
+        events, link_events = sim.versions()
+        if events != self._info_events or len(live) != len(self._info_fixed):
+            self._cache_info_fields(facts, live, (events, link_events))
+        elif link_events != self._info_link_events:
+            self._update_swapped_infos(facts, live, link_events)
         if bits is None:
             bits = mask_bits(self.layout.action_masks(observations, self.config.corner_cutting))
-        everyone = len(live) == world.n_robots
-        local = (world.position[0] if everyone else world.position[0, live]).tolist()  # flat cells of env 0
+        everyone = len(live) == sim.n_robots
+        local = (facts.cell if everyone else facts.cell[live]).tolist()  # padded cells of env 0
         cell_of = self._cell_arrays
         infos = {}
         for agent, fixed, flat, hit, mask in zip(agents, self._info_fixed, local, collided.tolist(), bits.tolist()):
@@ -308,11 +314,11 @@ class CellularAntsEnv(ParallelEnv):
                     info[key] = value
         return infos
 
-    def _cache_info_fields(self, world: World, live: npt.NDArray[np.int64]) -> None:
+    def _cache_info_fields(self, facts: RobotFacts, live: npt.NDArray[np.int64], versions: tuple[int, int]) -> None:
         """Info fields of the live robots that change only on events (release, arrival, swap)."""
-        nests = [self._cell(nest) for nest in world.nest[0, live].tolist()]
-        arrived = (world.status[0, live] == ARRIVED).tolist()
-        waiting = (world.status[0, live] == WAITING).tolist()
+        nests = [self._cell(nest) for nest in facts.nest[live].tolist()]
+        arrived = (facts.status[live] == ARRIVED).tolist()
+        waiting = (facts.status[live] == WAITING).tolist()
         self._info_fixed = [
             {
                 "cell": nest,
@@ -325,29 +331,29 @@ class CellularAntsEnv(ParallelEnv):
                 "action_mask": _NO_MASK,
             }
             for nest, group, slot, wait, done in zip(
-                nests, world.group[0, live].tolist(), world.slot[0, live].tolist(), waiting, arrived
+                nests, facts.group[live].tolist(), facts.slot[live].tolist(), waiting, arrived
             )
         ]
         self._waiting_rows = np.flatnonzero(waiting).tolist()  # rows of the live robots still waiting
-        self._info_events = world.events
-        self._info_link_events = world.link_events
+        self._info_events, self._info_link_events = versions
 
-    def _update_swapped_infos(self, world: World, live: npt.NDArray[np.int64]) -> None:
+    def _update_swapped_infos(self, facts: RobotFacts, live: npt.NDArray[np.int64], link_events: int) -> None:
         """After a slot swap: the new slot and nest of the robots that swapped."""
-        swapped = world.swapped
-        if len(live) != world.n_robots:  # rows of the live robots among the swapped ones
-            row_of = np.full(world.n_robots, -1, dtype=np.int64)
+        swapped = self.simulation.swapped()
+        n = self.simulation.n_robots
+        if len(live) != n:  # rows of the live robots among the swapped ones
+            row_of = np.full(n, -1, dtype=np.int64)
             row_of[live] = np.arange(len(live))
             rows = row_of[swapped]
             swapped, rows = swapped[rows >= 0], rows[rows >= 0]
         else:
             rows = swapped
         fixed, cell = self._info_fixed, self._cell
-        for k, slot, nest in zip(rows.tolist(), world.slot[0, swapped].tolist(), world.nest[0, swapped].tolist()):
+        for k, slot, nest in zip(rows.tolist(), facts.slot[swapped].tolist(), facts.nest[swapped].tolist()):
             info = fixed[k]  # a private template: every step's infos are copies of it
             info["slot"] = slot
             info["nest"] = cell(nest)
-        self._info_link_events = world.link_events
+        self._info_link_events = link_events
 
     def _cell(self, flat: int) -> npt.NDArray[np.int64]:
         """The read-only ``(row, col)`` array of flat cell ``flat`` of env 0 (one per cell, shared)."""
@@ -373,7 +379,7 @@ class CellularAntsEnv(ParallelEnv):
         """The step at which each robot (``possible_agents`` order) reached its nest, -1 if it has not."""
         if not self._reset_done:
             raise RuntimeError("arrival_steps() called before reset(); call env.reset() first")
-        return [int(t) for t in self.world.arrival_step[0]]
+        return [int(t) for t in self.simulation.facts(0).arrival_step]
 
     def formation_deviation(self) -> list[float]:
         """Each subgroup's largest formation-pair deviation now (see
@@ -381,9 +387,10 @@ class CellularAntsEnv(ParallelEnv):
         them is on the grid."""
         if not self._reset_done:
             raise RuntimeError("formation_deviation() called before reset(); call env.reset() first")
-        w = self.world
-        remaining = remaining_distance(w.robot_rc, w.nest_rc)
-        return group_deviation(w.status, w.neighbour, w.group, remaining, self.scenario.n_groups)[0].tolist()
+        f = self.simulation.facts(0)
+        remaining = remaining_distance(f.robot_rc[None], f.nest_rc[None])
+        deviation = group_deviation(f.status[None], f.neighbour[None], f.group[None], remaining, self.scenario.n_groups)
+        return deviation[0].tolist()
 
     def render(self) -> npt.NDArray[np.uint8] | str | None:
         if self.render_mode is None:
@@ -391,7 +398,7 @@ class CellularAntsEnv(ParallelEnv):
         if not self._reset_done:
             raise RuntimeError("render() called before reset(); call env.reset() first")
         if self.render_mode == "ansi":
-            return render_text(self.simulation.world, 0)
+            return self.simulation.render_text(0)
         frame = self.simulation.render_rgb(0)
         if self.render_mode == "human":
             if self._window is None:

@@ -7,6 +7,7 @@ every output and every state array, counter and episode metric must be equal, ex
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import pytest
@@ -77,6 +78,7 @@ def test_numba_is_refused_when_missing_and_bad_values_named(monkeypatch: pytest.
     assert not GridBackend([ca.get_scenario("paper_rect")], EnvConfig()).compiled
 
 
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="nothing is compiled or cached without the JIT")
 def test_without_a_writable_cache_directory_the_kernel_compiles_uncached(monkeypatch: pytest.MonkeyPatch) -> None:
     from numba.core import caching
 

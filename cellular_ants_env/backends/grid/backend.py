@@ -78,7 +78,8 @@ class GridBackend(CABackend):
         outcome = self.world.step(actions)
         rewards, truncated, done = self.scoring.score(outcome, was_active)
         obs = self.observer.observe(self.world)
-        return StepResult(obs, rewards, outcome.arrived_now, truncated, done, outcome.collided)
+        any_arrival = outcome.arrived_now is not self.world.no_arrival
+        return StepResult(obs, rewards, outcome.arrived_now, truncated, done, outcome.collided, None, any_arrival)
 
     def _kernel_state(self) -> tuple[Any, ...]:
         """The state arrays :func:`~cellular_ants_env.backends.grid.kernel.grid_step` updates, in its
@@ -137,7 +138,7 @@ class GridBackend(CABackend):
         world.after_compiled_step(t_max, next_release, arrival_events + released, swapped)
         if not any_arrival:
             arrived_now = world.no_arrival
-        return StepResult(obs, rewards, arrived_now, ends[0], ends[1], collided, masks)
+        return StepResult(obs, rewards, arrived_now, ends[0], ends[1], collided, masks, bool(any_arrival))
 
     def episode_metrics(self, b: int) -> dict[str, Any]:
         return self.scoring.episode_metrics(b)

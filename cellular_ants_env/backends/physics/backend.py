@@ -190,7 +190,8 @@ class PhysicsBackend(CABackend):
         self._add_released()
         outcome = StepOutcome(driven, travelled / self.cell, collided[None, :], arrived_now, swapped)
         rewards, truncated, done = self.scoring.score(outcome, was_active)
-        return StepResult(self._observe(), rewards, arrived_now, truncated, done, outcome.collided)
+        any_arrival = arrived_now is not self.world.no_arrival
+        return StepResult(self._observe(), rewards, arrived_now, truncated, done, outcome.collided, None, any_arrival)
 
     def _drive(self, target: FloatArr, active: BoolArr) -> tuple[IntArr, IntArr, FloatArr]:
         """Run the substeps, the controller every ``control_every`` of them. Returns the flat
