@@ -245,7 +245,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="cellular-ants", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     policies = f"{policy_names()}, 'checkpoint:PATH' or 'package.module:factory'"
+    _add_demo(sub, policies)
+    _add_evaluate(sub, policies)
+    _add_leaderboard(sub, policies)
+    _add_bench(sub)
+    _add_render(sub, policies)
+    return parser
 
+
+def _add_demo(sub: Any, policies: str) -> None:
     demo = sub.add_parser(
         "demo", help="run the paper's rectangle scenario with the CA rules, print metrics, write a GIF"
     )
@@ -260,6 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--no-gif", action="store_true", help="do not write the animation")
     demo.set_defaults(func=cmd_demo)
 
+
+def _add_evaluate(sub: Any, policies: str) -> None:
     ev = sub.add_parser("evaluate", help="evaluate a policy on a protocol suite or a scenario")
     ev.add_argument("--policy", default="ca_rules", help=f"policy: {policies} (default ca_rules)")
     ev.add_argument(
@@ -281,6 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-progress", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evaluate)
 
+
+def _add_leaderboard(sub: Any, policies: str) -> None:
     lb = sub.add_parser("leaderboard", help="evaluate policies on the protocol and write the leaderboard")
     lb.add_argument(
         "--policies",
@@ -308,12 +320,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     lb.set_defaults(func=cmd_leaderboard)
 
+
+def _add_bench(sub: Any) -> None:
     bench = sub.add_parser("bench", help="throughput of the ParallelEnv API with random actions")
     bench.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
     bench.add_argument("--steps", type=positive_int, default=20_000, help="env steps (default 20000)")
     bench.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     bench.set_defaults(func=cmd_bench)
 
+
+def _add_render(sub: Any, policies: str) -> None:
     render = sub.add_parser("render", help="render a scenario's episode (or a logged one) to GIF or MP4")
     render.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
     render.add_argument(
@@ -326,7 +342,6 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--out", type=animation_path, default=Path("episode.gif"), help="output (.gif or .mp4)")
     render.add_argument("--fps", type=positive_int, default=5, help="frames per second (default 5)")
     render.set_defaults(func=cmd_render)
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -52,7 +52,7 @@ class CABackend:
             scenarios, geodesic=geodesic, slot_swaps=config.slot_swaps, corner_cutting=config.corner_cutting
         )
         self.observer = Observer(self.world, self.layout, config.radio_range)
-        self._facts: tuple[tuple[Any, ...], RobotFacts] | None = None
+        self._facts: tuple[Any, Any, Any, Any, RobotFacts] | None = None
         self.scoring = Scoring(self.world, config)
 
     @property
@@ -78,20 +78,18 @@ class CABackend:
 
     def facts(self, b: int = 0) -> RobotFacts:
         w = self.world
-        arrays = (w.ints, w.coords, w.status, w.neighbour)  # replaced by a reset (neighbours: by a numpy-path swap)
-        cached = self._facts if b == 0 else None
-        if cached is not None and all(x is y for x, y in zip(cached[0], arrays)):
-            return cached[1]
+        cached = self._facts
+        if b == 0 and cached is not None:  # views stay valid until a reset (or a numpy-path swap) replaces arrays
+            ints, coords, status, neighbour, facts = cached
+            if ints is w.ints and coords is w.coords and status is w.status and neighbour is w.neighbour:
+                return facts
         base = w.grid_base[b]
         facts = RobotFacts(
-            w.position[b] - base, w.nest[b] - base, w.group[b], w.slot[b], w.status[b], w.arrival_step[b],
-            w.robot_rc[b], w.nest_rc[b], w.neighbour[b],
-        ) if b else RobotFacts(
-            w.position[0], w.nest[0], w.group[0], w.slot[0], w.status[0], w.arrival_step[0], w.robot_rc[0],
-            w.nest_rc[0], w.neighbour[0],
+            w.position[b] - base if b else w.position[0], w.nest[b] - base if b else w.nest[0], w.group[b], w.slot[b],
+            w.status[b], w.arrival_step[b], w.robot_rc[b], w.nest_rc[b], w.neighbour[b],
         )  # fmt: skip
-        if b == 0:  # views of the world's arrays: valid until they are replaced
-            self._facts = (arrays, facts)
+        if b == 0:
+            self._facts = (w.ints, w.coords, w.status, w.neighbour, facts)
         return facts
 
     def versions(self) -> tuple[int, int]:

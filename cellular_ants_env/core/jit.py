@@ -22,13 +22,17 @@ except ImportError:  # pragma: no cover - exercised on installs without the fast
 def jit(fn: Any) -> Any:
     """``fn`` compiled on first call and cached on disk; where no cache directory is writable
     (numba then refuses ``cache=True``) compiled in every process instead; ``fn`` itself
-    without numba."""
+    without numba.
+
+    A call from one compiled function to another is inlined (numba's ``inline="always"``): a
+    call that is not passes every array of its arguments through reference counting, which for
+    bundles of arrays called once per robot cost more than the work."""
     if not AVAILABLE:
         return fn
     try:
-        return numba.njit(cache=True, nogil=True)(fn)
+        return numba.njit(cache=True, nogil=True, inline="always")(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available"
-        return numba.njit(cache=False, nogil=True)(fn)
+        return numba.njit(cache=False, nogil=True, inline="always")(fn)
 
 
 def jitable(fn: Any) -> Any:
