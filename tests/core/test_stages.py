@@ -139,12 +139,14 @@ def step_both(ref: GridBackend, staged: Staged, actions: np.ndarray) -> Any:
     assert np.array_equal(truncated, out.truncated) and np.array_equal(done, out.done), "stage score: episode ends"
     yield "score"
     obs = ref.observer.observe(w)
-    k.observe(st.cells, st.robots, st.envs, st.params, out.obs)
+    masks = mask_bits(ref.layout.action_masks(obs.reshape(b * n, -1), w.corner_cutting))
+    k.observe(st.cells, st.robots, st.envs, st.params, out.obs, out.masks)
     assert np.array_equal(obs, out.obs), "stage observe"
+    assert np.array_equal(masks, out.masks.reshape(-1)), "stage observe: the action masks of its pass"
     yield "observe"
-    masks = ref.layout.action_masks(obs.reshape(b * n, -1), w.corner_cutting)
+    out.masks[...] = -1
     k.action_masks(out.obs, st.params, out.masks)
-    assert np.array_equal(mask_bits(masks), out.masks.reshape(-1)), "stage action_masks"
+    assert np.array_equal(masks, out.masks.reshape(-1)), "stage action_masks"
     yield "action_masks"
 
 

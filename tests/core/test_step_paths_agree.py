@@ -86,3 +86,30 @@ def test_random_scenarios_step_the_same_on_both_paths(seed: int) -> None:
             run_both(batch, 50, seed=seed * 10 + k, noise=float(rng.random()), stall=0.15, **options)
         except AssertionError as err:
             raise AssertionError(f"{scenario!r} with {options}: {err}") from None
+
+
+@pytest.mark.parametrize("on_arrival", ["stay", "leave"])
+def test_random_scenarios_give_the_same_dicts_through_the_env(on_arrival: str) -> None:
+    rng = np.random.default_rng(77 if on_arrival == "stay" else 78)
+    for k in range(6):
+        scenario = random_scenario(rng, name=f"dicts{k}")
+        envs = [ca.parallel_env(scenario, kernels=kernels, on_arrival=on_arrival) for kernels in ("numba", "numpy")]
+        first = [env.reset(seed=k) for env in envs]
+        assert first[0][0].keys() == first[1][0].keys()
+        steps = 0
+        while envs[0].agents:
+            assert envs[0].agents == envs[1].agents
+            actions = {a: int(rng.integers(0, 9)) for a in envs[0].agents}
+            fast, slow = (env.step(dict(actions)) for env in envs)
+            for got, want in zip(fast, slow):
+                assert got.keys() == want.keys()
+                for agent in got:
+                    x, y = got[agent], want[agent]
+                    if isinstance(x, np.ndarray):
+                        assert np.array_equal(x, y), (k, steps, agent)
+                    elif isinstance(x, dict):
+                        assert x.keys() == y.keys() and all(np.array_equal(x[f], y[f]) for f in x), (k, steps, agent)
+                    else:
+                        assert x == y, (k, steps, agent)
+            steps += 1
+        assert envs[0].episode_metrics() == envs[1].episode_metrics()

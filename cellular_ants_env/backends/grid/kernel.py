@@ -14,8 +14,8 @@ stage              numpy path
 ``advance_movers`` ``World.advance_movers``
 ``release``        ``World.release``
 ``score``          ``Scoring.score``: rewards, episode sums, episode ends
-``observe``        ``Observer.observe``
-``action_masks``   ``ObservationLayout.action_masks`` (as bits)
+``observe``        ``Observer.observe``, each robot's action mask (``mask_of``) in the same pass
+``action_masks``   ``ObservationLayout.action_masks`` as bits (``mask_of`` over given observations)
 =================  ==========================================================================
 
 The state travels in bundles (NamedTuples of the world's and the scoring's arrays, no copies):
@@ -550,8 +550,9 @@ def observe_points(o: Any, robots: Robots, b: int, i: int, radio: int) -> None:
 
 
 @jit
-def observe(cells: Cells, robots: Robots, envs: Envs, params: Params, obs: Any) -> None:
-    """Every robot's observation (``Observer.observe``); every field is written."""
+def observe(cells: Cells, robots: Robots, envs: Envs, params: Params, obs: Any, masks: Any) -> None:
+    """Every robot's observation (``Observer.observe``; every field is written) and its action
+    mask (:func:`mask_of`, in the same pass: the observation is at hand)."""
     n_envs, n = robots.status.shape
     half = (params.group_size - 1) / 2.0
     for b in range(n_envs):
@@ -567,27 +568,34 @@ def observe(cells: Cells, robots: Robots, envs: Envs, params: Params, obs: Any) 
             o[O_SLOT] = robots.slot[b, i] - half
             o[O_WAITING] = 1.0 if status == WAITING else 0.0
             o[O_ARRIVED] = 1.0 if status == ARRIVED else 0.0
+            masks[b, i] = mask_of(o, params.corner_cutting)
+
+
+@jit
+def mask_of(o: Any, corner_cutting: bool) -> int:
+    """The action mask of observation ``o`` as bits (``ObservationLayout.action_masks``): stay
+    always; a move unless its cell is seen closed (or squeezed, without corner cutting); a
+    robot waiting or arrived may only stay."""
+    bits = 1
+    if o[O_WAITING] < 0.5 and o[O_ARRIVED] < 0.5:
+        for a in range(1, 9):
+            k = MOORE_OF[a]
+            if o[O_OBSTACLE + k] + o[O_ROBOT + k] >= 0.5:
+                continue
+            if not corner_cutting and squeezed_in_view(o, a):
+                continue
+            bits |= 1 << a
+    return bits
 
 
 @jit
 def action_masks(obs: Any, params: Params, masks: Any) -> None:
-    """The action masks of observations ``obs`` as bits (``ObservationLayout.action_masks``):
-    stay always; a move unless its cell is seen closed (or squeezed, without corner cutting);
-    a robot waiting or arrived may only stay."""
+    """The action masks of observations ``obs`` as bits (:func:`mask_of`; ``observe`` writes
+    them in its own pass, this is the stage on its own)."""
     n_envs, n = masks.shape
     for b in range(n_envs):
         for i in range(n):
-            o = obs[b, i]
-            bits = 1
-            if o[O_WAITING] < 0.5 and o[O_ARRIVED] < 0.5:
-                for a in range(1, 9):
-                    k = MOORE_OF[a]
-                    if o[O_OBSTACLE + k] + o[O_ROBOT + k] >= 0.5:
-                        continue
-                    if not params.corner_cutting and squeezed_in_view(o, a):
-                        continue
-                    bits |= 1 << a
-            masks[b, i] = bits
+            masks[b, i] = mask_of(obs[b, i], params.corner_cutting)
 
 
 # ---------------------------------------------------------------------- one whole step
@@ -627,8 +635,7 @@ def run_stages(
     counters[C_NEXT_RELEASE] = params.clock[P_NEXT_RELEASE]
     counters[C_ANY_ARRIVAL] = 1 if any_arrival else 0
     score(robots, envs, sums, params, start, swapped, any_arrival, out)
-    observe(cells, robots, envs, params, out.obs)
-    action_masks(out.obs, params, out.masks)
+    observe(cells, robots, envs, params, out.obs, out.masks)  # and the action masks
 
 
 @jitable
