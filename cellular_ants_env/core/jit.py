@@ -19,6 +19,10 @@ except ImportError:  # pragma: no cover - exercised on installs without the fast
     AVAILABLE = False  # type: ignore[misc]
 
 
+#: numba's options for every kernel (``cache`` aside).
+OPTIONS: Final[dict[str, Any]] = {"nogil": True, "inline": "always"}
+
+
 def jit(fn: Any) -> Any:
     """``fn`` compiled on first call and cached on disk; where no cache directory is writable
     (numba then refuses ``cache=True``) compiled in every process instead; ``fn`` itself
@@ -30,9 +34,9 @@ def jit(fn: Any) -> Any:
     if not AVAILABLE:
         return fn
     try:
-        return numba.njit(cache=True, nogil=True, inline="always")(fn)
+        return numba.njit(cache=True, **OPTIONS)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available"
-        return numba.njit(cache=False, nogil=True, inline="always")(fn)
+        return numba.njit(cache=False, **OPTIONS)(fn)
 
 
 def jitable(fn: Any) -> Any:

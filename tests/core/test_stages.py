@@ -153,3 +153,14 @@ def step_both(ref: GridBackend, staged: Staged, actions: np.ndarray) -> Any:
 def assert_same(a: dict[str, Any], b: dict[str, Any], where: str) -> None:
     for key in a:
         assert a[key].dtype == b[key].dtype and np.array_equal(a[key], b[key]), f"{where}: {key} differs"
+
+
+def test_the_kernel_file_records_the_constants_it_compiles_in() -> None:
+    # numba renews its cached kernel only when kernel.py changes: a constant of another module
+    # (a cell bit, an observation offset, a table) or a compile option changed there must change
+    # kernel.py too, or the cached code keeps the old value
+    now = k.constants_fingerprint()
+    assert now == k.CONSTANTS, (
+        f"a value the kernel compiles in has changed: set CONSTANTS = {now!r} in "
+        "cellular_ants_env/backends/grid/kernel.py (that renews numba's cache)"
+    )

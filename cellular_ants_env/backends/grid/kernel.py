@@ -74,6 +74,26 @@ CHANNELS: Final = np.array(CODE_CHANNELS)
 PATCH_SIDES: Final = np.array([DIAGONAL_SIDES.get(a, (-1, -1)) for a in range(9)], dtype=np.int64)
 
 
+def constants_fingerprint() -> str:
+    """A hash of every value the compiled stages take from other modules (numba freezes them
+    into the code it caches) and of the compile options. numba renews its on-disk cache only
+    when this file changes, so :data:`CONSTANTS` holds the hash and a test fails, naming the
+    new value, when another module changes one of them: updating it here renews the cache."""
+    import hashlib
+
+    from cellular_ants_env.core import jit as options
+
+    parts = [repr(sorted(_AT.items())), repr((MATE, NOT_MOVER, NONE, NO_CLAIM, CLOSED, MOVER, ROBOT, WALL))]
+    parts += [repr((ACTIVE, ARRIVED, WAITING, NEAR_CELLS, ROBOT_INTS, ROBOT_RC, NEST_RC, START_RC))]
+    parts += [a.tobytes().hex() for a in (MOVE_RC, MOVE_LENGTH, MOORE_OF, CHANNELS, PATCH_SIDES)]
+    parts.append(repr(options.OPTIONS))
+    return hashlib.sha256("|".join(parts).encode()).hexdigest()[:16]
+
+
+#: :func:`constants_fingerprint` when this file was last written (see there).
+CONSTANTS: Final = "b7114d36fa9bd67b"
+
+
 class Cells(NamedTuple):
     """Per padded cell of every environment, by global flat index (``World.code`` etc.)."""
 
