@@ -137,8 +137,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_leaderboard(args: argparse.Namespace) -> int:
-    from cellular_ants_env.evaluation.leaderboard import run_leaderboard
+    from cellular_ants_env.evaluation.leaderboard import run_leaderboard, table_stem
 
+    chosen = "the default" if args.policies == list(DEFAULT_POLICIES) else "chosen with --policies"
+    print(f"policies: {' '.join(args.policies)} ({chosen}); output: {args.out}", flush=True)
     start = time.perf_counter()
     run_leaderboard(
         args.out,
@@ -151,7 +153,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         version=args.protocol,
         **ray_options(args),
     )
-    print((Path(args.out) / "LEADERBOARD.md").read_text())
+    print((Path(args.out) / f"{table_stem(args.quick)}.md").read_text())
     print(f"written to {args.out} in {time.perf_counter() - start:.1f} s")
     return 0
 
@@ -309,7 +311,13 @@ def _add_leaderboard(sub: Any, policies: str) -> None:
     lb.add_argument("--quick", action="store_true", help="quick protocol (under two minutes)")
     lb.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")
     add_ray_option(lb)
-    lb.add_argument("--out", type=Path, default=Path("benchmarks/results"), help="output folder")
+    lb.add_argument(
+        "--out",
+        type=Path,
+        default=Path("leaderboard"),
+        help="output folder (default: ./leaderboard; the committed results: --out benchmarks/results, or "
+        "python benchmarks/leaderboard.py); a quick run writes LEADERBOARD_quick.md/.csv",
+    )
     lb.add_argument("--no-progress", action="store_true", help="no progress bar")
     lb.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     lb.add_argument(

@@ -91,17 +91,26 @@ def run_leaderboard(
         if log.set_aside:
             notes.append(f"{log.set_aside} torn line(s) were set aside in episodes.jsonl.corrupt.")
     rows = aggregate(records)
-    write_text(out / "LEADERBOARD.md", markdown_table(rows, version) + "".join(f"\n{n}\n" for n in notes))
-    write_text(out / "LEADERBOARD.csv", csv_table(rows))
+    stem = table_stem(quick)
+    table = markdown_table(rows, version, quick)
+    write_text(out / f"{stem}.md", table + "".join(f"\n{n}\n" for n in notes))
+    write_text(out / f"{stem}.csv", csv_table(rows))
     for note in notes:
         print(note)
     if plots:
         from cellular_ants_env.evaluation.plots import write_plots
 
-        write_plots(rows, records, out)
+        write_plots(rows, records, out, suffix="_quick" if quick else "")
     return rows
 
 
+def table_stem(quick: bool) -> str:
+    """The leaderboard's file name without suffix: a quick run never writes over the full table."""
+    return "LEADERBOARD_quick" if quick else "LEADERBOARD"
+
+
+#: What the title of a quick table adds.
+QUICK_TITLE = " (QUICK: a few episodes per suite for a smoke test, not the leaderboard)"
 #: Metrics of the tables that are not proportions (mean and IQM each).
 SCORES: tuple[str, ...] = tuple(m for m in HEADLINE if m not in PROPORTIONS)
 
@@ -110,14 +119,15 @@ def _ci(e: Estimate) -> str:
     return f"{e.value:.3f} [{e.low:.3f}, {e.high:.3f}]"
 
 
-def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION) -> str:
+def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION, quick: bool = False) -> str:
     """Per policy and suite: the proportions with Wilson intervals, mean and IQM [95% CI] of the
     other headline metrics, the distinct outcomes, and success and makespan against the CA rules."""
     success = normalise(rows, REFERENCE, "success", "mean")
     makespan = normalise(rows, REFERENCE, "makespan_ratio")
     head = " | ".join(f"{m} mean [95% CI] | {m} IQM [95% CI]" for m in SCORES)
     lines = [
-        f"Protocol {version}. 'all home' (every robot reached its nest) and 'clean' (all home, no "
+        f"Protocol {version}{QUICK_TITLE if quick else ''}. 'all home' (every robot reached its nest) and "
+        "'clean' (all home, no "
         "collision) are proportions of episodes with 95% Wilson intervals; the other metrics show the "
         "mean and the IQM, each with a 95% stratified bootstrap interval. 'distinct' counts the different "
         "outcomes among the episodes (a deterministic policy on one map gives one). Normalised to the CA "

@@ -28,15 +28,16 @@ def _save(fig: Any, path: Path) -> None:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
 
 
-def write_plots(rows: list[dict[str, Any]], records: list[dict[str, Any]], out: Path) -> list[Path]:
-    """``success.png``, ``makespan.png`` and ``profile.png`` in ``out``."""
+def write_plots(rows: list[dict[str, Any]], records: list[dict[str, Any]], out: Path, suffix: str = "") -> list[Path]:
+    """``success.png``, ``makespan.png`` and ``profile.png`` in ``out`` (``success_quick.png``
+    etc. with ``suffix="_quick"``)."""
     plt = _matplotlib()
     policies = sorted({r["policy"] for r in rows})
     suites = list(dict.fromkeys(r["suite"] for r in rows))
     written = []
     for metric, statistic, title, name in (
-        ("success", "mean", "episodes with every robot home (mean, 95% CI)", "success.png"),
-        ("makespan_ratio", "iqm", "makespan / lower bound (IQM, 95% CI)", "makespan.png"),
+        ("success", "mean", "episodes with every robot home (mean, 95% CI)", f"success{suffix}.png"),
+        ("makespan_ratio", "iqm", "makespan / lower bound (IQM, 95% CI)", f"makespan{suffix}.png"),
     ):
         fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(suites), 3.2))
         width = 0.8 / max(len(policies), 1)

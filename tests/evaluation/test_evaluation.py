@@ -164,7 +164,7 @@ def test_killed_leaderboard_resumes_with_one_record_per_episode(tmp_path: Path) 
     records = EpisodeLog(log).records
     keys = [record_key(r) for r in records]
     assert len(keys) == len(set(keys)) == expected
-    assert (out / "LEADERBOARD.md").exists() and (out / "LEADERBOARD.csv").exists()
+    assert (out / "LEADERBOARD_quick.md").exists() and (out / "LEADERBOARD_quick.csv").exists()
 
 
 def test_iqm_and_intervals_on_known_data() -> None:
@@ -288,9 +288,10 @@ def test_an_earlier_protocol_runs_by_number(tmp_path: Path) -> None:
     assert {r["suite"] for r in rows} == {"paper", "rects", "ellipses", "mixed", "moving"}
     records = [json.loads(line) for line in (tmp_path / "episodes.jsonl").read_text().splitlines()]
     assert len(records) == 9 + 4 * 10 and {r["protocol"] for r in records} == {"1"}
-    table = (tmp_path / "LEADERBOARD.md").read_text()
-    assert table.startswith("Protocol 1.") and "| random | paper | 9 | " in table
-    header = (tmp_path / "LEADERBOARD.csv").read_text().splitlines()[0].split(",")
+    table = (tmp_path / "LEADERBOARD_quick.md").read_text()  # a quick run never writes the full table's files
+    assert table.startswith("Protocol 1 (QUICK: ") and "| random | paper | 9 | " in table
+    assert not (tmp_path / "LEADERBOARD.md").exists()
+    header = (tmp_path / "LEADERBOARD_quick.csv").read_text().splitlines()[0].split(",")
     assert header[:8] == [
         "policy",
         "suite",
@@ -304,3 +305,19 @@ def test_an_earlier_protocol_runs_by_number(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="protocol version must be one of '1', '2', '3'"):
         run_leaderboard(tmp_path / "other", ("random",), version="9")
     assert not (tmp_path / "other").exists()  # refused before anything is written
+
+
+def test_the_leaderboard_command_writes_into_the_current_directory_by_default(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from cellular_ants_env.cli import build_parser, main
+
+    assert build_parser().parse_args(["leaderboard"]).out == Path("leaderboard")
+    monkeypatch.chdir(tmp_path)
+    argv = ["leaderboard", "--quick", "--policies", "random", "--protocol", "1", "--no-progress", "--no-plots"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("policies: random (chosen with --policies); output: leaderboard")
+    assert "Protocol 1 (QUICK: " in printed
+    written = sorted(p.name for p in (tmp_path / "leaderboard").iterdir())
+    assert written == ["LEADERBOARD_quick.csv", "LEADERBOARD_quick.md", "episodes.jsonl"]

@@ -134,7 +134,7 @@ def test_a_corrupt_log_stops_the_leaderboard_before_any_episode(
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and "episodes.jsonl: line 1 is not a record" in err
     assert "Traceback" not in err and time.monotonic() - started < 5
-    assert (out / "episodes.jsonl").read_text() == "[1, 2]\n" and not (out / "LEADERBOARD.md").exists()
+    assert (out / "episodes.jsonl").read_text() == "[1, 2]\n" and not (out / "LEADERBOARD_quick.md").exists()
 
 
 WORKERS = """

@@ -63,7 +63,8 @@ def test_the_cli_with_ray_writes_what_it_writes_without(tmp_path: Any) -> None:
     assert cli(["leaderboard", *common, "--workers", "2", "--ray", "--out", str(tmp_path / "ray")]) == 0
     local = (tmp_path / "local" / "episodes.jsonl").read_text()
     assert (tmp_path / "ray" / "episodes.jsonl").read_text() == local and len(local.splitlines()) == 2 * 49
-    assert (tmp_path / "ray" / "LEADERBOARD.md").read_text() == (tmp_path / "local" / "LEADERBOARD.md").read_text()
+    table = "LEADERBOARD_quick.md"
+    assert (tmp_path / "ray" / table).read_text() == (tmp_path / "local" / table).read_text()
     out = tmp_path / "eval.jsonl"
     assert (
         cli(["evaluate", "--scenario", "paper_rect", "--episodes", "3", "--ray", "--out", str(out), "--no-progress"])
