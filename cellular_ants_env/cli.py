@@ -140,7 +140,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     from cellular_ants_env.evaluation.leaderboard import run_leaderboard, table_stem
 
     chosen = "the default" if args.policies == list(DEFAULT_POLICIES) else "chosen with --policies"
-    print(f"policies: {' '.join(args.policies)} ({chosen}); output: {args.out}", flush=True)
+    line = f"policies: {' '.join(args.policies)} ({chosen}); output: {args.out}"
     start = time.perf_counter()
     run_leaderboard(
         args.out,
@@ -151,6 +151,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         plots=not args.no_plots,
         version=args.protocol,
+        announce=lambda: print(line, file=sys.stderr, flush=True),
         **ray_options(args),
     )
     print((Path(args.out) / f"{table_stem(args.quick)}.md").read_text())

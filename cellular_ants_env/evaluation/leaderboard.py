@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,10 +38,12 @@ def run_leaderboard(
     version: str = PROTOCOL_VERSION,
     executor: str = "processes",
     ray_address: str | None = None,
+    announce: Callable[[], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Evaluate ``policies`` (and checkpoints, each loaded by ``load_checkpoint``) on the protocol.
 
     Returns the aggregated rows. Episodes already in ``out/episodes.jsonl`` are not run again.
+    ``announce`` is called once everything is checked and the log is open, before any episode.
     """
     out = Path(out)
     check_choice("protocol version", version, PROTOCOL_VERSIONS)
@@ -62,6 +65,8 @@ def run_leaderboard(
 
         session = RaySession(workers, ray_address)
     with EpisodeLog(out / "episodes.jsonl") as log, session:  # one writer at a time
+        if announce is not None:
+            announce()
         for policy, checkpoint in entries:
             for suite in suites(quick, version):
                 keys = {

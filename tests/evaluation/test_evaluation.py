@@ -316,8 +316,8 @@ def test_the_leaderboard_command_writes_into_the_current_directory_by_default(
     monkeypatch.chdir(tmp_path)
     argv = ["leaderboard", "--quick", "--policies", "random", "--protocol", "1", "--no-progress", "--no-plots"]
     assert main(argv) == 0
-    printed = capsys.readouterr().out
-    assert printed.startswith("policies: random (chosen with --policies); output: leaderboard")
-    assert "Protocol 1 (QUICK: " in printed
+    printed = capsys.readouterr()
+    assert printed.err.startswith("policies: random (chosen with --policies); output: leaderboard")
+    assert "Protocol 1 (QUICK: " in printed.out
     written = sorted(p.name for p in (tmp_path / "leaderboard").iterdir())
     assert written == ["LEADERBOARD_quick.csv", "LEADERBOARD_quick.md", "episodes.jsonl"]
