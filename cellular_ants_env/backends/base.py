@@ -83,10 +83,12 @@ class CABackend:
             ints, coords, status, neighbour, facts = cached
             if ints is w.ints and coords is w.coords and status is w.status and neighbour is w.neighbour:
                 return facts
-        base = w.grid_base[b]
+        cell, nest = w.position[b], w.nest[b]  # global flat cells: env b's own numbering past env 0
+        if b:
+            cell, nest = cell - w.grid_base[b], nest - w.grid_base[b]
         facts = RobotFacts(
-            w.position[b] - base if b else w.position[0], w.nest[b] - base if b else w.nest[0], w.group[b], w.slot[b],
-            w.status[b], w.arrival_step[b], w.robot_rc[b], w.nest_rc[b], w.neighbour[b],
+            cell, nest, w.group[b], w.slot[b], w.status[b], w.arrival_step[b], w.robot_rc[b], w.nest_rc[b],
+            w.neighbour[b],
         )  # fmt: skip
         if b == 0:
             self._facts = (w.ints, w.coords, w.status, w.neighbour, facts)

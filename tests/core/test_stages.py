@@ -22,26 +22,21 @@ from cellular_ants_env.core import jit
 from cellular_ants_env.core.world import StepOutcome
 from cellular_ants_env.layout import mask_bits
 from cellular_ants_env.types import MOVE_LENGTHS, MOVES
-from tests.core.random_worlds import heading_home, random_scenario
+from tests.core.random_worlds import heading_home, random_scenario, state
 
 pytestmark = pytest.mark.skipif(not jit.AVAILABLE, reason="numba is not installed (the fast extra)")
 
 
 def arrays(backend: GridBackend) -> dict[str, Any]:
-    w, s = backend.world, backend.scoring
-    return {
-        "code": w.code, "deposit": w.deposit, "claims": w.claims, "ints": w.ints, "status": w.status,
-        "coords": w.coords, "neighbour": w.neighbour, "per_env": w.per_env, "movers": w.movers.block,
-        "collisions": s.collisions, "path_length": s.path_length, "formation_sum": s.formation_sum,
-        "formation_steps": s.formation_steps, "remaining": s.remaining,
-    }  # fmt: skip
+    """Every state array of ``random_worlds.state`` (the latest swap aside: stages called one by
+    one leave the world's Python bookkeeping alone; the stage test compares the swapped robots itself)."""
+    return {k: v for k, v in state(backend).items() if isinstance(v, np.ndarray) and k != "swapped"}
 
 
 class Staged:
     """The kernel's stages, one call each, over the arrays of a (numpy-configured) backend."""
 
     def __init__(self, backend: GridBackend) -> None:
-        self.backend = backend
         state = backend._kernel_state()
         self.cells, self.robots, self.envs, self.movers, self.sums, self.params = k.pack(*state)
         w = backend.world

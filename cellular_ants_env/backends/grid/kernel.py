@@ -37,7 +37,7 @@ from typing import Any, Final, NamedTuple
 
 import numpy as np
 
-from cellular_ants_env.core.jit import AVAILABLE, jit, jitable
+from cellular_ants_env.core.jit import jit, jitable
 from cellular_ants_env.core.kernels import NO_CLAIM
 from cellular_ants_env.core.observe import CODE_CHANNELS
 from cellular_ants_env.core.world import CLOSED, MOVER, NEST_RC, ROBOT, ROBOT_INTS, ROBOT_RC, START_RC, WALL
@@ -724,7 +724,6 @@ def grid_step(
 
 
 __all__ = [
-    "AVAILABLE",
     "Cells",
     "Envs",
     "Movers",
