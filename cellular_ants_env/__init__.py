@@ -11,7 +11,7 @@ Quick start::
 from __future__ import annotations
 
 from cellular_ants_env.backends.scoring import EPISODE_METRICS
-from cellular_ants_env.config import EnvConfig, PhysicsConfig, RewardWeights
+from cellular_ants_env.config import EnvConfig, GridOptions, PhysicsConfig, PhysicsOptions, RewardWeights
 from cellular_ants_env.core.geometry import Ellipse, MovingObstacle, Rect
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.env import CellularAntsEnv, env, parallel_env
@@ -20,7 +20,7 @@ from cellular_ants_env.registration import ENV_IDS, register_envs
 from cellular_ants_env.scenarios import FAMILIES, PRESETS, get_scenario, scenario_names
 from cellular_ants_env.types import ACTION_NAMES, MOVES
 
-__version__ = "0.6.0"
+__version__ = "0.7.0"
 
 __all__ = [
     "ACTION_NAMES",
@@ -32,9 +32,11 @@ __all__ = [
     "CellularAntsEnv",
     "Ellipse",
     "EnvConfig",
+    "GridOptions",
     "MovingObstacle",
     "ObservationLayout",
     "PhysicsConfig",
+    "PhysicsOptions",
     "Rect",
     "RewardWeights",
     "Scenario",

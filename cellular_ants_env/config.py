@@ -1,11 +1,13 @@
 """Environment configuration: frozen dataclasses validated on construction (the env's options,
-the reward weights and the physics backend's options; no simulation code)."""
+the reward weights, each backend's options) and the registry of backends by name, each entry
+naming its implementation and its options dataclass (no simulation code: an implementation is
+imported only when a backend is made, by :func:`cellular_ants_env.backends.make_backend`)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any, Literal, TypeVar
+from typing import Any, Final, Literal, TypeVar
 
 from cellular_ants_env.core.scenario import MAX_SIDE, MAX_STEPS
 from cellular_ants_env.errors import check_choice, check_flag, check_float, check_int, check_positive_float
@@ -28,7 +30,7 @@ def _bounded(name: str, value: object, minimum: float, maximum: float) -> float:
 
 
 @dataclass(frozen=True)
-class PhysicsConfig:
+class PhysicsOptions:
     """Options of the physics backend (e-puck bodies in pymunk; lengths in mm, times in s).
 
     Attributes:
@@ -124,8 +126,60 @@ class RewardWeights:
             object.__setattr__(self, f.name, check_float(f"rewards.{f.name}", getattr(self, f.name), minimum=0.0))
 
 
-#: How the grid backend computes a step (``EnvConfig.kernels``).
+#: How the grid backend computes a step (``GridOptions.kernels``).
 KERNELS: tuple[str, ...] = ("auto", "numba", "numpy")
+
+
+@dataclass(frozen=True)
+class GridOptions:
+    """Options of the grid backend.
+
+    Attributes:
+        kernels: how a step is computed: ``"auto"`` (the default: the compiled kernel when
+            numba is installed, the ``fast`` extra, else numpy), ``"numba"`` (the compiled
+            kernel, an error without numba) or ``"numpy"``. Both give the same results to the
+            bit (``cellular_ants_env.backends.grid.kernel``); only the speed differs.
+    """
+
+    kernels: Literal["auto", "numba", "numpy"] = "auto"
+
+    def __post_init__(self) -> None:
+        check_choice("kernels", self.kernels, KERNELS)
+        if self.kernels == "numba":
+            from cellular_ants_env.core.jit import AVAILABLE
+
+            if not AVAILABLE:
+                raise ValueError(
+                    "kernels='numba' needs numba: pip install 'cellular-ants-env[fast]'; "
+                    "allowed without it: 'auto', 'numpy'"
+                )
+
+
+#: The options of one backend (the dataclass its registry entry names).
+BackendOptions = GridOptions | PhysicsOptions
+#: The name ``PhysicsOptions`` had before env v4 (kept so that old imports keep working).
+PhysicsConfig = PhysicsOptions
+
+
+@dataclass(frozen=True)
+class BackendEntry:
+    """A registered backend: its implementation (``"module:Class"``, imported when one is made)
+    and the frozen dataclass of its options."""
+
+    implementation: str
+    options: type[GridOptions] | type[PhysicsOptions]
+
+
+#: Backend name -> its registry entry. A new backend is a package under ``backends/``, its
+#: options dataclass here, and one line below.
+BACKENDS: Final[dict[str, BackendEntry]] = {
+    "grid": BackendEntry("cellular_ants_env.backends.grid.backend:GridBackend", GridOptions),
+    "physics": BackendEntry("cellular_ants_env.backends.physics.backend:PhysicsBackend", PhysicsOptions),
+}
+#: The backend names, in registry order.
+BACKEND_NAMES: Final[tuple[str, ...]] = tuple(BACKENDS)
+#: Every backend's options dataclass.
+OPTION_TYPES: Final[tuple[type, ...]] = tuple(entry.options for entry in BACKENDS.values())
 #: What happens to a robot that reaches its nest (``EnvConfig.on_arrival``).
 ON_ARRIVAL: tuple[str, ...] = ("stay", "leave")
 
@@ -143,7 +197,10 @@ class EnvConfig:
             static obstacles), ``"chebyshev"`` (steps on an empty grid), or ``"auto"``:
             geodesic while ``robots x cells`` fits ``GEODESIC_CELL_BUDGET`` (2**22), else
             Chebyshev (per-nest fields for 1000 robots on 256 x 256 would take 260 MB).
-        physics: options of the physics backend (``PhysicsConfig``, or a dict of its fields).
+        backend: the registered backend (``BACKENDS``) that steps the env: ``"grid"`` (the CA,
+            the default) or ``"physics"`` (e-puck bodies in pymunk).
+        options: the backend's options: its registry entry's dataclass (``GridOptions``,
+            ``PhysicsOptions``), a dict of its fields, or ``None`` for the defaults.
         slot_swaps: when a robot has crossed its formation neighbour (strictly beyond it along
             the formation axis), the two exchange slots, nests and slot starts, as in the paper's
             formation control; ``False`` keeps every robot's slot and nest fixed.
@@ -161,10 +218,6 @@ class EnvConfig:
             breaks libraries that fix the info keys at reset, such as TorchRL and Tianshou).
         memory_budget: GiB the simulation's arrays may take (``backends.base.estimate_bytes``);
             a bigger scenario is refused before anything is allocated.
-        kernels: how the grid backend computes a step: ``"auto"`` (the default: the compiled
-            kernel when numba is installed, the ``fast`` extra, else numpy), ``"numba"`` (the
-            compiled kernel, an error without numba) or ``"numpy"``. Both give the same
-            results to the bit (``cellular_ants_env.backends.grid.kernel``); only the speed differs.
     """
 
     max_cycles: int | None = None
@@ -173,15 +226,23 @@ class EnvConfig:
     progress: Literal["auto", "geodesic", "chebyshev"] = "auto"
     slot_swaps: bool = True
     corner_cutting: bool = True
-    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    backend: str = "grid"
+    options: Any = None
     on_arrival: Literal["stay", "leave"] = "stay"
     info_metrics: bool = False
     memory_budget: float = 4.0
-    kernels: Literal["auto", "numba", "numpy"] = "auto"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "physics", _options("physics", self.physics, PhysicsConfig))
-        object.__setattr__(self, "rewards", _options("rewards", self.rewards, RewardWeights))
+        check_choice("backend", self.backend, BACKEND_NAMES)
+        kind = BACKENDS[self.backend].options
+        options = kind() if self.options is None else self.options
+        if isinstance(options, OPTION_TYPES) and not isinstance(options, kind):
+            raise ValueError(
+                f"options: a {type(options).__name__} is for another backend; backend {self.backend!r} "
+                f"takes a {kind.__name__} or a dict of its fields"
+            )
+        object.__setattr__(self, "options", options_from("options", options, kind))
+        object.__setattr__(self, "rewards", options_from("rewards", self.rewards, RewardWeights))
         if self.max_cycles is not None:
             check_int("max_cycles", self.max_cycles, minimum=1, maximum=MAX_STEPS)
         if self.radio_range is not None:
@@ -192,18 +253,16 @@ class EnvConfig:
         object.__setattr__(self, "corner_cutting", check_flag("corner_cutting", self.corner_cutting))
         check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)
         object.__setattr__(self, "info_metrics", check_flag("info_metrics", self.info_metrics))
-        check_choice("kernels", self.kernels, KERNELS)
-        if self.kernels == "numba":
-            from cellular_ants_env.core.jit import AVAILABLE
-
-            if not AVAILABLE:
-                raise ValueError(
-                    "kernels='numba' needs numba: pip install 'cellular-ants-env[fast]'; "
-                    "allowed without it: 'auto', 'numpy'"
-                )
 
 
-def _options(name: str, value: Any, kind: type[T]) -> T:
+    def options_of(self, kind: type[T]) -> T:
+        """The backend options as ``kind`` (a backend reads its own options through this)."""
+        if not isinstance(self.options, kind):
+            raise TypeError(f"backend {self.backend!r} has {type(self.options).__name__}, not {kind.__name__}")
+        return self.options
+
+
+def options_from(name: str, value: Any, kind: type[T]) -> T:
     """``value`` as the frozen dataclass ``kind`` (given as one, or as a dict of its fields)."""
     if isinstance(value, dict):
         allowed = [f.name for f in fields(kind)]  # type: ignore[arg-type]
@@ -216,4 +275,14 @@ def _options(name: str, value: Any, kind: type[T]) -> T:
     return value
 
 
-__all__ = ["EnvConfig", "PhysicsConfig", "RewardWeights"]
+__all__ = [
+    "BACKENDS",
+    "BACKEND_NAMES",
+    "BackendEntry",
+    "BackendOptions",
+    "EnvConfig",
+    "GridOptions",
+    "PhysicsConfig",
+    "PhysicsOptions",
+    "RewardWeights",
+]

@@ -32,7 +32,7 @@ def api_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = Tru
 def raw_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True, kernels: str = "auto") -> float:
     """Seconds per step of the raw simulation on integer arrays (B = 1, no resets)."""
     s = ca.get_scenario(scenario)
-    config = EnvConfig(max_cycles=MAX_STEPS, slot_swaps=swaps, kernels=kernels)  # type: ignore[arg-type]
+    config = EnvConfig(max_cycles=MAX_STEPS, slot_swaps=swaps, options={"kernels": kernels})
     sim = GridBackend([s], config)  # never truncates here
     sim.reset([s])
     pool = np.random.default_rng(seed).integers(0, 9, size=(64, 1, s.n_robots))

@@ -5,7 +5,8 @@ A backend steps ``B`` environments of one size over integer agent indices: it ow
 from), builds the observations, scores each step and keeps each episode's metrics. The env
 layer (:mod:`cellular_ants_env.env`) talks to a backend through this protocol alone (it never
 sees a ``World``: what it needs of the robots comes as :class:`RobotFacts`), so a new backend
-is a new package under ``backends/`` and one line in ``BACKENDS``:
+is a new package under ``backends/``, an options dataclass and one line in ``BACKENDS``
+(:mod:`cellular_ants_env.config`, where each entry names its implementation and its options):
 
 * ``"grid"`` (:mod:`cellular_ants_env.backends.grid`): the paper's cellular automaton, any batch size;
 * ``"physics"`` (:mod:`cellular_ants_env.backends.physics`): e-puck bodies in pymunk with
@@ -18,25 +19,18 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Final, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from cellular_ants_env.config import BACKEND_NAMES, BACKENDS
 from cellular_ants_env.errors import check_choice
 
 if TYPE_CHECKING:
     from cellular_ants_env.config import EnvConfig
     from cellular_ants_env.core.scenario import Scenario
     from cellular_ants_env.layout import ObservationLayout
-
-#: Backend name -> ``"module:class"`` of its implementation.
-BACKENDS: Final[dict[str, str]] = {
-    "grid": "cellular_ants_env.backends.grid.backend:GridBackend",
-    "physics": "cellular_ants_env.backends.physics.backend:PhysicsBackend",
-}
-#: The backend names, in registry order.
-BACKEND_NAMES: Final[tuple[str, ...]] = tuple(BACKENDS)
 
 
 @dataclass(slots=True)
@@ -163,16 +157,16 @@ class Backend(Protocol):
 def backend_class(name: str) -> type[Backend]:
     """The class registered as backend ``name`` (imported now)."""
     check_choice("backend", name, BACKEND_NAMES)
-    module, _, attr = BACKENDS[name].partition(":")
+    module, _, attr = BACKENDS[name].implementation.partition(":")
     cls: type[Backend] = getattr(importlib.import_module(module), attr)
     return cls
 
 
-def make_backend(name: str, scenarios: list[Scenario], config: EnvConfig) -> Backend:
-    """Backend ``name`` over ``scenarios`` (one per environment)."""
-    cls = backend_class(name)
+def make_backend(scenarios: list[Scenario], config: EnvConfig) -> Backend:
+    """Backend ``config.backend`` over ``scenarios`` (one per environment), with ``config.options``."""
+    cls = backend_class(config.backend)
     if len(scenarios) > 1 and not cls.batched:
-        raise ValueError(f"backend {name!r} runs one environment at a time, got {len(scenarios)} scenarios")
+        raise ValueError(f"backend {config.backend!r} runs one environment at a time, got {len(scenarios)} scenarios")
     return cls(scenarios, config)  # type: ignore[call-arg]
 
 

@@ -24,8 +24,10 @@ def parallel_env(
     ``"physics"``. ``overrides`` may set the scenario's ``levels``,
     ``evaporation_period``, ``release_interval`` and ``max_steps``, and the env's
     ``radio_range``, ``rewards`` (a ``RewardWeights`` or a dict of its fields), ``progress``,
-    ``slot_swaps``, ``corner_cutting``, ``kernels`` and ``physics`` (a ``PhysicsConfig`` or a
-    dict of its fields)."""
+    ``slot_swaps``, ``corner_cutting``, ``on_arrival``, ``info_metrics``, ``memory_budget``, and the
+    backend's options: ``options=`` (its options dataclass, ``GridOptions`` or ``PhysicsOptions``,
+    or a dict of its fields) or its fields as keywords (``kernels="numpy"`` on the grid,
+    ``cell_mm=100`` on the physics backend; ``physics={...}`` is still accepted there)."""
     return CellularAntsEnv(scenario, backend=backend, max_cycles=max_cycles, render_mode=render_mode, **overrides)
 
 

@@ -70,16 +70,17 @@ class CellularAntsEnv(ParallelEnv):
       ``infos[agent]["cellular_ants"]`` on the last step.
     * *State*: ``state()`` is the ``(H, W)`` int16 grid in the paper's cell codes
       (``cellular_ants_env.types.paper_cell_codes``).
-    * *Backends* (``cellular_ants_env.backends.BACKENDS``): ``"grid"`` (the CA, the default)
+    * *Backends* (``cellular_ants_env.config.BACKENDS``): ``"grid"`` (the CA, the default)
       and ``"physics"`` (``cellular_ants_env.backends.physics``): e-puck bodies in pymunk, one
-      env step = one CA step of ``physics.step_seconds`` simulated seconds in which each robot drives to the centre of
+      env step = one CA step of ``step_seconds`` simulated seconds in which each robot drives to the centre of
       the Moore cell it chose and then takes the cell under its centre; the obstacle, robot and
       pheromone channels come from 36 simulated IR rays and ground sensors. Same agents,
       spaces, layout and metrics; a move that hits something is stopped by the physics, and
       ``collided``/``collisions`` count pymunk contacts (``obstacle_contacts``,
       ``robot_contacts``). Infos add ``pose`` (3,) and ``true_cells`` (9,); episode metrics add
       ``cellular_ants_env.backends.physics.backend.PHYSICS_METRICS`` (simulated seconds, path
-      length in mm, sensor error rates, cell length). Options: ``physics={...}`` (``PhysicsConfig``).
+      length in mm, sensor error rates, cell length). Options: ``PhysicsOptions`` (``options=``, or
+      its fields as keywords); the grid's: ``GridOptions`` (``kernels``).
     * *Slot swaps* (``slot_swaps=True``, the paper's formation control): after the moves of
       a step, formation neighbours that have crossed, the left one strictly beyond the right
       one along the formation axis (east for a row formation), both on the grid and not
@@ -115,14 +116,14 @@ class CellularAntsEnv(ParallelEnv):
         check_choice("backend", backend, BACKEND_NAMES)
         if render_mode is not None:
             check_choice("render_mode", render_mode, RENDER_MODES)
-        self.config, scenario_overrides = parse_options(max_cycles, overrides)
+        self.config, scenario_overrides = parse_options(backend, max_cycles, overrides)
         self.backend = backend
         self.render_mode = render_mode
         self._window: Any = None
         self._source = ScenarioSource.of(scenario, scenario_overrides)
         self.scenario = self._source.base
         #: the backend stepping this env (read-only use: renderers, evaluation tools, tests)
-        self.simulation: Backend = make_backend(backend, [self.scenario], self.config)
+        self.simulation: Backend = make_backend([self.scenario], self.config)
         self._reset_done = False
         self._rng = np.random.default_rng()
 

@@ -9,25 +9,72 @@ from typing import Any
 
 import numpy as np
 
-from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.config import BACKENDS, EnvConfig, options_from
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import SHAPE_FIELDS
 from cellular_ants_env.scenarios import FAMILIES, Family, get_scenario
 
 SCENARIO_OVERRIDES = ("levels", "evaporation_period", "release_interval", "max_steps")
-#: The env's own options: every ``EnvConfig`` field but ``max_cycles`` (an argument of its own).
-CONFIG_OVERRIDES = tuple(f.name for f in dataclasses.fields(EnvConfig) if f.name != "max_cycles")
+#: The env's own options: every ``EnvConfig`` field but ``max_cycles`` and ``backend`` (arguments of their own).
+CONFIG_OVERRIDES = tuple(f.name for f in dataclasses.fields(EnvConfig) if f.name not in ("max_cycles", "backend"))
+#: The spelling of the physics backend's options before env v4 (``physics={...}``), still accepted.
+LEGACY_OPTIONS = {"physics": "physics"}
 
 
-def parse_options(max_cycles: int | None, overrides: dict[str, Any]) -> tuple[EnvConfig, dict[str, Any]]:
-    """The ``EnvConfig`` and the scenario overrides named in ``overrides`` (validated)."""
-    unknown = sorted(set(overrides) - set(SCENARIO_OVERRIDES) - set(CONFIG_OVERRIDES))
-    if unknown:
-        raise ValueError(
-            f"unknown option(s) {', '.join(unknown)}; allowed: {', '.join(SCENARIO_OVERRIDES + CONFIG_OVERRIDES)}"
-        )
-    config = EnvConfig(max_cycles=max_cycles, **{k: overrides[k] for k in CONFIG_OVERRIDES if k in overrides})
+def backend_fields(backend: str) -> tuple[str, ...]:
+    """The fields of backend ``backend``'s options dataclass (each may be given as a keyword)."""
+    return tuple(f.name for f in dataclasses.fields(BACKENDS[backend].options))
+
+
+def parse_options(backend: str, max_cycles: int | None, overrides: dict[str, Any]) -> tuple[EnvConfig, dict[str, Any]]:
+    """The ``EnvConfig`` and the scenario overrides named in ``overrides`` (validated).
+
+    A keyword naming a field of the backend's options dataclass sets it (``kernels="numpy"``
+    on the grid backend), as ``options={...}`` does; a field of another backend's options is
+    an error that names that backend."""
+    own = backend_fields(backend)
+    known = set(SCENARIO_OVERRIDES) | set(CONFIG_OVERRIDES) | set(own) | set(LEGACY_OPTIONS)
+    for name in sorted(set(overrides) - known):
+        owners = [b for b in BACKENDS if name in backend_fields(b)]
+        if owners:
+            raise ValueError(
+                f"{name} is an option of backend {owners[0]!r}; this env's backend is {backend!r}, "
+                f"whose options are: {', '.join(own) or 'none'}"
+            )
+        allowed = SCENARIO_OVERRIDES + CONFIG_OVERRIDES + own
+        raise ValueError(f"unknown option {name}; allowed: {', '.join(allowed)}")
+    options = _backend_options(backend, overrides)
+    config = EnvConfig(
+        max_cycles=max_cycles,
+        backend=backend,
+        **{k: overrides[k] for k in CONFIG_OVERRIDES if k in overrides and k != "options"},
+        options=options,
+    )
     return config, {k: overrides[k] for k in SCENARIO_OVERRIDES if k in overrides}
+
+
+def _backend_options(backend: str, overrides: dict[str, Any]) -> Any:
+    """The backend options given as ``options=``, as ``physics=`` (before v4) or as keywords."""
+    given = [k for k in ("options", *LEGACY_OPTIONS) if k in overrides]
+    for legacy in LEGACY_OPTIONS:
+        if legacy in overrides and LEGACY_OPTIONS[legacy] != backend:
+            raise ValueError(
+                f"{legacy} holds the options of backend {LEGACY_OPTIONS[legacy]!r}; this env's backend is "
+                f"{backend!r} (its options: {', '.join(backend_fields(backend)) or 'none'})"
+            )
+    if len(given) > 1:
+        raise ValueError(f"the backend options are given twice ({' and '.join(given)}); pass one")
+    keywords = {k: overrides[k] for k in backend_fields(backend) if k in overrides}
+    options = overrides[given[0]] if given else None
+    if given and given[0] in LEGACY_OPTIONS:  # errors name the keyword the caller wrote
+        options = options_from(given[0], options, BACKENDS[backend].options)
+    if not keywords:
+        return options
+    if options is not None:
+        raise ValueError(
+            f"the backend options are given both as {given[0]}= and as keywords ({', '.join(keywords)}); pass one"
+        )
+    return keywords
 
 
 @dataclass

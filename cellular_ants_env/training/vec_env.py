@@ -85,7 +85,7 @@ class CellularAntsVecEnv(SlotVecEnv):
                 f"(allowed: {', '.join(map(repr, batched))}); "
                 f"evaluate on it with parallel_env(..., backend={backend!r})"
             )
-        config, scenario_overrides = parse_options(max_cycles, overrides)
+        config, scenario_overrides = parse_options(backend, max_cycles, overrides)
         if config.on_arrival != "stay":
             raise ValueError(
                 f"on_arrival: every robot of CellularAntsVecEnv keeps its slot until its episode ends "
@@ -94,7 +94,7 @@ class CellularAntsVecEnv(SlotVecEnv):
         self.source = ScenarioSource.of(scenario, scenario_overrides)
         self._rng = np.random.default_rng(seed)
         self.scenarios = [self.source.draw(self._rng) for _ in range(self.n_envs)]
-        self.sim = make_backend(backend, self.scenarios, config)
+        self.sim = make_backend(self.scenarios, config)
         self._corner_cutting = config.corner_cutting
         self.n_robots = self.sim.n_robots
         self.layout = self.sim.layout

@@ -103,8 +103,8 @@ def run_both(
     scenarios: list[Scenario], steps: int, seed: int, noise: float = 0.3, stall: float = 0.0, **config: Any
 ) -> int:
     """Step a compiled and a numpy backend side by side; returns how many steps swapped or arrived."""
-    fast = GridBackend(scenarios, EnvConfig(kernels="numba", **config))
-    slow = GridBackend(scenarios, EnvConfig(kernels="numpy", **config))
+    fast = GridBackend(scenarios, EnvConfig(options={"kernels": "numba"}, **config))
+    slow = GridBackend(scenarios, EnvConfig(options={"kernels": "numpy"}, **config))
     assert fast.compiled and not slow.compiled
     obs_f, obs_s = fast.reset(scenarios), slow.reset(scenarios)
     assert np.array_equal(obs_f, obs_s)

@@ -14,7 +14,7 @@ import pytest
 
 import cellular_ants_env as ca
 from cellular_ants_env.backends.grid import GridBackend
-from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.config import EnvConfig, GridOptions
 from cellular_ants_env.core import jit
 from cellular_ants_env.scenarios.procedural import FAMILIES
 from tests.core.random_worlds import run_both
@@ -71,10 +71,10 @@ def test_the_env_and_the_vector_env_take_the_kernel_by_default() -> None:
 
 def test_numba_is_refused_when_missing_and_bad_values_named(monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(ValueError, match="kernels must be one of 'auto', 'numba', 'numpy'"):
-        EnvConfig(kernels="jit")  # type: ignore[arg-type]
+        GridOptions(kernels="jit")  # type: ignore[arg-type]
     monkeypatch.setattr(jit, "AVAILABLE", False)
     with pytest.raises(ValueError, match=r"cellular-ants-env\[fast\]"):
-        EnvConfig(kernels="numba")
+        EnvConfig(options={"kernels": "numba"})
     assert not GridBackend([ca.get_scenario("paper_rect")], EnvConfig()).compiled
 
 

@@ -59,7 +59,7 @@ def test_each_stage_matches_the_numpy_stage_on_random_scenarios() -> None:
     for case in range(24):
         scenario = random_scenario(rng, name=f"stages{case}")
         options = {"slot_swaps": bool(rng.random() < 0.8), "corner_cutting": bool(rng.random() < 0.5)}
-        config = EnvConfig(kernels="numpy", radio_range=None if rng.random() < 0.5 else 2, **options)
+        config = EnvConfig(options={"kernels": "numpy"}, radio_range=None if rng.random() < 0.5 else 2, **options)
         batch = [scenario] * int(rng.integers(1, 3))
         ref, fast = GridBackend(batch, config), GridBackend(batch, config)
         ref.reset(batch)

@@ -203,11 +203,11 @@ def test_the_frame_shows_the_bodies() -> None:
 
 def test_cell_length_and_static_geometry_of_a_scenario() -> None:
     from cellular_ants_env.backends.physics.embodiment import required_cell_mm, resolve_cell_mm, static_geometry
-    from cellular_ants_env.config import EnvConfig
+    from cellular_ants_env.config import PhysicsOptions
 
     paper, webots = ca.get_scenario("paper_ellipse"), ca.get_scenario("webots_circle")
     assert required_cell_mm(paper, 4.0) == pytest.approx(78.0)  # the subgroups' nests are one row apart
-    assert resolve_cell_mm(webots, EnvConfig()) == 20.0  # 14-cell spacing: the paper's 2 cm lattice
+    assert resolve_cell_mm(webots, PhysicsOptions()) == 20.0  # 14-cell spacing: the paper's 2 cm lattice
     boxes, ellipses = static_geometry(webots, 20.0)
     assert not boxes.any()
     assert ellipses.tolist() == [[710.0, 710.0, 130.0, 130.0]]  # the circle through its cells' outer edges

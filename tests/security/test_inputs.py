@@ -105,9 +105,12 @@ def test_cli_arguments_are_checked_before_anything_runs(
         ({"max_steps": 10**8}, "Scenario.max_steps must be <= 10000000"),
         ({"max_cycles": 10**8}, "max_cycles must be <= 10000000"),
         ({"radio_range": 10**6}, "radio_range must be <= 2048"),
-        ({"physics": {"step_seconds": 1e6}}, r"physics.step_seconds must be <= 60, got 1e\+06"),
-        ({"physics": {"cell_mm": 1e6}}, r"physics.cell_mm must be <= 1000, got 1e\+06"),
-        ({"physics": {"control_period": 1e9}}, r"physics.control_period must be <= 0.1, got 1e\+09"),
+        ({"backend": "physics", "physics": {"step_seconds": 1e6}}, r"physics.step_seconds must be <= 60, got 1e\+06"),
+        ({"backend": "physics", "physics": {"cell_mm": 1e6}}, r"physics.cell_mm must be <= 1000, got 1e\+06"),
+        (
+            {"backend": "physics", "physics": {"control_period": 1e9}},
+            r"physics.control_period must be <= 0.1, got 1e\+09",
+        ),
         ({"memory_budget": 0}, "memory_budget must be > 0"),
     ],
 )

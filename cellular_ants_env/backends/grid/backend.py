@@ -17,7 +17,7 @@ from cellular_ants_env.backends import StepResult
 from cellular_ants_env.backends.base import CABackend
 from cellular_ants_env.backends.grid import kernel
 from cellular_ants_env.backends.scoring import EPISODE_METRICS
-from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.config import EnvConfig, GridOptions
 from cellular_ants_env.core import jit
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.render.frames import render_rgb
@@ -35,8 +35,9 @@ class GridBackend(CABackend):
 
     def __init__(self, scenarios: list[Scenario], config: EnvConfig) -> None:
         super().__init__(scenarios, config)
-        #: whether steps run the compiled kernel (``EnvConfig.kernels``; the numpy path otherwise)
-        self.compiled = config.kernels == "numba" or (config.kernels == "auto" and jit.AVAILABLE)
+        kernels = config.options_of(GridOptions).kernels
+        #: whether steps run the compiled kernel (``GridOptions.kernels``; the numpy path otherwise)
+        self.compiled = kernels == "numba" or (kernels == "auto" and jit.AVAILABLE)
         self._params = params = np.zeros(kernel.N_PARAMS, dtype=np.int64)
         world = self.world  # what does not change from one reset to the next
         params[kernel.P_CELLS] = world.cells_per_grid

@@ -44,7 +44,7 @@ from cellular_ants_env.backends.physics.sensors import (
     sense_cells,
 )
 from cellular_ants_env.backends.scoring import EPISODE_METRICS
-from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.config import EnvConfig, PhysicsOptions
 from cellular_ants_env.core.observe import SensedCells
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import MOVER, WALL, StepOutcome
@@ -81,6 +81,8 @@ class PhysicsBackend(CABackend):
         if len(scenarios) != 1:
             raise ValueError(f"the physics backend runs one environment at a time, got {len(scenarios)} scenarios")
         super().__init__(scenarios, config)
+        #: the backend's options (``config.options``)
+        self.options = config.options_of(PhysicsOptions)
         self.noise_rng = np.random.default_rng(0)
         #: wall-clock seconds spent in the drive and physics substeps, the sensors, and the
         #: ground truth of the sensor error rate (for benchmarks; never reset by ``reset``)
@@ -111,9 +113,9 @@ class PhysicsBackend(CABackend):
 
     def _start(self) -> None:
         """A fresh arena for the world's scenario, and the episode's physics metrics."""
-        world, pc = self.world, self.config.physics
+        world, pc = self.world, self.options
         scenario = world.scenarios[0]
-        self.cell = resolve_cell_mm(scenario, self.config)
+        self.cell = resolve_cell_mm(scenario, pc)
         self.substeps = pc.substeps(self.cell)
         self.step_seconds = pc.seconds_per_step(self.cell)
         self.dt = self.step_seconds / self.substeps
@@ -294,7 +296,7 @@ class PhysicsBackend(CABackend):
         inside = self.arena.in_space
         if inside.any():
             centres = np.concatenate([self._pose[inside, :2], target[inside]])
-            flat, near = self._near_cells(centres, RADIUS + self.config.physics.body_gap_mm)
+            flat, near = self._near_cells(centres, RADIUS + self.options.body_gap_mm)
             blocked[flat[near]] = True
         return blocked
 
@@ -305,7 +307,7 @@ class PhysicsBackend(CABackend):
         blocked = np.zeros((1, world.n_robots), dtype=bool)
         if not waiting.any():
             return blocked
-        gap = self.config.physics.body_gap_mm
+        gap = self.options.body_gap_mm
         starts = self._centre(world.start_rc[0])
         pose, inside = self._pose, self.arena.in_space
         distance = np.hypot(starts[:, None, 0] - pose[None, :, 0], starts[:, None, 1] - pose[None, :, 1])
@@ -318,7 +320,7 @@ class PhysicsBackend(CABackend):
     # ------------------------------------------------------------------ sensing
     def _observe(self) -> npt.NDArray[np.float32]:
         """Observations with the obstacle, robot and pheromone channels from the sensors."""
-        world, arena, pc = self.world, self.arena, self.config.physics
+        world, arena, pc = self.world, self.arena, self.options
         pose = arena.read()
         self._pose = pose
         sensing = np.flatnonzero(arena.in_space)
@@ -406,7 +408,7 @@ class PhysicsBackend(CABackend):
         config's ``render_rays``)."""
         pose = self._pose
         segments = None
-        if rays if rays is not None else self.config.physics.render_rays:
+        if rays if rays is not None else self.options.render_rays:
             inside = np.flatnonzero(self.arena.in_space)
             angles = ray_angles(pose[inside, 2])  # (K, 36)
             units = np.stack([np.cos(angles), np.sin(angles)], axis=-1)

@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.backends.physics.epuck import RADIUS
-from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.config import PhysicsOptions
 from cellular_ants_env.core.geometry import Ellipse
 from cellular_ants_env.core.scenario import Scenario
 
@@ -21,7 +21,7 @@ MAX_THRESHOLD_MM = 50.0
 
 
 #: Neighbourhood (in cells) searched by ``required_cell_mm``: pairs or obstacles farther
-#: apart cannot constrain a cell of 10 mm (``PhysicsConfig.cell_mm``'s minimum) or more.
+#: apart cannot constrain a cell of 10 mm (``PhysicsOptions.cell_mm``'s minimum) or more.
 SEARCH_CELLS = 8
 
 
@@ -51,9 +51,8 @@ def required_cell_mm(scenario: Scenario, gap: float) -> float:
     return max(need, (RADIUS + gap / 2) / clearance)
 
 
-def resolve_cell_mm(scenario: Scenario, config: EnvConfig) -> float:
-    """The cell length of ``config.physics.cell_mm`` (checked) or the automatic choice."""
-    pc = config.physics
+def resolve_cell_mm(scenario: Scenario, pc: PhysicsOptions) -> float:
+    """The cell length of ``pc.cell_mm`` (checked) or the automatic choice."""
     needed = required_cell_mm(scenario, pc.body_gap_mm)
     if pc.cell_mm is None:
         return max(DEFAULT_CELL_MM, float(math.ceil(needed)))
