@@ -254,7 +254,6 @@ class EnvConfig:
         check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)
         object.__setattr__(self, "info_metrics", check_flag("info_metrics", self.info_metrics))
 
-
     def options_of(self, kind: type[T]) -> T:
         """The backend options as ``kind`` (a backend reads its own options through this)."""
         if not isinstance(self.options, kind):

@@ -1,7 +1,8 @@
 """The policies known by name: the one registry the CLI, the demo and evaluation read.
 
 A name maps to a factory ``factory(env, seed=...)`` returning a policy of the project's
-protocol: ``random``, ``greedy``, ``ca_rules`` and the shipped learned baselines with their
+protocol: ``random``, ``greedy``, ``ca_rules``, the centralised ``planner`` (it reads the
+env's state, not observations: ``CENTRALISED``) and the shipped learned baselines with their
 members (:mod:`cellular_ants_env.training.shipped`). The learned ones need torch (the
 ``[train]`` extra), imported only when one is built.
 """
@@ -13,6 +14,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Final
 
+from cellular_ants_env.planners import PlannerPolicy
 from cellular_ants_env.policies.base import BasePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.policies.ca_rules import CARulePolicy
 from cellular_ants_env.training.shipped import LEARNED, SEED_SEPARATOR, members, row_name, shipped_checkpoint
@@ -30,6 +32,7 @@ def _registry() -> dict[str, Callable[..., BasePolicy]]:
         "random": RandomPolicy,
         "greedy": GreedyPolicy,
         "ca_rules": CARulePolicy,
+        "planner": PlannerPolicy,
     }
     for name, seeds in LEARNED.items():
         table[name] = partial(_learned, shipped_checkpoint(name, seeds[0]))
@@ -39,6 +42,8 @@ def _registry() -> dict[str, Callable[..., BasePolicy]]:
 
 
 POLICIES: Final[dict[str, Callable[..., BasePolicy]]] = _registry()
+#: Policies that read the env's whole state rather than each robot's observation.
+CENTRALISED: Final[frozenset[str]] = frozenset({"planner"})
 
 
 def policy_names() -> str:

@@ -1,0 +1,109 @@
+"""The centralised planner: the space-time search's move model by hand, plans the env carries
+out without one refused move on random maps, and the yardstick figures on every family."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import cellular_ants_env as ca
+from cellular_ants_env.evaluation.registry import CENTRALISED, POLICIES
+from cellular_ants_env.planners import PlannerPolicy
+from cellular_ants_env.planners.spacetime import Reservations, SpaceTimeMap, search
+from cellular_ants_env.rollout import rollout
+from cellular_ants_env.scenarios.procedural import FAMILIES
+from tests.core.random_worlds import random_scenario
+
+
+def corridor(width: int) -> tuple[SpaceTimeMap, int]:
+    """A 1-row corridor of ``width`` cells as a padded grid (cells 1..width of row 1)."""
+    pw = width + 2
+    open_cells = np.zeros(3 * pw, dtype=bool)
+    open_cells[pw + 1 : pw + 1 + width] = True
+    return SpaceTimeMap(open_cells, pw), pw
+
+
+def test_a_robot_may_not_follow_another_into_the_cell_it_leaves() -> None:
+    grid, pw = corridor(6)
+    cell = [pw + 1 + c for c in range(6)]
+    ahead = Reservations()
+    ahead.add(0, [cell[1], cell[2], cell[3]], hold=True)  # A: east every step from cell 1, then stays on 3
+    zero = np.zeros(3 * pw, dtype=np.int32)
+    # B on cell 0 to cell 2, by hand: cell 1 is A's at time 0, so B may not enter it at step 1
+    # (it would follow A into the cell A leaves); it enters at step 2 (A left at step 1), and
+    # cell 2 at step 3 (A stood there at time 1 and left at step 2)
+    assert search(grid, ahead, cell[0], 0, cell[2], zero, horizon=10, budget=1000) == [
+        cell[0],
+        cell[0],
+        cell[1],
+        cell[2],
+    ]
+    # A holds cell 3 from time 2 on: B can never stop there, nor pass it to reach cell 4
+    assert search(grid, ahead, cell[0], 0, cell[3], zero, horizon=10, budget=1000) is None
+    assert search(grid, ahead, cell[0], 0, cell[4], zero, horizon=10, budget=1000) is None
+    # with a horizon of 2 steps B cannot reach cell 2 (it needs 3)
+    assert search(grid, ahead, cell[0], 0, cell[2], zero, horizon=2, budget=1000) is None
+
+
+def test_diagonal_squeeze_follows_the_corner_cutting_setting() -> None:
+    pw = 4  # a 2 x 2 grid: free (0, 0) and (1, 1), walls on the other diagonal
+    open_cells = np.zeros(4 * pw, dtype=bool)
+    a, b = pw + 1, 2 * pw + 2
+    open_cells[[a, b]] = True
+    zero = np.zeros(4 * pw, dtype=np.int32)
+    assert search(SpaceTimeMap(open_cells, pw, True), Reservations(), a, 0, b, zero, 5, 100) == [a, b]
+    assert search(SpaceTimeMap(open_cells, pw, False), Reservations(), a, 0, b, zero, 5, 100) is None
+
+
+def test_a_goal_someone_passes_later_is_reached_after_they_passed() -> None:
+    grid, pw = corridor(5)
+    cell = [pw + 1 + c for c in range(5)]
+    passing = Reservations()
+    passing.add(0, [cell[4], cell[3], cell[2], cell[1], cell[0]], hold=False)  # westward, through cell 2 at time 2
+    heuristic = np.abs(np.arange(3 * pw) - cell[2]).astype(np.int32)
+    assert passing.free_from(cell[2], 3) and not passing.free_from(cell[2], 2)
+    assert not passing.may_stand(cell[3], 0)  # A enters cell 3 at step 1: nobody may be there at time 0
+    assert passing.may_enter(cell[3], 2) and not passing.may_enter(cell[3], 1)
+    assert search(grid, passing, cell[2], 0, cell[2], heuristic, 10, 100) is None  # A needs cell 2 at time 2
+    # B from cell 0 ... A comes west through cell 0 at time 4: B cannot stay, and the corridor has no room
+    assert search(grid, passing, cell[0], 0, cell[2], heuristic, 10, 100) is None
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_plans_are_carried_out_without_a_refused_move_on_random_static_maps(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    scenario = dataclasses.replace(random_scenario(rng), moving_obstacles=(), max_steps=80)
+    env = ca.parallel_env(scenario, on_arrival="leave", corner_cutting=bool(seed % 2))
+    try:
+        env.reset(seed=0)
+    except ValueError:
+        pytest.skip("a nest this map cannot reach without corner cutting")
+    record = rollout(env, PlannerPolicy(env), 0)
+    metrics = record.metrics
+    assert metrics["collisions"] == 0
+    assert metrics["makespan"] >= metrics["makespan_lower_bound"] or not metrics["success"]
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_every_robot_home_on_held_out_maps_of_every_family(family: str) -> None:
+    for seed in FAMILIES[family].heldout_seeds[:3]:
+        env = ca.parallel_env(f"{family}/{seed}", on_arrival="leave")
+        metrics = rollout(env, PlannerPolicy(env), 0).metrics
+        assert metrics["success"], f"{family}/{seed}"
+        if not FAMILIES[family].make(seed).moving_obstacles:
+            assert metrics["collisions"] == 0
+
+
+def test_the_planner_is_registered_deterministic_and_marked_centralised() -> None:
+    assert POLICIES["planner"] is PlannerPolicy and "planner" in CENTRALISED
+    runs = []
+    for _ in range(2):
+        env = ca.parallel_env("traps/1000000", on_arrival="leave")
+        runs.append(rollout(env, PlannerPolicy(env), 0).as_dict())
+    assert runs[0] == runs[1]
+    with pytest.raises(TypeError, match="acts on the env's state"):
+        PlannerPolicy(ca.parallel_env("paper_rect")).act_batch(np.zeros((1, 1), dtype=np.float32))
+    with pytest.raises(ValueError, match="planner budget must be >= 1"):
+        PlannerPolicy(ca.parallel_env("paper_rect"), budget=0)
