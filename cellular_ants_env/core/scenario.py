@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from cellular_ants_env.core.assignment import bottleneck_assignment
 from cellular_ants_env.core.distance import GEODESIC_CELL_BUDGET, component_labels, distance_fields
 from cellular_ants_env.core.geometry import Cell, Ellipse, MovingObstacle, Rect, Shape, moving_footprints
 from cellular_ants_env.errors import check_int
@@ -271,9 +272,11 @@ class Scenario:
 
     @cached_property
     def makespan_lower_bound(self) -> int:
-        """Steps until the last robot could arrive with nothing but static walls in its way:
-        max over robots of release step + geodesic steps from start to nest (Chebyshev steps,
-        a weaker bound, when ``geodesic_affordable`` is False)."""
+        """Steps until the last robot could arrive on its *initial* nest with nothing but static
+        walls in its way: max over robots of release step + geodesic steps from start to nest
+        (Chebyshev steps when ``geodesic_affordable`` is False). Not a bound when slots swap (a
+        swap gives a robot a nearer nest): see :attr:`group_makespan_bounds`. Kept as the
+        reference of protocols 1-3 and of the families' step limits."""
         starts, nests = self.robot_starts, self.robot_nests
         if self.geodesic_affordable:
             idx = np.arange(self.n_robots)
@@ -281,6 +284,42 @@ class Scenario:
         else:
             dist = np.abs(nests - starts).max(axis=1)
         return int(np.max(self.release_steps + dist))
+
+    @cached_property
+    def start_nest_steps(self) -> npt.NDArray[np.int64]:
+        """``(n_groups, S, S)``: steps from slot ``j``'s start to nest ``k`` of the same group,
+        around the static obstacles with corner cutting (Chebyshev steps when
+        ``geodesic_affordable`` is False): no robot can do better, whatever the env's settings."""
+        s, starts = self.group_size, np.array(self.starts, dtype=np.int64)
+        out = np.empty((self.n_groups, s, s), dtype=np.int64)
+        for g in range(self.n_groups):
+            nests = self.robot_nests[g * s : (g + 1) * s]
+            if self.geodesic_affordable:
+                fields = self.nest_distances[g * s : (g + 1) * s]  # (S nests, H, W)
+                out[g] = fields[:, starts[:, 0], starts[:, 1]].T
+            else:
+                out[g] = np.abs(starts[:, None, :] - nests[None, :, :]).max(axis=2)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def group_makespan_bounds(self) -> tuple[int, ...]:
+        """Per subgroup, a lower bound on the step its last robot arrives: its release step plus
+        the bottleneck assignment of its robots to its nests (the smallest, over the ways to
+        give every robot a nest of the group, of the largest start-to-nest distance). A slot
+        swap exchanges two robots' nests within a group, so whatever the swaps, the group ends
+        on some such assignment, each robot at least its distance away; a robot moves at most
+        one cell a step and enters the grid at its release step at the earliest."""
+        release = self.release_interval
+        return tuple(
+            g * release + bottleneck_assignment(self.start_nest_steps[g]) for g in range(self.n_groups)
+        )
+
+    @property
+    def makespan_bound(self) -> int:
+        """A lower bound on the makespan that holds whatever slots swap: the largest of
+        :attr:`group_makespan_bounds`."""
+        return max(self.group_makespan_bounds)
 
     # ------------------------------------------------------------------ ASCII maps
     @classmethod
