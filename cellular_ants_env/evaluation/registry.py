@@ -1,7 +1,7 @@
 """The policies known by name: the one registry the CLI, the demo and evaluation read.
 
 A name maps to a factory ``factory(env, seed=...)`` returning a policy of the project's
-protocol: ``random``, ``greedy``, ``ca_rules``, the centralised ``planner`` (it reads the
+protocol: ``random``, ``greedy``, ``ca_rules``, ``pibt`` (decentralised), the centralised ``planner`` (it reads the
 env's state, not observations: ``CENTRALISED``) and the shipped learned baselines with their
 members (:mod:`cellular_ants_env.training.shipped`). The learned ones need torch (the
 ``[train]`` extra), imported only when one is built.
@@ -14,7 +14,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Final
 
-from cellular_ants_env.planners import PlannerPolicy
+from cellular_ants_env.planners import PIBTPolicy, PlannerPolicy
 from cellular_ants_env.policies.base import BasePolicy, GreedyPolicy, RandomPolicy
 from cellular_ants_env.policies.ca_rules import CARulePolicy
 from cellular_ants_env.training.shipped import LEARNED, SEED_SEPARATOR, members, row_name, shipped_checkpoint
@@ -32,6 +32,7 @@ def _registry() -> dict[str, Callable[..., BasePolicy]]:
         "random": RandomPolicy,
         "greedy": GreedyPolicy,
         "ca_rules": CARulePolicy,
+        "pibt": PIBTPolicy,
         "planner": PlannerPolicy,
     }
     for name, seeds in LEARNED.items():

@@ -24,14 +24,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.core.distance import distance_fields
 from cellular_ants_env.errors import check_int
+from cellular_ants_env.planners.board import Board
 from cellular_ants_env.planners.spacetime import FOREVER, Reservations, SpaceTimeMap, search
 from cellular_ants_env.policies.base import BasePolicy, ObsArray
-from cellular_ants_env.types import ARRIVED, MOVES, WAITING
-
-#: Bits of the world's cell codes the planner reads: a moving obstacle covers the cell.
-_MOVER_BIT = 2
+from cellular_ants_env.types import ARRIVED, WAITING
 
 
 @dataclass(frozen=True)
@@ -140,54 +137,26 @@ class PlannerPolicy(BasePolicy):
         self._planned_nests: npt.NDArray[np.int64] | None = None
         self._movers: npt.NDArray[np.int64] | None = None
         self._incomplete = True
-        self._scenario: Any = None
+        self._board: Board | None = None
 
     def reset(self) -> None:
         super().reset()
         self._reset_state()
         self.replans = 0
 
-    # ------------------------------------------------------------------ the map
-    def _prepare(self) -> None:
-        """Per-episode data: the padded static map and a distance field per nest cell."""
-        scenario = self.env.scenario
-        self._scenario = scenario
-        h, w = scenario.height, scenario.width
-        self._pw = w + 2
-        static = np.ones((h + 2, w + 2), dtype=bool)
-        static[1:-1, 1:-1] = scenario.static_mask
-        self._static_open = ~static.reshape(-1)
-        self._corner_cutting = bool(self.env.config.corner_cutting)
-        nests = np.unique(scenario.robot_nests, axis=0)
-        fields = distance_fields(~scenario.static_mask, nests, corner_cutting=self._corner_cutting)
-        self._heuristics: dict[int, npt.NDArray[np.int32]] = {}
-        for (r, c), field in zip(nests.tolist(), fields):
-            padded = np.full((h + 2, w + 2), np.iinfo(np.int32).max // 4, dtype=np.int32)
-            padded[1:-1, 1:-1] = np.minimum(field, np.iinfo(np.int32).max // 4)
-            self._heuristics[(r + 1) * self._pw + c + 1] = padded.reshape(-1)
-        self._release = scenario.release_steps
-        self._index = {agent: i for i, agent in enumerate(self.env.possible_agents)}
-        self._offsets = {int(dr) * self._pw + int(dc): a for a, (dr, dc) in enumerate(MOVES.tolist())}
-
-    def _mover_cells(self) -> npt.NDArray[np.int64]:
-        world = getattr(self.env, "world", None)
-        if world is None or not self._scenario.moving_obstacles:
-            return np.zeros(0, dtype=np.int64)
-        code = world.code[: world.cells_per_grid]
-        return np.flatnonzero(code & _MOVER_BIT).astype(np.int64)
-
     # ------------------------------------------------------------------ acting
     def act(self, observations: dict[str, ObsArray]) -> dict[str, int]:
-        if self._scenario is None:
-            self._prepare()
+        if self._board is None:
+            self._board = Board.of(self.env)
+        board = self._board
         facts = self.env.simulation.facts(0)
-        movers = self._mover_cells()
+        movers = board.mover_cells(self.env)
         if self._needs_plan(facts, movers):
             self._plan(facts, movers)
         k = self._t - self._planned_at
         actions = {}
         for agent in observations:
-            robot = self._index[agent]
+            robot = board.index[agent]
             actions[agent] = self._action(robot, int(facts.cell[robot]), k)
         self._t += 1
         return actions
@@ -203,7 +172,8 @@ class PlannerPolicy(BasePolicy):
         j = k - start
         if j < 0 or j + 1 >= len(path):
             return 0
-        return self._offsets.get(path[j + 1] - cell, 0)
+        assert self._board is not None
+        return self._board.offsets.get(path[j + 1] - cell, 0)
 
     def _where_planned(self, robot: int, k: int) -> int | None:
         """The cell the plan puts ``robot`` on at time ``k`` (None: not yet on the grid)."""
@@ -230,10 +200,10 @@ class PlannerPolicy(BasePolicy):
         return False
 
     def _plan(self, facts: Any, movers: npt.NDArray[np.int64]) -> None:
+        board = self._board
+        assert board is not None
         self.replans += 1
-        open_cells = self._static_open.copy()
-        open_cells[movers] = False
-        grid = SpaceTimeMap(open_cells, self._pw, self._corner_cutting)
+        grid = SpaceTimeMap(board.open_now(movers), board.padded_width, board.corner_cutting)
         horizon = int(self.env.simulation.max_cycles[0]) - self._t
         home, tasks = [], []
         for robot in range(len(facts.cell)):
@@ -241,15 +211,15 @@ class PlannerPolicy(BasePolicy):
             if status == ARRIVED:
                 home.append(cell)
             elif status == WAITING:
-                earliest = max(int(self._release[robot]) - self._t, 1)
+                earliest = max(int(board.release_steps[robot]) - self._t, 1)
                 tasks.append(Task(robot, cell, earliest, nest, True))
             else:
                 tasks.append(Task(robot, cell, 0, nest, False))
         on_grid = [t for t in tasks if not t.waiting]
-        on_grid.sort(key=lambda t: (-int(self._heuristics[t.goal][t.cell]), t.robot))
+        on_grid.sort(key=lambda t: (-int(board.distances[t.goal][t.cell]), t.robot))
         waiting = sorted((t for t in tasks if t.waiting), key=lambda t: (t.earliest, t.robot))
         plans, unplanned = plan_all(
-            grid, on_grid + waiting, home, self._heuristics, max(horizon, 1), self.budget, self.restarts
+            grid, on_grid + waiting, home, board.distances, max(horizon, 1), self.budget, self.restarts
         )
         cells = {t.robot: t.cell for t in tasks if not t.waiting}
         stay = hold_back(plans, {robot: cells[robot] for robot in unplanned if robot in cells})

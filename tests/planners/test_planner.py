@@ -10,7 +10,7 @@ import pytest
 
 import cellular_ants_env as ca
 from cellular_ants_env.evaluation.registry import CENTRALISED, POLICIES
-from cellular_ants_env.planners import PlannerPolicy
+from cellular_ants_env.planners import PIBTPolicy, PlannerPolicy
 from cellular_ants_env.planners.spacetime import Reservations, SpaceTimeMap, search
 from cellular_ants_env.rollout import rollout
 from cellular_ants_env.scenarios.procedural import FAMILIES
@@ -107,3 +107,58 @@ def test_the_planner_is_registered_deterministic_and_marked_centralised() -> Non
         PlannerPolicy(ca.parallel_env("paper_rect")).act_batch(np.zeros((1, 1), dtype=np.float32))
     with pytest.raises(ValueError, match="planner budget must be >= 1"):
         PlannerPolicy(ca.parallel_env("paper_rect"), budget=0)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_pibt_never_asks_for_a_move_the_env_refuses_on_random_static_maps(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    scenario = dataclasses.replace(random_scenario(rng), moving_obstacles=(), max_steps=80)
+    env = ca.parallel_env(scenario, on_arrival="leave")
+    record = rollout(env, PIBTPolicy(env, seed=seed), 0)
+    assert record.metrics["collisions"] == 0
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_pibt_brings_every_robot_home_on_held_out_maps_of_every_family(family: str) -> None:
+    seed = FAMILIES[family].heldout_seeds[0]
+    env = ca.parallel_env(f"{family}/{seed}", on_arrival="leave")
+    metrics = rollout(env, PIBTPolicy(env, seed=0), 0).metrics
+    assert metrics["success"], f"{family}/{seed}"
+
+
+def test_pibt_asks_a_neighbour_to_step_aside_and_backtracks_when_it_cannot() -> None:
+    from cellular_ants_env.planners.board import Board
+    from cellular_ants_env.planners.pibt import Decision
+
+    env = ca.parallel_env(ca.Scenario.from_ascii("SS..NN\n.#####", n_groups=1, max_steps=20))
+    board = Board.of(env)
+
+    def cell(r: int, c: int) -> int:
+        return (r + 1) * board.padded_width + c + 1
+
+    rng = np.random.default_rng(0)
+    # robot 0 on (0, 0) wants (0, 1), robot 1's cell: robot 1 steps aside east (toward its
+    # nest) and robot 0 stays, to enter next step (it may not follow into a cell left now)
+    cells, nests = [cell(0, 0), cell(0, 1)], [cell(0, 4), cell(0, 5)]
+    d = Decision(board, board.static_open, cells, nests, {cells[0]: 0, cells[1]: 1}, set())
+    assert d.choose(0, rng, must_move=False)
+    assert d.next_cell == {1: cell(0, 2), 0: cell(0, 0)}
+    # robot 1 boxed in (a robot at home on (0, 2), robot 0 west of it, walls and (1, 0)
+    # taken by robot 3): it cannot step aside, so robot 0 takes its next cell (its own)
+    cells3 = [cell(0, 0), cell(0, 1), cell(0, 2), cell(1, 0)]
+    nests3 = [cell(0, 4), cell(0, 5), cell(0, 2), cell(0, 3)]
+    occupant = {c: i for i, c in enumerate(cells3)}
+    d = Decision(board, board.static_open, cells3, nests3, occupant, {2})
+    d.claimed.add(cell(1, 0))
+    d.next_cell[3] = cell(1, 0)
+    assert d.choose(0, rng, must_move=False)
+    assert d.next_cell[0] == cell(0, 0) and 1 not in d.next_cell
+
+
+def test_pibt_is_registered_and_deterministic_per_seed() -> None:
+    assert POLICIES["pibt"] is PIBTPolicy and "pibt" not in CENTRALISED
+    runs = []
+    for _ in range(2):
+        env = ca.parallel_env("corridors/1000000", on_arrival="leave")
+        runs.append(rollout(env, PIBTPolicy(env, seed=3), 0).as_dict())
+    assert runs[0] == runs[1]
