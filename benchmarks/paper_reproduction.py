@@ -12,7 +12,8 @@ subgroup's formation back in line before it arrives, and does it arrive together
 subgroup follow the first one's trail (share of its moves onto pheromone) and make fewer
 communications (formation-control decisions)?
 
-Part 2, past the paper: every procedural family on its first ``--maps`` held-out seeds, with the
+Part 2, past the paper: every procedural family of protocols 1-3 (``REPRODUCED``; the kinds of
+protocol 4 are measured by the leaderboard) on its first ``--maps`` held-out seeds, with the
 paper's rules, the extended rules, and the extended rules without corner cutting: success (every
 robot home, no collision), makespan over the lower bound, collisions, communications per
 subgroup; the failed maps are listed and one failure of the extended rules per family is drawn
@@ -43,6 +44,10 @@ from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.render.png import save_png
 from cellular_ants_env.rollout import EpisodeRecord, rollout
 from cellular_ants_env.scenarios import FAMILIES
+from cellular_ants_env.scenarios.procedural import HARD_FAMILIES, PAPER_FAMILIES
+
+#: The families of part 2 (the tables stay those of protocols 1-3 as families are added).
+REPRODUCED = (*PAPER_FAMILIES, *HARD_FAMILIES)
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PAPER_SCENARIOS = ("paper_rect", "paper_ellipse", "paper_dynamic")
@@ -119,7 +124,7 @@ def heldout_table(rows: list[dict[str, Any]]) -> str:
         "| collisions (total) | makespan / lower bound (median) | communications g0 / g1 (mean) | failed maps |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
-    for family in FAMILIES:
+    for family in REPRODUCED:
         for variant in HELDOUT_VARIANTS:
             eps = [r for r in rows if r["scenario"].startswith(family + "/") and r["variant"] == variant]
             if not eps:
@@ -161,7 +166,7 @@ def picture(scenario: str, seed: int, path: Path, play: bool) -> None:
 def draw_failures(rows: list[dict[str, Any]], out: Path) -> dict[str, str]:
     """One failed map of the extended rules per family (the fewest robots home), drawn at the end."""
     drawn = {}
-    for family in FAMILIES:
+    for family in REPRODUCED:
         failed = [
             r
             for r in rows
@@ -190,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     heldout_jobs = [
         (v, f"{name}/{seed}", 0)
         for v in HELDOUT_VARIANTS
-        for name, fam in FAMILIES.items()
+        for name, fam in ((n, FAMILIES[n]) for n in REPRODUCED)
         for seed in fam.heldout_seeds[:maps]
     ]
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
@@ -200,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     paper_md = paper_table(paper_rows)
     heldout_md = heldout_table(heldout_rows)
     failures = draw_failures(heldout_rows, args.out)
-    for family, fam in FAMILIES.items():
+    for family, fam in ((n, FAMILIES[n]) for n in REPRODUCED):
         picture(f"{family}/{fam.heldout_seeds[0]}", 0, args.out / f"family_{family}.png", play=False)
     drawn = "".join(f"\nDrawn failure ({family}): {name}\n" for family, name in failures.items())
     write_text(args.out / "paper_reproduction.json", json.dumps(paper_rows, indent=1))

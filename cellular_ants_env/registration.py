@@ -12,9 +12,11 @@ from cellular_ants_env.scenarios import FAMILIES, PRESETS
 NAMESPACE = "cellular_ants"
 VERSION = 4
 #: Registered ids: one per preset and one per procedural family (a new map every reset).
-#: A family whose maps differ in size cannot be one env's scenario (``large``, ``teams``): not registered.
+#: A family whose maps differ in size cannot be one env's scenario (``large``, ``teams``), and an
+#: out-of-distribution family has no training maps to draw (``labyrinths``, ``diagonals``): not registered.
 ENV_IDS: tuple[str, ...] = tuple(
-    f"{NAMESPACE}/{name}-v{VERSION}" for name in (*PRESETS, *(n for n, f in FAMILIES.items() if f.fixed_shape))
+    f"{NAMESPACE}/{name}-v{VERSION}"
+    for name in (*PRESETS, *(n for n, f in FAMILIES.items() if f.fixed_shape and f.trainable))
 )
 
 

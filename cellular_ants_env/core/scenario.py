@@ -311,9 +311,7 @@ class Scenario:
         on some such assignment, each robot at least its distance away; a robot moves at most
         one cell a step and enters the grid at its release step at the earliest."""
         release = self.release_interval
-        return tuple(
-            g * release + bottleneck_assignment(self.start_nest_steps[g]) for g in range(self.n_groups)
-        )
+        return tuple(g * release + bottleneck_assignment(self.start_nest_steps[g]) for g in range(self.n_groups))
 
     @property
     def makespan_bound(self) -> int:

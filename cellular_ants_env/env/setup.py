@@ -95,11 +95,17 @@ class ScenarioSource:
             return cls._mixture(list(scenario), overrides)
         family = FAMILIES[scenario] if isinstance(scenario, str) and scenario in FAMILIES else None
         if family is not None:
+            if not family.trainable:
+                raise ValueError(
+                    f"scenario {scenario!r}: {scenario!r} is an out-of-distribution family with no training maps "
+                    f"to draw; name one of its held-out maps as '{scenario}/<seed>' "
+                    f"({family.heldout_seeds.start}..{family.heldout_seeds.stop - 1})"
+                )
             if not family.fixed_shape:
                 raise ValueError(
                     f"scenario {scenario!r}: the maps of family {scenario!r} differ in size or team, and an env's "
                     f"size is fixed; name one map as '{scenario}/<seed>', or draw from a family of one size "
-                    f"({', '.join(n for n, f in FAMILIES.items() if f.fixed_shape)})"
+                    f"({', '.join(n for n, f in FAMILIES.items() if f.fixed_shape and f.trainable)})"
                 )
             base = family.make(family.train_seeds.start)
         elif isinstance(scenario, Scenario):

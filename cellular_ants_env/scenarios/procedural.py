@@ -267,6 +267,266 @@ def _draw_teams(rng: np.random.Generator) -> Draft:
     return Draft([_shape_in(rng, team, 1.0) for _ in range(int(rng.integers(1, 5)))], team=team)
 
 
+# ---------------------------------------------------------------------------- kinds of protocol 4
+#: The grid of most protocol-4 families: 27 x 29 cells, two subgroups of five 5 columns apart.
+KIND_TEAM = line_team(27, 29, 5, 2, 5)  # columns 4, 9, 14, 19, 24
+
+
+def _cells_of(mask: np.ndarray, top: int = 0) -> list[Cell]:
+    """The ``True`` cells of ``mask`` (rows from ``top``) as obstacle cells."""
+    return [(int(r) + top, int(c)) for r, c in np.argwhere(mask)]
+
+
+def _draw_rooms(rng: np.random.Generator) -> Draft:
+    """An office floor: 2-3 rows of 3-4 rooms between 1-cell walls, doors 1-2 cells wide (a
+    spanning tree of doors plus a few more), one to three doors into and out of the floor."""
+    team = KIND_TEAM
+    top, bottom = 3, team.row_max
+    rows, cols = int(rng.integers(2, 4)), int(rng.integers(3, 5))
+    walls_r = np.linspace(top, bottom, rows + 1).round().astype(int)
+    walls_c = np.linspace(-1, team.width, cols + 1).round().astype(int)
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    mask[walls_r, :] = True
+    inner = walls_c[1:-1]
+    mask[top : bottom + 1, inner] = True
+
+    def door_h(row: int, c0: int, c1: int) -> None:  # a door in the horizontal wall ``row``, columns c0..c1
+        w = int(rng.integers(1, 3))
+        col = int(rng.integers(c0 + 1, max(c0 + 2, c1 - w + 1)))
+        mask[row, col : min(col + w, c1)] = False
+
+    def door_v(col: int, r0: int, r1: int) -> None:
+        h = int(rng.integers(1, 3))
+        row = int(rng.integers(r0 + 1, max(r0 + 2, r1 - h + 1)))
+        mask[row : min(row + h, r1), col] = False
+
+    for _ in range(int(rng.integers(1, 4))):  # doors into the floor (top) and out of it (bottom)
+        k = int(rng.integers(0, cols))
+        door_h(int(walls_r[0]), int(walls_c[k]), int(walls_c[k + 1]))
+    for _ in range(int(rng.integers(1, 4))):
+        k = int(rng.integers(0, cols))
+        door_h(int(walls_r[-1]), int(walls_c[k]), int(walls_c[k + 1]))
+    # rooms joined by a random spanning tree of doors, then a few extra doors
+    rooms = [(i, j) for i in range(rows) for j in range(cols)]
+    joined, edges = {rooms[int(rng.integers(len(rooms)))]}, []
+    while len(joined) < len(rooms):
+        i, j = sorted(joined)[int(rng.integers(len(joined)))]
+        di, dj = [(0, 1), (1, 0), (0, -1), (-1, 0)][int(rng.integers(4))]
+        if (i + di, j + dj) in rooms and (i + di, j + dj) not in joined:
+            joined.add((i + di, j + dj))
+            edges.append(((i, j), (i + di, j + dj)))
+    for _ in range(int(rng.integers(0, 3))):
+        i, j = rooms[int(rng.integers(len(rooms)))]
+        di, dj = [(0, 1), (1, 0)][int(rng.integers(2))]
+        if (i + di, j + dj) in rooms:
+            edges.append(((i, j), (i + di, j + dj)))
+    for (i, j), (k, m) in edges:
+        if i == k:  # side by side: a door in the vertical wall between them
+            door_v(int(walls_c[max(j, m)]), int(walls_r[i]), int(walls_r[i + 1]))
+        else:
+            door_h(int(walls_r[max(i, k)]), int(walls_c[j]), int(walls_c[j + 1]))
+    return Draft([], cells=_cells_of(mask), team=team)
+
+
+def _draw_caves(rng: np.random.Generator) -> Draft:
+    """Cellular-automaton caves: 40-50% random rock smoothed 4 times (a cell is rock when 5 or
+    more of its 9-cell block are), between row 3 and three rows in front of the nests."""
+    team = KIND_TEAM
+    band = team.row_max - 3 + 1
+    rock = rng.random((band, team.width)) < float(rng.uniform(0.40, 0.50))
+    for _ in range(4):
+        padded = np.pad(rock, 1, constant_values=True)
+        count = sum(
+            padded[1 + dr : 1 + dr + band, 1 + dc : 1 + dc + team.width] for dr in (-1, 0, 1) for dc in (-1, 0, 1)
+        )
+        rock = count >= 5
+    return Draft([], cells=_cells_of(rock, 3), team=team)
+
+
+def _draw_combs(rng: np.random.Generator) -> Draft:
+    """A wall across the map with one gap near an end, and above it teeth hanging toward the
+    team every 2-4 columns: dead-end pockets 3-7 rows deep right on the way; 1-2 such combs."""
+    team = KIND_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    row, above = int(rng.integers(9, 12)), 1  # ``above``: the wall before (row 1: none)
+    for _ in range(int(rng.integers(1, 3))):
+        if row > team.row_max:
+            break
+        depth = min(int(rng.integers(3, 8)), row - above - 3)  # two free rows under the wall above
+        pitch = int(rng.integers(2, 5))
+        gap_w = int(rng.integers(1, 3))
+        east = rng.random() < 0.5
+        gap = team.width - gap_w if east else 0
+        mask[row, :] = True
+        mask[row, gap : gap + gap_w] = False
+        for col in range(int(rng.integers(1, pitch + 1)), team.width, pitch):
+            if not (gap - 1 <= col <= gap + gap_w):
+                mask[row - depth : row, col] = True
+        above = row
+        row += depth + int(rng.integers(3, 6))
+    return Draft([], cells=_cells_of(mask), team=team)
+
+
+def _draw_bottlenecks(rng: np.random.Generator) -> Draft:
+    """An hourglass: 1-2 walls across the map, each pierced by a single 1-cell gap, funnelled by
+    diagonal walls 2-5 rows tall on both sides; the whole team passes one cell at a time."""
+    team = KIND_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    row, above = int(rng.integers(9, 13)), 1  # ``above``: the last row of the wall before (1: none)
+    for _ in range(int(rng.integers(1, 3))):
+        if row > team.row_max - 1:
+            break
+        thick = int(rng.integers(1, 3))
+        gap = int(rng.integers(3, team.width - 3))
+        mask[row : row + thick, :] = True
+        mask[row : row + thick, gap] = False
+        funnel = min(int(rng.integers(2, 6)), row - above - 3)
+        for k in range(1, funnel + 1):  # two-cell-thick diagonals: no corner slips through
+            for col in (gap - 1 - k, gap - k, gap + k, gap + 1 + k):
+                if 0 <= col < team.width and col != gap:
+                    mask[row - k, col] = True
+        above = row + thick - 1
+        row += thick + funnel + int(rng.integers(3, 6))
+    return Draft([], cells=_cells_of(mask), team=team)
+
+
+#: The team of ``boxed_starts``: starts in row 4, inside a box.
+BOXED_TEAM = Team(27, 29, tuple((4, c) for c in (4, 9, 14, 19, 24)), KIND_TEAM.nests)
+
+
+def _draw_boxed_starts(rng: np.random.Generator) -> Draft:
+    """The starts inside a box whose only door (1-2 cells) faces away from the nests (in its
+    top or, half the time, its side, up to the box's mid-height), and 0-3 rectangles beyond."""
+    team = BOXED_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    left, right = int(rng.integers(1, 4)), team.width - 1 - int(rng.integers(1, 4))
+    top, bottom = int(rng.integers(1, 3)), int(rng.integers(6, 9))
+    mask[top, left : right + 1] = mask[bottom, left : right + 1] = True
+    mask[top : bottom + 1, left] = mask[top : bottom + 1, right] = True
+    w = int(rng.integers(1, 3))
+    if rng.random() < 0.5:  # a door in the top wall
+        col = int(rng.integers(left + 1, right - w + 1))
+        mask[top, col : col + w] = False
+    else:  # a door in a side wall, in its upper half
+        side = left if rng.random() < 0.5 else right
+        row = int(rng.integers(top + 1, max(top + 2, (top + bottom) // 2 + 1)))
+        mask[row : row + w, side] = False
+    shapes: list[Shape] = []
+    for _ in range(int(rng.integers(0, 4))):
+        height, width = int(rng.integers(1, 4)), int(rng.integers(2, 8))
+        row = int(rng.integers(bottom + 2, team.row_max - height + 2))
+        shapes.append(Rect(row, int(rng.integers(0, team.width - width + 1)), height, width))
+    return Draft(shapes, cells=_cells_of(mask), team=team)
+
+
+def _draw_bays(rng: np.random.Generator) -> Draft:
+    """Every nest column in a parking bay: walls between the bays from the nests up 3-5 rows, the
+    bays open at the top or, for some, by a turn (an L); 1-3 rectangles in the open field."""
+    team = KIND_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    cols = team.columns
+    depth = int(rng.integers(3, 6))
+    first = team.height - len(team.nests) - depth + 1  # the bay's mouth row
+    for col in cols:
+        mask[first:, col - 1] = mask[first:, col + 1] = True
+        if rng.random() < 0.4:  # an L: the mouth is closed and opened on one side, a row down
+            mask[first, col] = True
+            side = col - 1 if rng.random() < 0.5 else col + 1
+            mask[first + 1, side] = False
+            mask[first, side] = True
+    shapes: list[Shape] = []
+    for _ in range(int(rng.integers(1, 4))):
+        height, width = int(rng.integers(1, 4)), int(rng.integers(2, 8))
+        row = int(rng.integers(3, first - height - 1))
+        shapes.append(Rect(row, int(rng.integers(0, team.width - width + 1)), height, width))
+    return Draft(shapes, cells=_cells_of(mask), team=team)
+
+
+def _draw_pillars(rng: np.random.Generator) -> Draft:
+    """A forest of 1x1 or 2x2 pillars on a lattice of pitch 2-4 with jitter, a few missing."""
+    team = KIND_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    pitch, size = int(rng.integers(2, 5)), int(rng.integers(1, 3))
+    pitch = max(pitch, size + 1)
+    for row in range(3, team.row_max - size + 2, pitch):
+        for col in range(int(rng.integers(0, pitch)), team.width - size + 1, pitch):
+            if rng.random() < 0.15:
+                continue
+            r = min(max(3, row + int(rng.integers(-1, 2)) * (pitch > 2)), team.row_max - size + 1)
+            mask[r : r + size, col : col + size] = True
+    return Draft([], cells=_cells_of(mask), team=team)
+
+
+def _draw_warehouse(rng: np.random.Generator) -> Draft:
+    """Shelf rows: 2-4 bands of shelves 1-2 rows thick, cut into racks 4-9 cells long by
+    aisles 1-2 cells wide, the aisles of one band offset from the next."""
+    team = KIND_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    bands = int(rng.integers(2, 5))
+    rows = np.linspace(4, team.row_max - 1, bands).round().astype(int)
+    for row in rows:
+        thick = int(rng.integers(1, 3))
+        col = int(rng.integers(0, 4))
+        while col < team.width:
+            length = int(rng.integers(4, 10))
+            mask[row : row + thick, col : col + length] = True
+            col += length + int(rng.integers(1, 3))
+    return Draft([], cells=_cells_of(mask), team=team)
+
+
+#: The team of ``labyrinths``: starts in row 0, the nests at the centre of the rings.
+LABYRINTH_TEAM = Team(
+    33, 33, tuple((0, c) for c in (8, 12, 16, 20, 24)), (tuple((17, c) for c in (12, 14, 16, 18, 20)),)
+)
+
+
+def _draw_labyrinths(rng: np.random.Generator) -> Draft:
+    """2-3 concentric rectangular rings around the nests at the map's centre, each with one
+    opening 1-2 cells wide on a side drawn at random (never the side of the ring inside it)."""
+    team = LABYRINTH_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    last = -1
+    for k in range(int(rng.integers(2, 4))):
+        top, bottom, left, right = 15 - 3 * k, 19 + 3 * k, 10 - 3 * k, 22 + 3 * k
+        mask[top, left : right + 1] = mask[bottom, left : right + 1] = True
+        mask[top : bottom + 1, left] = mask[top : bottom + 1, right] = True
+        side = int(rng.integers(4))
+        while side == last:
+            side = int(rng.integers(4))
+        last = side
+        w = int(rng.integers(1, 3))
+        if side in (0, 1):  # top or bottom
+            col = int(rng.integers(left + 1, right - w + 1))
+            mask[top if side == 0 else bottom, col : col + w] = False
+        else:
+            row = int(rng.integers(top + 1, bottom - w + 1))
+            mask[row : row + w, left if side == 2 else right] = False
+    return Draft([], cells=_cells_of(mask), team=team)
+
+
+def _draw_diagonals(rng: np.random.Generator) -> Draft:
+    """1-3 diagonal walls across the map at 45 degrees, each solid (two cells thick) or leaky
+    (one cell thick: its cells touch only at corners, passable with corner cutting), with 0-1
+    gaps."""
+    team = KIND_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    for _ in range(int(rng.integers(1, 4))):
+        solid = rng.random() < 0.5
+        row0 = int(rng.integers(3, team.row_max - 3))
+        length = int(rng.integers(8, 20))
+        col0 = int(rng.integers(0, team.width - 4))
+        down = rng.random() < 0.5  # toward the east: down-right or up-right
+        gap = int(rng.integers(0, length)) if rng.random() < 0.5 else -1
+        for k in range(length):
+            r, c = row0 + (k if down else -k), col0 + k
+            if not (3 <= r <= team.row_max and 0 <= c < team.width) or abs(k - gap) <= 1:
+                continue
+            mask[r, c] = True
+            if solid and c + 1 < team.width:
+                mask[r, c + 1] = True
+    return Draft([], cells=_cells_of(mask), team=team)
+
+
 @dataclass(frozen=True)
 class Family:
     """A procedural family: ``make(seed)`` builds map ``seed``; seed ranges are disjoint."""
@@ -281,10 +541,18 @@ class Family:
     fixed_shape: bool = True
     #: ``max_steps = max(100, 2 * lower bound + 10)`` instead of the paper's 100.
     longer: bool = False
+    #: False for the out-of-distribution kinds: no training seeds, never drawn for training.
+    trainable: bool = True
 
     def check_seed(self, seed: int) -> int:
         """``seed`` if it lies in one of the family's seed ranges, else ``ValueError``."""
         seed = check_int(f"{self.name} seed", seed, minimum=0)
+        if not self.trainable and seed in self.train_seeds:
+            raise ValueError(
+                f"{self.name} is an out-of-distribution family: it has no training maps (seed {seed}); "
+                f"allowed: held-out {self.heldout_seeds.start}..{self.heldout_seeds.stop - 1}, "
+                f"validation {self.validation_seeds.start}..{self.validation_seeds.stop - 1}"
+            )
         if not any(seed in r for r in (self.train_seeds, self.heldout_seeds, self.validation_seeds)):
             ranges = ", ".join(
                 f"{kind} {r.start}..{r.stop - 1}"
@@ -393,9 +661,92 @@ FAMILIES = {
             fixed_shape=False,
             longer=True,
         ),
+        Family(
+            "rooms",
+            "An office floor: 2-3 rows of 3-4 rooms between 1-cell walls with 1-2 cell doors (a spanning "
+            "tree of doors and a few more), 1-3 doors in and out, on 27 x 29 cells.",
+            _draw_rooms,
+            longer=True,
+        ),
+        Family(
+            "caves",
+            "Cellular-automaton caves: 40-50% random rock smoothed four times (rock where 5 of a "
+            "cell's 9-cell block are), on 27 x 29 cells.",
+            _draw_caves,
+            longer=True,
+        ),
+        Family(
+            "combs",
+            "1-2 walls across with one gap near an end, and teeth every 2-4 columns above them: dead-end "
+            "pockets 3-7 rows deep on the way, on 27 x 29 cells.",
+            _draw_combs,
+            longer=True,
+        ),
+        Family(
+            "bottlenecks",
+            "1-2 walls across, each with a single 1-cell gap funnelled by solid diagonals: the team "
+            "passes one robot at a time, on 27 x 29 cells.",
+            _draw_bottlenecks,
+            longer=True,
+        ),
+        Family(
+            "boxed_starts",
+            "The starts (row 4) inside a box whose only door faces away from the nests (top, or the "
+            "upper half of a side), 0-3 rectangles beyond, on 27 x 29 cells.",
+            _draw_boxed_starts,
+            longer=True,
+        ),
+        Family(
+            "bays",
+            "Every nest column in a 1-cell parking bay 3-5 rows deep, some entered by a turn (an L), "
+            "1-3 rectangles in the field, on 27 x 29 cells.",
+            _draw_bays,
+            longer=True,
+        ),
+        Family(
+            "pillars",
+            "A forest of 1x1 or 2x2 pillars on a lattice of pitch 2-4 with jitter, on 27 x 29 cells.",
+            _draw_pillars,
+            longer=True,
+        ),
+        Family(
+            "warehouse",
+            "2-4 bands of shelves 1-2 rows thick cut into racks 4-9 long by aisles 1-2 wide, on 27 x 29 cells.",
+            _draw_warehouse,
+            longer=True,
+        ),
+        Family(
+            "labyrinths",
+            "Out of distribution (no training maps): 2-3 concentric rings with one opening each "
+            "around the nests at the centre, one subgroup of five, on 33 x 33 cells.",
+            _draw_labyrinths,
+            longer=True,
+            trainable=False,
+        ),
+        Family(
+            "diagonals",
+            "Out of distribution (no training maps): 1-3 diagonal walls at 45 degrees, solid or leaky "
+            "(cells touching at corners only), on 27 x 29 cells.",
+            _draw_diagonals,
+            longer=True,
+            trainable=False,
+        ),
     )
 }
 #: The families of protocols 1 and 2, on the paper's grid and team.
 PAPER_FAMILIES: tuple[str, ...] = ("rects", "ellipses", "mixed", "moving")
 #: The harder families of protocol 3.
 HARD_FAMILIES: tuple[str, ...] = ("traps", "corridors", "mazes", "dense", "large", "teams")
+#: The kinds of maps protocol 4 adds, each with training, held-out and validation seeds.
+KIND_FAMILIES: tuple[str, ...] = (
+    "rooms",
+    "caves",
+    "combs",
+    "bottlenecks",
+    "boxed_starts",
+    "bays",
+    "pillars",
+    "warehouse",
+)
+#: Kinds of protocol 4 that nothing trains on (no training seeds): its out-of-distribution block.
+OOD_FAMILIES: tuple[str, ...] = ("labyrinths", "diagonals")

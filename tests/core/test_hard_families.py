@@ -9,21 +9,28 @@ import pytest
 
 import cellular_ants_env as ca
 from cellular_ants_env.scenarios import FAMILIES
-from cellular_ants_env.scenarios.procedural import HARD_FAMILIES, PAPER_FAMILIES, VALIDATION_SEEDS
+from cellular_ants_env.scenarios.procedural import (
+    HARD_FAMILIES,
+    KIND_FAMILIES,
+    OOD_FAMILIES,
+    PAPER_FAMILIES,
+    VALIDATION_SEEDS,
+)
 
 SEEDS = [*range(1_000_000, 1_000_012), *range(3), VALIDATION_SEEDS.start]
 
 
 def test_family_lists() -> None:
-    assert set(PAPER_FAMILIES) | set(HARD_FAMILIES) == set(FAMILIES)
-    assert not set(PAPER_FAMILIES) & set(HARD_FAMILIES)
+    lists = (PAPER_FAMILIES, HARD_FAMILIES, KIND_FAMILIES, OOD_FAMILIES)
+    assert set().union(*lists) == set(FAMILIES)
+    assert sum(len(x) for x in lists) == len(FAMILIES)  # disjoint
     for name in PAPER_FAMILIES:
         assert not FAMILIES[name].longer and FAMILIES[name].make(1_000_000).max_steps == 100
 
 
-@pytest.mark.parametrize("name", HARD_FAMILIES)
+@pytest.mark.parametrize("name", HARD_FAMILIES + KIND_FAMILIES + OOD_FAMILIES)
 def test_episodes_are_longer_by_the_documented_rule(name: str) -> None:
-    for seed in SEEDS[:4]:
+    for seed in SEEDS[:4] if FAMILIES[name].trainable else SEEDS[:2]:
         s = FAMILIES[name].make(seed)
         assert s.max_steps == max(100, 2 * s.makespan_lower_bound + 10)
 

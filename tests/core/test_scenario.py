@@ -154,7 +154,8 @@ def test_seed_ranges_are_disjoint() -> None:
 @pytest.mark.parametrize("family", list(FAMILIES))
 def test_families_are_deterministic_and_solvable(family: str) -> None:
     maker = FAMILIES[family]
-    for seed in [*range(5), *range(HELDOUT_SEEDS.start, HELDOUT_SEEDS.start + 20)]:
+    train = range(5) if maker.trainable else range(0)  # an out-of-distribution family has no training maps
+    for seed in [*train, *range(HELDOUT_SEEDS.start, HELDOUT_SEEDS.start + 20)]:
         a, b = maker.make(seed), maker.make(seed)
         assert a == b
         blocked = a.static_mask.copy()
@@ -163,7 +164,8 @@ def test_families_are_deterministic_and_solvable(family: str) -> None:
         labels = component_labels(~blocked)
         for (sr, sc), (nr, nc) in zip(a.robot_starts.tolist(), a.robot_nests.tolist()):
             assert labels[sr, sc] >= 0 and labels[sr, sc] == labels[nr, nc]
-    assert len({maker.make(s).to_ascii() for s in range(20)}) > 10  # seeds give different maps
+    seeds = range(HELDOUT_SEEDS.start, HELDOUT_SEEDS.start + 20)
+    assert len({maker.make(s).to_ascii() for s in seeds}) > 10  # seeds give different maps
     if family == "moving":
         assert all(maker.make(s).moving_obstacles for s in range(10))
 
