@@ -17,7 +17,13 @@ import numpy as np
 import cellular_ants_env
 from cellular_ants_env.backends import BACKEND_NAMES
 from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
-from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, PROTOCOL_VERSIONS, get_suite, suite_names
+from cellular_ants_env.evaluation.protocol import (
+    PROTOCOL_VERSION,
+    PROTOCOL_VERSIONS,
+    REFERENCE_PLANNER,
+    get_suite,
+    suite_names,
+)
 from cellular_ants_env.evaluation.registry import POLICIES, policy_names
 from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate
 
@@ -141,6 +147,8 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 
     chosen = "the default" if args.policies == list(DEFAULT_POLICIES) else "chosen with --policies"
     line = f"policies: {' '.join(args.policies)} ({chosen}); output: {args.out}"
+    if args.protocol >= "4" and REFERENCE_PLANNER not in args.policies:
+        line += f"; {REFERENCE_PLANNER} added (protocol {args.protocol} compares every policy with it)"
     start = time.perf_counter()
     run_leaderboard(
         args.out,
@@ -154,7 +162,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         announce=lambda: print(line, file=sys.stderr, flush=True),
         **ray_options(args),
     )
-    print((Path(args.out) / f"{table_stem(args.quick)}.md").read_text())
+    print((Path(args.out) / f"{table_stem(args.quick, args.protocol)}.md").read_text())
     print(f"written to {args.out} in {time.perf_counter() - start:.1f} s")
     return 0
 

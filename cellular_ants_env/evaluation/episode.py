@@ -15,7 +15,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from cellular_ants_env.evaluation.protocol import METRICS, ON_ARRIVAL, PROTOCOL_VERSION
+from cellular_ants_env.evaluation.protocol import ON_ARRIVAL, PROTOCOL_VERSION, metrics_of
 from cellular_ants_env.evaluation.registry import POLICIES
 from cellular_ants_env.policies.base import BasePolicy
 
@@ -130,7 +130,20 @@ def run_episode(
     metrics = dict(record.metrics)
     metrics["makespan_ratio"] = metrics["makespan"] / max(metrics["makespan_lower_bound"], 1)
     metrics["communications"] = sum(g.communications for g in record.groups)
-    missing = set(METRICS) - set(metrics)
+    groups: list[dict[str, Any]] = [
+        {"arrival_steps": g.arrival_steps, "communications": g.communications, "arrived_together": g.arrived_together}
+        for g in record.groups
+    ]
+    if protocol >= "4":
+        costs = [
+            group_costs(g.arrival_steps, k * s.release_interval, metrics["steps"]) for k, g in enumerate(record.groups)
+        ]
+        for group, (makespan, cost), bound in zip(groups, costs, s.group_makespan_bounds):
+            group.update(makespan=makespan, sum_of_costs=cost, bound=bound)
+        metrics["makespan_bound"] = s.makespan_bound
+        metrics["makespan_over_bound"] = metrics["makespan"] / max(s.makespan_bound, 1)
+        metrics["sum_of_costs"] = sum(cost for _, cost in costs)
+    missing = set(metrics_of(protocol)) - set(metrics)
     if missing:  # the protocol's metrics are a contract of the records
         raise RuntimeError(f"episode metrics lack {sorted(missing)}")
     return {
@@ -152,13 +165,14 @@ def run_episode(
             "max_steps": s.max_steps,
         },
         "metrics": metrics,
-        "groups": [
-            {
-                "arrival_steps": g.arrival_steps,
-                "communications": g.communications,
-                "arrived_together": g.arrived_together,
-            }
-            for g in record.groups
-        ],
+        "groups": groups,
         **provenance(),
     }
+
+
+def group_costs(arrival_steps: list[int], release: int, steps: int) -> tuple[int, int]:
+    """A subgroup's makespan (its last arrival step; ``steps``, the episode's length, when a robot
+    is not home) and sum of costs (over its robots, steps from the release to the arrival, or to
+    the episode's end for a robot not home)."""
+    done = [step if step >= 0 else steps for step in arrival_steps]
+    return max(done), sum(step - release for step in done)

@@ -18,9 +18,17 @@ from typing import Any
 from cellular_ants_env.errors import check_choice
 from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
 from cellular_ants_env.evaluation.log import EpisodeLog, record_key
-from cellular_ants_env.evaluation.protocol import HEADLINE, PROTOCOL_VERSION, PROTOCOL_VERSIONS, suites
+from cellular_ants_env.evaluation.protocol import (
+    PROTOCOL_VERSION,
+    PROTOCOL_VERSIONS,
+    REFERENCE_PLANNER,
+    VS_PLANNER,
+    headline_of,
+    suites,
+)
+from cellular_ants_env.evaluation.registry import CENTRALISED
 from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, check_executor, evaluate
-from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise
+from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise, versus
 from cellular_ants_env.files import write_text
 from cellular_ants_env.training.shipped import member_checkpoint, members, row_name
 
@@ -48,6 +56,8 @@ def run_leaderboard(
     out = Path(out)
     check_choice("protocol version", version, PROTOCOL_VERSIONS)
     check_executor(executor, ray_address)
+    if version >= "4" and REFERENCE_PLANNER not in policies:  # every policy is compared with it
+        policies = (*policies, REFERENCE_PLANNER)
     for spec in policies:
         policy_factory(spec)
     entries: list[tuple[str, str | None]] = []
@@ -95,33 +105,60 @@ def run_leaderboard(
             notes.append(f"{log.duplicates} duplicate record(s) in episodes.jsonl were counted once.")
         if log.set_aside:
             notes.append(f"{log.set_aside} torn line(s) were set aside in episodes.jsonl.corrupt.")
-    rows = aggregate(records)
-    stem = table_stem(quick)
+    rows = table_rows(records, version)
+    stem = table_stem(quick, version)
     table = markdown_table(rows, version, quick)
     write_text(out / f"{stem}.md", table + "".join(f"\n{n}\n" for n in notes))
-    write_text(out / f"{stem}.csv", csv_table(rows))
+    write_text(out / f"{stem}.csv", csv_table(rows, version))
     for note in notes:
         print(note)
     if plots:
         from cellular_ants_env.evaluation.plots import write_plots
 
-        write_plots(rows, records, out, suffix="_quick" if quick else "")
+        suffix = table_stem(quick, version).removeprefix("LEADERBOARD")
+        write_plots(rows, records, out, suffix=suffix)
     return rows
 
 
-def table_stem(quick: bool) -> str:
-    """The leaderboard's file name without suffix: a quick run never writes over the full table."""
-    return "LEADERBOARD_quick" if quick else "LEADERBOARD"
+#: The pairs (metric, its ratio to the planner's) of protocol 4's tables.
+PLANNER_PAIRS = (("makespan", VS_PLANNER[0]), ("sum_of_costs", VS_PLANNER[1]))
+
+
+def table_rows(records: list[dict[str, Any]], version: str) -> list[dict[str, Any]]:
+    """The aggregated rows of protocol ``version``'s table (from protocol 4: each episode's
+    makespan and sum of costs over the planner's on the same episode first)."""
+    if version >= "4":
+        records = versus(records, REFERENCE_PLANNER, PLANNER_PAIRS)
+    return aggregate(records, headline_of(version))
+
+
+def table_stem(quick: bool, version: str = PROTOCOL_VERSION) -> str:
+    """The leaderboard's file name without suffix: a quick run never writes over the full table,
+    nor a table of an earlier protocol over the current one (``LEADERBOARD_v3``)."""
+    stem = "LEADERBOARD" if version == PROTOCOL_VERSION else f"LEADERBOARD_v{version}"
+    return f"{stem}_quick" if quick else stem
 
 
 #: What the title of a quick table adds.
 QUICK_TITLE = " (QUICK: a few episodes per suite for a smoke test, not the leaderboard)"
-#: Metrics of the tables that are not proportions (mean and IQM each).
-SCORES: tuple[str, ...] = tuple(m for m in HEADLINE if m not in PROPORTIONS)
 
 
-def _ci(e: Estimate) -> str:
-    return f"{e.value:.3f} [{e.low:.3f}, {e.high:.3f}]"
+def scores(version: str) -> tuple[str, ...]:
+    """Metrics of protocol ``version``'s tables that are not proportions (mean and IQM each)."""
+    return tuple(m for m in headline_of(version) if m not in PROPORTIONS)
+
+
+def _ci(e: Estimate | None) -> str:
+    return "-" if e is None else f"{e.value:.3f} [{e.low:.3f}, {e.high:.3f}]"
+
+
+def _policy_cell(policy: str) -> str:
+    return f"{policy} (centralised)" if policy in CENTRALISED else policy
+
+
+def _suite_cell(suite: str, version: str) -> str:
+    ood = {s.name for s in suites(True, version) if s.ood}
+    return f"{suite} (ood)" if suite in ood else suite
 
 
 def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION, quick: bool = False) -> str:
@@ -129,7 +166,8 @@ def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION, 
     other headline metrics, the distinct outcomes, and success and makespan against the CA rules."""
     success = normalise(rows, REFERENCE, "success", "mean")
     makespan = normalise(rows, REFERENCE, "makespan_ratio")
-    head = " | ".join(f"{m} mean [95% CI] | {m} IQM [95% CI]" for m in SCORES)
+    score_names = scores(version)
+    head = " | ".join(f"{m} mean [95% CI] | {m} IQM [95% CI]" for m in score_names)
     lines = [
         f"Protocol {version}{QUICK_TITLE if quick else ''}. 'all home' (every robot reached its nest) and "
         "'clean' (all home, no "
@@ -140,11 +178,12 @@ def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION, 
         "makespan-ratio IQM over theirs (lower is better). A learned baseline's row pools its shipped "
         "training seeds ('seeds'; 'all home by seed' lists each seed's rate): its intervals are across "
         "seeds and episodes (seeds resampled, then each seed's episodes), and a proportion's interval "
-        "also holds the pooled Wilson interval. Per-episode records: episodes.jsonl.",
+        "also holds the pooled Wilson interval. Per-episode records: episodes.jsonl."
+        + (PROTOCOL_4_NOTE if version >= "4" else ""),
         "",
         f"| policy | suite | episodes | seeds | distinct | all home [95% CI] | clean [95% CI] | {head} "
         "| success / CA | makespan / CA | all home by seed |",
-        "|---|---|---:|---:|---:|" + "---:|" * (2 + 2 * len(SCORES) + 2) + "---|",
+        "|---|---|---:|---:|---:|" + "---:|" * (2 + 2 * len(score_names) + 2) + "---|",
     ]
 
     def shown(value: float | None) -> str:
@@ -154,23 +193,35 @@ def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION, 
         return " / ".join(f"{v:.2f}" for v in row["by_seed"]) if row["seeds"] > 1 else "-"
 
     for r in rows:
-        cells = [f"{_ci(r[m]['mean'])} | {_ci(r[m]['iqm'])}" for m in SCORES]
+        cells = [f"{_ci(r[m]['mean'])} | {_ci(r[m]['iqm'])}" if m in r else "- | -" for m in score_names]
         key = (r["policy"], r["suite"])
         lines.append(
-            f"| {r['policy']} | {r['suite']} | {r['episodes']} | {r['seeds']} | {r['distinct']} "
+            f"| {_policy_cell(r['policy'])} | {_suite_cell(r['suite'], version)} | {r['episodes']} | {r['seeds']} "
+            f"| {r['distinct']} "
             f"| {_ci(r['success']['mean'])} | {_ci(r['clean']['mean'])} | {' | '.join(cells)} "
             f"| {shown(success.get(key))} | {shown(makespan.get(key))} | {by_seed(r)} |"
         )
     return "\n".join(lines) + "\n"
 
 
-def csv_table(rows: list[dict[str, Any]]) -> str:
+#: What protocol 4's table says of its columns.
+PROTOCOL_4_NOTE = (
+    " Protocol 4: 'makespan_vs_planner' and 'sum_of_costs_vs_planner' are each episode's makespan"
+    " and sum of costs over the centralised planner's on the same episode (1: as good as the planner);"
+    " 'makespan_over_bound' is over a lower bound that holds whatever slots swap; 'collisions' are"
+    " the refused moves. '(centralised)' marks a policy that reads the whole state, not observations;"
+    " '(ood)' a kind of map with no training maps, out of distribution for every policy."
+)
+
+
+def csv_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer)
+    score_names = scores(version)
     header = ["policy", "suite", "episodes", "seeds", "distinct"]
     for m in PROPORTIONS:
         header += [f"{m}_rate", f"{m}_low", f"{m}_high"]
-    for m in SCORES:
+    for m in score_names:
         header += [f"{m}_iqm", f"{m}_iqm_low", f"{m}_iqm_high", f"{m}_mean", f"{m}_mean_low", f"{m}_mean_high"]
     success = normalise(rows, REFERENCE, "success", "mean")
     makespan = normalise(rows, REFERENCE, "makespan_ratio")
@@ -180,7 +231,10 @@ def csv_table(rows: list[dict[str, Any]]) -> str:
         for m in PROPORTIONS:
             e = r[m]["mean"]
             values += [e.value, e.low, e.high]
-        for m in SCORES:
+        for m in score_names:
+            if m not in r:
+                values += [""] * 6
+                continue
             values += [
                 r[m]["iqm"].value,
                 r[m]["iqm"].low,

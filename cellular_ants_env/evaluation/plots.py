@@ -35,15 +35,21 @@ def write_plots(rows: list[dict[str, Any]], records: list[dict[str, Any]], out: 
     policies = sorted({r["policy"] for r in rows})
     suites = list(dict.fromkeys(r["suite"] for r in rows))
     written = []
+    makespan = ("makespan_ratio", "iqm", "makespan / lower bound (IQM, 95% CI)", f"makespan{suffix}.png")
+    if any("makespan_vs_planner" in r for r in rows):  # protocol 4: against the planner, episode by episode
+        makespan = ("makespan_vs_planner", "iqm", "makespan / planner's (IQM, 95% CI)", f"makespan{suffix}.png")
     for metric, statistic, title, name in (
         ("success", "mean", "episodes with every robot home (mean, 95% CI)", f"success{suffix}.png"),
-        ("makespan_ratio", "iqm", "makespan / lower bound (IQM, 95% CI)", f"makespan{suffix}.png"),
+        makespan,
     ):
         fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(suites), 3.2))
         width = 0.8 / max(len(policies), 1)
         for k, policy in enumerate(policies):
             est = [
-                next((r[metric][statistic] for r in rows if r["policy"] == policy and r["suite"] == s), None)
+                next(
+                    (r[metric][statistic] for r in rows if r["policy"] == policy and r["suite"] == s and metric in r),
+                    None,
+                )
                 for s in suites
             ]
             x = np.arange(len(suites)) + (k - (len(policies) - 1) / 2) * width

@@ -30,11 +30,11 @@ from cellular_ants_env.training.shipped import LEARNED, shipped_checkpoint
 
 
 def _default_policies() -> tuple[str, ...]:
-    """random, greedy, the CA rules, and each learned baseline whose shipped checkpoints are all
-    there, when torch (the ``[train]`` extra) is installed."""
+    """random, greedy, the CA rules, the planners (``pibt``, ``planner``) and each learned
+    baseline whose shipped checkpoints are all there, when torch (the ``[train]`` extra) is installed."""
     import importlib.util
 
-    base = ("random", "greedy", "ca_rules")
+    base = ("random", "greedy", "ca_rules", "pibt", "planner")
     if importlib.util.find_spec("torch") is None:
         return base
     learned = [

@@ -139,6 +139,28 @@ def _strata(eps: list[dict[str, Any]], value: Callable[[dict[str, Any]], float])
     return [np.array(v) for _, v in sorted(by_scenario.items())]
 
 
+def versus(records: list[dict[str, Any]], reference: str, pairs: tuple[tuple[str, str], ...]) -> list[dict[str, Any]]:
+    """``records`` with, for each ``(metric, name)`` of ``pairs``, ``metrics[name]`` = the
+    record's ``metric`` over the ``reference`` policy's on the same episode (protocol, suite,
+    scenario, seed, backend); records without such a reference episode are returned as they are."""
+
+    def key(r: dict[str, Any]) -> tuple[Any, ...]:
+        return (r["protocol"], r["suite"], r["scenario"], r["seed"], r["backend"])
+
+    ref = {key(r): r["metrics"] for r in records if label(r) == reference}
+    out = []
+    for r in records:
+        base = ref.get(key(r))
+        if base is None or any(metric not in r["metrics"] or metric not in base for metric, _ in pairs):
+            out.append(r)
+            continue
+        metrics = dict(r["metrics"])
+        for metric, name in pairs:
+            metrics[name] = float(r["metrics"][metric]) / max(float(base[metric]), 1.0)
+        out.append({**r, "metrics": metrics})
+    return out
+
+
 def _metric(name: str) -> Callable[[dict[str, Any]], float]:
     return lambda m: float(m[name])
 
@@ -179,6 +201,8 @@ def aggregate(records: list[dict[str, Any]], metrics: tuple[str, ...] = HEADLINE
         for metric in metrics:
             if metric in PROPORTIONS:
                 continue
+            if not all(metric in e["metrics"] for e in eps):  # e.g. no reference episode to compare with
+                continue
             if across:
                 split = [_strata(run, _metric(metric)) for run in runs.values()]
                 row[metric] = {"mean": seed_bootstrap(split, "mean"), "iqm": seed_bootstrap(split, "iqm")}
@@ -204,9 +228,9 @@ def normalise(
     rows: list[dict[str, Any]], reference: str, metric: str, statistic: str = "iqm"
 ) -> dict[tuple[str, str], float | None]:
     """``statistic`` of ``metric`` of each (policy, suite) over the reference policy's (None if 0)."""
-    ref = {r["suite"]: r[metric][statistic].value for r in rows if r["policy"] == reference}
+    ref = {r["suite"]: r[metric][statistic].value for r in rows if r["policy"] == reference and metric in r}
     out: dict[tuple[str, str], float | None] = {}
     for r in rows:
         base = ref.get(r["suite"])
-        out[(r["policy"], r["suite"])] = r[metric][statistic].value / base if base else None
+        out[(r["policy"], r["suite"])] = r[metric][statistic].value / base if base and metric in r else None
     return out

@@ -336,9 +336,10 @@ def _draw_caves(rng: np.random.Generator) -> Draft:
     rock = rng.random((band, team.width)) < float(rng.uniform(0.40, 0.50))
     for _ in range(4):
         padded = np.pad(rock, 1, constant_values=True)
-        count = sum(
-            padded[1 + dr : 1 + dr + band, 1 + dc : 1 + dc + team.width] for dr in (-1, 0, 1) for dc in (-1, 0, 1)
-        )
+        count = np.zeros((band, team.width), dtype=np.int64)
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                count += padded[1 + dr : 1 + dr + band, 1 + dc : 1 + dc + team.width]
         rock = count >= 5
     return Draft([], cells=_cells_of(rock, 3), team=team)
 

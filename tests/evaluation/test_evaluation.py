@@ -88,16 +88,32 @@ def test_protocol_versions_stay_reproducible_by_number() -> None:
     assert hard.backend == "physics" and len(hard.episodes) == 20
     assert {sc.split("/")[0] for sc, _ in hard.episodes} == {"traps", "corridors", "mazes", "dense", "teams"}
     assert all(len(by_name[f].episodes) == 100 for f in ("traps", "large", "teams"))
-    with pytest.raises(ValueError, match="protocol version must be one of '1', '2', '3'"):
-        suites(version="4")
+    with pytest.raises(ValueError, match="protocol version must be one of '1', '2', '3', '4'"):
+        suites(version="5")
     with pytest.raises(ValueError, match="suite must be one of"):
         get_suite("traps", version="2")
+
+
+def test_protocol_4_adds_the_kinds_an_ood_block_and_the_kinds_on_bodies() -> None:
+    from cellular_ants_env.scenarios.procedural import KIND_FAMILIES, OOD_FAMILIES
+
+    v3, v4 = suites(version="3"), suites(version="4")
+    by_name = {s.name: s for s in v4}
+    for suite in v3:  # every suite of protocol 3 as it was, but hard_physics, which grows
+        if suite.name != "hard_physics":
+            assert by_name[suite.name] == suite
+    assert [s.name for s in v4 if s.name not in {x.name for x in v3}] == [*KIND_FAMILIES, *OOD_FAMILIES]
+    assert [s.name for s in v4 if s.ood] == list(OOD_FAMILIES)
+    assert all(len(by_name[f].episodes) == 100 and by_name[f].backend == "grid" for f in KIND_FAMILIES + OOD_FAMILIES)
+    hard = by_name["hard_physics"]
+    old = next(s for s in v3 if s.name == "hard_physics")
+    assert hard.episodes[:20] == old.episodes and len(hard.episodes) == 20 + 2 * len(KIND_FAMILIES)
 
 
 def test_no_suite_holds_a_validation_map() -> None:
     from cellular_ants_env.scenarios.procedural import VALIDATION_SEEDS
 
-    for version in ("1", "2", "3"):
+    for version in ("1", "2", "3", "4"):
         for suite in suites(version=version):
             for scenario, _ in suite.episodes:
                 _, _, seed = scenario.partition("/")
@@ -254,7 +270,7 @@ def test_cli_commands_on_tiny_settings(tmp_path: Path, capsys: pytest.CaptureFix
         (["evaluate", "--policy", "genius"], "unknown policy 'genius'; allowed: random, greedy, ca_rules"),
         (["evaluate", "--suite", "all"], "suite must be one of 'paper', 'rects'"),
         (["render", "--out", "film.avi"], "--out: must end in one of .gif, .mp4"),
-        (["leaderboard", "--protocol", "4"], "argument --protocol: invalid choice: '4'"),
+        (["leaderboard", "--protocol", "5"], "argument --protocol: invalid choice: '5'"),
     ],
 )
 def test_cli_errors_list_the_valid_names(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
@@ -274,7 +290,7 @@ def test_cli_help_everywhere(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_physics_records_carry_their_backend_and_contacts() -> None:
     (record,) = evaluate("greedy", ["paper_rect"], seeds=[0], backend="physics")
-    assert record["backend"] == "physics" and record["protocol"] == "3"
+    assert record["backend"] == "physics" and record["protocol"] == PROTOCOL_VERSION == "4"
     metrics = record["metrics"]
     assert metrics["collisions"] == metrics["obstacle_contacts"] + metrics["robot_contacts"]
     assert metrics["sim_seconds"] == pytest.approx(1.5 * metrics["steps"])  # 78 mm cells: 1.5 s a step
