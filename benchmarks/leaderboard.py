@@ -1,6 +1,6 @@
 """The leaderboard on the evaluation protocol: ``python benchmarks/leaderboard.py [--quick]``.
 
-Evaluates random, greedy, the CA rules and the shipped learned baselines over their seeds (or
+Evaluates random, greedy, the CA rules, the planners and the shipped learned baselines over their seeds (or
 the ``--policies`` / ``--checkpoint`` given) and writes ``benchmarks/results/episodes.jsonl``,
 ``LEADERBOARD.md``, ``LEADERBOARD.csv`` and the plots; the same as ``cellular-ants
 leaderboard``, whose options it takes.

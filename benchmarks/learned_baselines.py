@@ -31,12 +31,14 @@ from typing import Any
 
 from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
 from cellular_ants_env.evaluation.log import EpisodeLog, record_key
-from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, Suite, suites
+from cellular_ants_env.evaluation.protocol import Suite, suites
 from cellular_ants_env.evaluation.runner import evaluate
 from cellular_ants_env.evaluation.stats import aggregate, label
 from cellular_ants_env.files import write_text
 from cellular_ants_env.training.shipped import LEARNED, member_checkpoint, members
 
+#: The protocol of this benchmark's committed figures (its log, learned_episodes.jsonl).
+PROTOCOL_VERSION = "3"
 RESULTS = Path(__file__).resolve().parent / "results"
 #: Physics suite -> the grid suite whose episodes it repeats on bodies (hard_physics: its maps).
 TRANSFER = {"paper_physics": "paper", "webots": "webots_grid", "hard_physics": "hard_grid"}
@@ -44,7 +46,7 @@ TRANSFER = {"paper_physics": "paper", "webots": "webots_grid", "hard_physics": "
 
 def all_suites(quick: bool) -> list[Suite]:
     """Protocol 3's suites, ``webots_grid``, and ``hard_grid`` (``hard_physics``'s maps on the grid)."""
-    out = list(suites(quick))
+    out = list(suites(quick, PROTOCOL_VERSION))
     webots = next(s for s in out if s.name == "webots")
     hard = next(s for s in out if s.name == "hard_physics")
     out.append(Suite("webots_grid", webots.episodes, "grid"))

@@ -32,7 +32,8 @@ POLICY = "ca_rules"
 
 
 def jobs() -> list[tuple[str, list[tuple[str, int]], str]]:
-    return [(s.name, list(s.episodes), s.backend) for s in suites(quick=True)]
+    # the protocol of the committed figures
+    return [(s.name, list(s.episodes), s.backend) for s in suites(quick=True, version="3")]
 
 
 def run_all(**kw: Any) -> tuple[float, list[dict[str, Any]]]:

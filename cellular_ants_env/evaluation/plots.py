@@ -73,7 +73,7 @@ def write_plots(rows: list[dict[str, Any]], records: list[dict[str, Any]], out: 
     ax.set_ylabel("share of episodes")
     ax.set_title("performance profile (all suites)")
     ax.legend(fontsize=8)
-    _save(fig, out / "profile.png")
+    _save(fig, out / f"profile{suffix}.png")
     plt.close(fig)
-    written.append(out / "profile.png")
+    written.append(out / f"profile{suffix}.png")
     return written

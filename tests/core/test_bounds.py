@@ -100,8 +100,8 @@ def test_no_group_beats_its_bound_on_random_maps_with_swaps(seed: int) -> None:
 
 @pytest.mark.slow
 def test_no_recorded_episode_finishes_below_its_bound() -> None:
-    """Over the committed logs: 0 of about 11,400 finished episodes below the bound (44 are
-    below the fixed-nests ``makespan_lower_bound``, all of learned policies)."""
+    """Over the committed logs: 0 of 18,691 finished episodes below the bound (995 are below
+    the fixed-nests ``makespan_lower_bound``, most of them the planners' on maps with swaps)."""
     checked = 0
     for record in _records():
         scenario = _scenario(str(record["scenario"]))
@@ -114,4 +114,4 @@ def test_no_recorded_episode_finishes_below_its_bound() -> None:
             if min(steps) >= 0:
                 assert max(steps) >= bound, (record["policy"], record["scenario"], record["backend"], steps, bound)
                 checked += 1
-    assert checked > 10_000  # most of the log's subgroups reached home
+    assert checked > 30_000  # most of the logs' subgroups reached home

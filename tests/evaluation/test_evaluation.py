@@ -336,4 +336,8 @@ def test_the_leaderboard_command_writes_into_the_current_directory_by_default(
     assert printed.err.startswith("policies: random (chosen with --policies); output: leaderboard")
     assert "Protocol 1 (QUICK: " in printed.out
     written = sorted(p.name for p in (tmp_path / "leaderboard").iterdir())
-    assert written == ["LEADERBOARD_quick.csv", "LEADERBOARD_quick.md", "episodes.jsonl"]
+    assert written == [
+        "LEADERBOARD_v1_quick.csv",
+        "LEADERBOARD_v1_quick.md",
+        "episodes.jsonl",
+    ]  # an earlier protocol: named so

@@ -72,3 +72,38 @@ def test_a_protocol_4_record_carries_bounds_and_costs_per_subgroup() -> None:
     assert m["sum_of_costs"] == sum(g["sum_of_costs"] for g in r["groups"])
     old = run_episode("planner", "bays/1000000", 0, suite="bays", protocol="3")
     assert not set(METRICS_ADDED_IN_4) & set(old["metrics"]) and "bound" not in old["groups"][0]
+
+
+def test_plots_carry_the_tables_suffix(tmp_path: Any) -> None:
+    """A quick or earlier-protocol run never writes over the full table's pictures (the profile included)."""
+    from cellular_ants_env.evaluation.plots import write_plots
+
+    records = [record("planner", "rooms/1", 50, 200), record("ca_rules", "rooms/1", 75, 300)]
+    for r in records:
+        r["metrics"]["success_rate"] = 1.0
+    rows = table_rows(records, "4")
+    written = write_plots(rows, records, tmp_path, suffix="_quick")
+    assert sorted(p.name for p in written) == ["makespan_quick.png", "profile_quick.png", "success_quick.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in written)
+
+
+def test_the_readme_summary_is_the_committed_table_made_from_the_csv() -> None:
+    """The README shows LEADERBOARD_summary.md as it is, and that file is what the script makes
+    of the committed LEADERBOARD.csv (no figure typed by hand)."""
+    import csv
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("leaderboard_summary", root / "benchmarks" / "leaderboard_summary.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    results = root / "benchmarks" / "results"
+    with open(results / "LEADERBOARD.csv", newline="") as handle:
+        made = module.summary(list(csv.DictReader(handle)))
+    committed = (results / "LEADERBOARD_summary.md").read_text()
+    assert made == committed
+    readme = (root / "README.md").read_text()
+    shown = readme.split("<!-- leaderboard-summary -->\n")[1].split("<!-- /leaderboard-summary -->")[0]
+    assert shown == committed

@@ -86,9 +86,12 @@ def test_plans_are_carried_out_without_a_refused_move_on_random_static_maps(seed
     assert metrics["makespan"] >= metrics["makespan_lower_bound"] or not metrics["success"]
 
 
-@pytest.mark.parametrize("family", sorted(FAMILIES))
-def test_every_robot_home_on_held_out_maps_of_every_family(family: str) -> None:
-    for seed in FAMILIES[family].heldout_seeds[:3]:
+@pytest.mark.parametrize(
+    ("family", "maps"),
+    [(f, 1) for f in sorted(FAMILIES)] + [pytest.param(f, 3, marks=pytest.mark.slow) for f in sorted(FAMILIES)],
+)
+def test_every_robot_home_on_held_out_maps_of_every_family(family: str, maps: int) -> None:
+    for seed in FAMILIES[family].heldout_seeds[:maps]:
         env = ca.parallel_env(f"{family}/{seed}", on_arrival="leave")
         metrics = rollout(env, PlannerPolicy(env), 0).metrics
         assert metrics["success"], f"{family}/{seed}"
