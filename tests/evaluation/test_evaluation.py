@@ -174,7 +174,7 @@ def test_killed_leaderboard_resumes_with_one_record_per_episode(tmp_path: Path) 
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     partial = len(log.read_bytes().splitlines())
-    expected = 2 * sum(len(s.episodes) for s in suites(quick=True))
+    expected = 3 * sum(len(s.episodes) for s in suites(quick=True))  # and the planner, which protocol 4 adds
     assert 0 < partial < expected  # killed mid-way
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     records = EpisodeLog(log).records
@@ -304,10 +304,11 @@ def test_an_earlier_protocol_runs_by_number(tmp_path: Path) -> None:
     assert {r["suite"] for r in rows} == {"paper", "rects", "ellipses", "mixed", "moving"}
     records = [json.loads(line) for line in (tmp_path / "episodes.jsonl").read_text().splitlines()]
     assert len(records) == 9 + 4 * 10 and {r["protocol"] for r in records} == {"1"}
-    table = (tmp_path / "LEADERBOARD_quick.md").read_text()  # a quick run never writes the full table's files
+    # a quick run of an earlier protocol never writes over the full table's or the current protocol's files
+    table = (tmp_path / "LEADERBOARD_v1_quick.md").read_text()
     assert table.startswith("Protocol 1 (QUICK: ") and "| random | paper | 9 | " in table
-    assert not (tmp_path / "LEADERBOARD.md").exists()
-    header = (tmp_path / "LEADERBOARD_quick.csv").read_text().splitlines()[0].split(",")
+    assert not (tmp_path / "LEADERBOARD.md").exists() and not (tmp_path / "LEADERBOARD_quick.md").exists()
+    header = (tmp_path / "LEADERBOARD_v1_quick.csv").read_text().splitlines()[0].split(",")
     assert header[:8] == [
         "policy",
         "suite",
@@ -318,7 +319,7 @@ def test_an_earlier_protocol_runs_by_number(tmp_path: Path) -> None:
         "success_low",
         "success_high",
     ]
-    with pytest.raises(ValueError, match="protocol version must be one of '1', '2', '3'"):
+    with pytest.raises(ValueError, match="protocol version must be one of '1', '2', '3', '4'"):
         run_leaderboard(tmp_path / "other", ("random",), version="9")
     assert not (tmp_path / "other").exists()  # refused before anything is written
 

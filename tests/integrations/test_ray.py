@@ -44,7 +44,7 @@ def test_a_killed_worker_is_restarted_and_its_episode_run_again() -> None:
     assert killed, "the worker was not killed"
     with pytest.raises(ProcessLookupError):
         os.kill(killed[0], 0)  # it is gone
-    assert records == evaluate("ca_rules", [], episodes=EPISODES * 3)
+    assert records == evaluate("ca_rules", [], episodes=EPISODES * 3, protocol="3")
 
 
 def test_bad_executor_arguments_are_refused() -> None:
@@ -63,7 +63,7 @@ def test_the_cli_with_ray_writes_what_it_writes_without(tmp_path: Any) -> None:
     assert cli(["leaderboard", *common, "--workers", "2", "--ray", "--out", str(tmp_path / "ray")]) == 0
     local = (tmp_path / "local" / "episodes.jsonl").read_text()
     assert (tmp_path / "ray" / "episodes.jsonl").read_text() == local and len(local.splitlines()) == 2 * 49
-    table = "LEADERBOARD_quick.md"
+    table = "LEADERBOARD_v1_quick.md"
     assert (tmp_path / "ray" / table).read_text() == (tmp_path / "local" / table).read_text()
     out = tmp_path / "eval.jsonl"
     assert (
