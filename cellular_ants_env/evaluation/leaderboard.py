@@ -56,18 +56,7 @@ def run_leaderboard(
     out = Path(out)
     check_choice("protocol version", version, PROTOCOL_VERSIONS)
     check_executor(executor, ray_address)
-    if version >= "4" and REFERENCE_PLANNER not in policies:  # every policy is compared with it
-        policies = (*policies, REFERENCE_PLANNER)
-    for spec in policies:
-        policy_factory(spec)
-    entries: list[tuple[str, str | None]] = []
-    for spec in policies:  # a learned baseline: each shipped training seed, ranked as one row
-        for member in members(spec):
-            entries.append((member, file_hash(member_checkpoint(member)) if row_name(member) else None))
-    for path in checkpoints:
-        policy = f"{CHECKPOINT_PREFIX}{path}"
-        policy_factory(policy)  # loads it safely and checks it fits, before anything is written
-        entries.append((policy, file_hash(path)))
+    entries = _entries(policies, checkpoints, version)
     wanted: set[tuple[Any, ...]] = set()
     session: contextlib.AbstractContextManager[Any] = contextlib.nullcontext()
     if executor == "ray":  # one Ray instance and one set of actors for every suite
@@ -118,6 +107,25 @@ def run_leaderboard(
         suffix = table_stem(quick, version).removeprefix("LEADERBOARD")
         write_plots(rows, records, out, suffix=suffix)
     return rows
+
+
+def _entries(policies: tuple[str, ...], checkpoints: tuple[str, ...], version: str) -> list[tuple[str, str | None]]:
+    """``(policy spec, checkpoint hash)`` of every row's members, each checked (loaded) now: a
+    learned baseline's shipped training seeds, each checkpoint, and from protocol 4 the planner
+    every policy is compared with."""
+    if version >= "4" and REFERENCE_PLANNER not in policies:
+        policies = (*policies, REFERENCE_PLANNER)
+    for spec in policies:
+        policy_factory(spec)
+    entries: list[tuple[str, str | None]] = []
+    for spec in policies:  # a learned baseline: each shipped training seed, ranked as one row
+        for member in members(spec):
+            entries.append((member, file_hash(member_checkpoint(member)) if row_name(member) else None))
+    for path in checkpoints:
+        policy = f"{CHECKPOINT_PREFIX}{path}"
+        policy_factory(policy)  # loads it safely and checks it fits, before anything is written
+        entries.append((policy, file_hash(path)))
+    return entries
 
 
 #: The pairs (metric, its ratio to the planner's) of protocol 4's tables.
