@@ -164,8 +164,7 @@ def _policy_cell(policy: str) -> str:
     return f"{policy} (centralised)" if policy in CENTRALISED else policy
 
 
-def _suite_cell(suite: str, version: str) -> str:
-    ood = {s.name for s in suites(True, version) if s.ood}
+def _suite_cell(suite: str, ood: set[str]) -> str:
     return f"{suite} (ood)" if suite in ood else suite
 
 
@@ -175,6 +174,7 @@ def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION, 
     success = normalise(rows, REFERENCE, "success", "mean")
     makespan = normalise(rows, REFERENCE, "makespan_ratio")
     score_names = scores(version)
+    ood = {s.name for s in suites(True, version) if s.ood}
     head = " | ".join(f"{m} mean [95% CI] | {m} IQM [95% CI]" for m in score_names)
     lines = [
         f"Protocol {version}{QUICK_TITLE if quick else ''}. 'all home' (every robot reached its nest) and "
@@ -204,7 +204,7 @@ def markdown_table(rows: list[dict[str, Any]], version: str = PROTOCOL_VERSION, 
         cells = [f"{_ci(r[m]['mean'])} | {_ci(r[m]['iqm'])}" if m in r else "- | -" for m in score_names]
         key = (r["policy"], r["suite"])
         lines.append(
-            f"| {_policy_cell(r['policy'])} | {_suite_cell(r['suite'], version)} | {r['episodes']} | {r['seeds']} "
+            f"| {_policy_cell(r['policy'])} | {_suite_cell(r['suite'], ood)} | {r['episodes']} | {r['seeds']} "
             f"| {r['distinct']} "
             f"| {_ci(r['success']['mean'])} | {_ci(r['clean']['mean'])} | {' | '.join(cells)} "
             f"| {shown(success.get(key))} | {shown(makespan.get(key))} | {by_seed(r)} |"

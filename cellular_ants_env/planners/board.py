@@ -10,7 +10,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.core.distance import distance_fields
 from cellular_ants_env.types import MOVES
 
 #: Bit of the world's cell codes for a moving obstacle (``core.world.MOVER``).
@@ -40,10 +39,11 @@ class Board:
         static = np.ones((h + 2, w + 2), dtype=bool)
         static[1:-1, 1:-1] = scenario.static_mask
         corner_cutting = bool(env.config.corner_cutting)
-        nests = np.unique(scenario.robot_nests, axis=0)
-        fields = distance_fields(~scenario.static_mask, nests, corner_cutting=corner_cutting)
+        # the scenario's fields of every robot's initial nest (a slot swap exchanges nests, so
+        # these are all the nests there are); cached on the scenario, which the env shares
+        fields = scenario.nest_distances if corner_cutting else scenario.nest_distances_without_corners
         distances = {}
-        for (r, c), field in zip(nests.tolist(), fields):
+        for (r, c), field in zip(scenario.robot_nests.tolist(), fields):
             padded = np.full((h + 2, w + 2), FAR, dtype=np.int32)
             padded[1:-1, 1:-1] = np.minimum(field, FAR)
             distances[(r + 1) * pw + c + 1] = padded.reshape(-1)

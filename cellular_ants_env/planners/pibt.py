@@ -24,8 +24,9 @@ from typing import Any
 import numpy as np
 
 from cellular_ants_env.planners.board import Board
+from cellular_ants_env.planners.spacetime import SpaceTimeMap
 from cellular_ants_env.policies.base import BasePolicy, ObsArray
-from cellular_ants_env.types import ACTIVE, ARRIVED, MOVES
+from cellular_ants_env.types import ACTIVE, ARRIVED
 
 
 class PIBTPolicy(BasePolicy):
@@ -92,25 +93,16 @@ class Decision:
         occupant: dict[int, int],
         home: set[int],
     ) -> None:
-        self.board, self.open_now, self.cells, self.nests = board, open_now, cells, nests
+        self.board, self.cells, self.nests = board, cells, nests
         self.occupant, self.home = occupant, home
         self.next_cell: dict[int, int] = {}
         self.claimed: set[int] = set()
-        pw = board.padded_width
-        self._steps = [(int(dr), int(dc), int(dr) * pw + int(dc)) for dr, dc in MOVES.tolist()]
+        self._grid = SpaceTimeMap(open_now, board.padded_width, board.corner_cutting)
 
     def candidates(self, i: int, rng: np.random.Generator) -> list[int]:
         """Robot ``i``'s cells for next step (its own included), best first: fewer steps to
         its nest, then a random tie-break."""
-        cell, pw, open_ = self.cells[i], self.board.padded_width, self.open_now
-        out = []
-        for dr, dc, offset in self._steps:
-            nxt = cell + offset
-            if not open_[nxt]:
-                continue
-            if dr and dc and not self.board.corner_cutting and not open_[cell + dr * pw] and not open_[cell + dc]:
-                continue
-            out.append(nxt)
+        out = [nxt for _, nxt in self._grid.moves(self.cells[i])]
         field = self.board.distances[self.nests[i]]
         ties = rng.random(len(out))
         order = sorted(range(len(out)), key=lambda k: (int(field[out[k]]), ties[k]))

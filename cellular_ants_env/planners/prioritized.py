@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from cellular_ants_env.errors import check_int
 from cellular_ants_env.planners.board import Board
-from cellular_ants_env.planners.spacetime import FOREVER, Reservations, SpaceTimeMap, search
+from cellular_ants_env.planners.spacetime import Reservations, SpaceTimeMap, search
 from cellular_ants_env.policies.base import BasePolicy, ObsArray
 from cellular_ants_env.types import ARRIVED, WAITING
 
@@ -46,7 +46,7 @@ def release_time(reservations: Reservations, cell: int, earliest: int, horizon: 
     """When the env releases a robot due at time ``earliest`` onto ``cell``: the first time
     from then at which no planned robot stands on it (the env does not wait for a plan)."""
     k = earliest
-    while k < horizon and ((cell, k) in reservations.occupied or reservations.held.get(cell, FOREVER) <= k):
+    while k < horizon and not reservations.may_enter(cell, k):
         k += 1
     return k
 
