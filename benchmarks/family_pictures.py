@@ -1,4 +1,5 @@
-"""Draw the first held-out map of every procedural family at reset: ``family_<name>.png``.
+"""Draw the first held-out map of every procedural family at reset: ``family_<name>.png``
+(a family whose groups have start cells of their own: once the last group is on the grid).
 
 python benchmarks/family_pictures.py                 # into benchmarks/results
 python benchmarks/family_pictures.py --out DIR
@@ -25,6 +26,9 @@ def main(argv: list[str] | None = None) -> int:
         scenario = f"{name}/{FAMILIES[name].heldout_seeds.start}"
         env = ca.parallel_env(scenario, render_mode="rgb_array")
         env.reset(seed=0)
+        if env.scenario.group_starts:  # the later groups stand on their own starts: show them
+            while env.world.t[0] < env.scenario.release_steps[-1]:
+                env.step(dict.fromkeys(env.agents, 0))
         frame = env.render()
         assert frame is not None and not isinstance(frame, str)
         save_png(args.out / f"family_{name}.png", frame)

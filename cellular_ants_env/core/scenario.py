@@ -1,7 +1,9 @@
 """The ``Scenario``: a frozen, validated description of one map and its team (numpy only).
 
 A team is ``n_groups`` subgroups of ``group_size`` robots in a straight-line formation.
-Formation slot ``j`` of every subgroup starts from ``starts[j]``; robot ``i`` belongs to
+Formation slot ``j`` of every subgroup starts from ``starts[j]`` (or, when ``group_starts`` is
+given, slot ``j`` of group ``g`` from ``group_starts[g][j]``: groups that enter from different
+sides); robot ``i`` belongs to
 group ``i // group_size`` and slot ``i % group_size``; group ``g`` is released at step
 ``g * release_interval`` (group 0 is on the grid at reset). ``nests[g][j]`` is the nest of
 slot ``j`` of group ``g``. Slots are numbered left to right (west to east) on the map.
@@ -32,6 +34,10 @@ PAPER_PARAMS: dict[str, int] = {
 }
 
 ASCII_CHARS = {".": "free", "#": "obstacle", "S": "start", "N": "nest"}
+#: Per-group cells of ``from_ascii``: ``GROUP_START_CHARS[g]`` a start of group ``g``,
+#: ``GROUP_NEST_CHARS[g]`` a nest of group ``g`` (up to 9 groups).
+GROUP_START_CHARS = "abcdefghi"
+GROUP_NEST_CHARS = "ABCDEFGHI"
 
 #: Upper bounds of a scenario, checked before anything is allocated. The paper's maps are 21 x 25
 #: (Webots 70 x 70); the scaling runs go to 512 x 512 and 10,000 robots.
@@ -51,7 +57,12 @@ class Scenario:
     Attributes:
         name: identifier used in records and renders.
         height, width: grid size in cells.
-        starts: ``(row, col)`` start cell of each formation slot, left to right.
+        starts: ``(row, col)`` start cell of each formation slot, left to right (group 0's).
+        group_starts: empty (every group starts from ``starts``), or one tuple of start cells
+            per group, ``group_starts[g][j]`` for slot ``j`` of group ``g``; its first entry is
+            ``starts``. A start cell may be shared by groups, never by two slots of a group, and
+            lies on no nest. Slots of a group are numbered from ``group_starts[g][0]`` to its
+            last start cell: that line is the group's formation axis.
         nests: ``nests[g][j]`` is the nest cell of slot ``j`` of group ``g``.
         obstacles: static rectangles and ellipses, rasterised onto cells.
         obstacle_cells: further static obstacle cells (e.g. from an ASCII map).
@@ -76,6 +87,7 @@ class Scenario:
     evaporation_period: int = PAPER_PARAMS["evaporation_period"]
     max_steps: int = PAPER_PARAMS["max_steps"]
     description: str = field(default="", compare=False)
+    group_starts: tuple[tuple[Cell, ...], ...] = ()
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self) -> None:
@@ -94,7 +106,7 @@ class Scenario:
             )
         check_int("Scenario.max_steps", self.max_steps, minimum=1, maximum=MAX_STEPS)
         check_int("Scenario.release_interval", self.release_interval, minimum=0)
-        for attr in ("starts", "nests", "obstacles", "obstacle_cells", "moving_obstacles"):
+        for attr in ("starts", "nests", "obstacles", "obstacle_cells", "moving_obstacles", "group_starts"):
             object.__setattr__(self, attr, _as_tuple(attr, getattr(self, attr)))
         if len(self.starts) == 0:
             raise ValueError("Scenario.starts must hold at least one start cell, got none")
@@ -118,6 +130,7 @@ class Scenario:
                 )
             nests.append(tuple(self._cell(f"nests[{g}][{j}]", c) for j, c in enumerate(group)))
         object.__setattr__(self, "nests", tuple(nests))
+        self._check_group_starts()
         for i, shape in enumerate(self.obstacles):
             if not isinstance(shape, (Rect, Ellipse)):
                 raise ValueError(f"Scenario.obstacles[{i}] must be a Rect or an Ellipse, got {type(shape).__name__}")
@@ -146,17 +159,55 @@ class Scenario:
             )
         return (r, c)
 
+    def _check_group_starts(self) -> None:
+        """``group_starts``: empty, or one tuple of ``group_size`` cells per group, the first
+        being ``starts``."""
+        if not self.group_starts:
+            return
+        if len(self.group_starts) != self.n_groups:
+            raise ValueError(
+                f"Scenario.group_starts must hold the start cells of every group ({self.n_groups}, one per "
+                f"entry of nests) or be empty (every group starts from starts), got {len(self.group_starts)}"
+            )
+        groups = []
+        for g, group in enumerate(self.group_starts):
+            group = _as_tuple(f"group_starts[{g}]", group)
+            if len(group) != self.group_size:
+                raise ValueError(
+                    f"Scenario.group_starts[{g}] must hold one start per formation slot ({self.group_size}), "
+                    f"got {len(group)}"
+                )
+            groups.append(tuple(self._cell(f"group_starts[{g}][{j}]", c) for j, c in enumerate(group)))
+        if groups[0] != self.starts:
+            raise ValueError(
+                f"Scenario.group_starts[0]={groups[0]} must be Scenario.starts={self.starts} (group 0's start cells)"
+            )
+        object.__setattr__(self, "group_starts", tuple(groups))
+
     def _check_layout(self) -> None:
-        seen: dict[Cell, str] = {}
-        labelled = [(f"starts[{j}]", c) for j, c in enumerate(self.starts)]
-        labelled += [(f"nests[{g}][{j}]", c) for g, grp in enumerate(self.nests) for j, c in enumerate(grp)]
-        for label, cell in labelled:
+        per_group = bool(self.group_starts)
+        starts = [
+            (g, self._start_label(g, j), c)
+            for g, grp in enumerate(self.start_cells if per_group else (self.starts,))
+            for j, c in enumerate(grp)
+        ]
+        seen: dict[Cell, tuple[int, str]] = {}
+        for g, label, cell in starts:  # a start may be shared by groups, not by two slots of one group
+            if cell in seen and seen[cell][0] == g:
+                raise ValueError(
+                    f"Scenario.{label}={cell} is the same cell as Scenario.{seen[cell][1]}; "
+                    "the start cells of a group must all differ"
+                )
+            seen.setdefault(cell, (g, label))
+        nests = [(f"nests[{g}][{j}]", c) for g, grp in enumerate(self.nests) for j, c in enumerate(grp)]
+        for label, cell in nests:
             if cell in seen:
                 raise ValueError(
-                    f"Scenario.{label}={cell} is the same cell as Scenario.{seen[cell]}; "
+                    f"Scenario.{label}={cell} is the same cell as Scenario.{seen[cell][1]}; "
                     "starts and nests must all differ"
                 )
-            seen[cell] = label
+            seen[cell] = (-1, label)
+        labelled = [(label, cell) for _, label, cell in starts] + nests
         static = self.static_mask
         for label, cell in labelled:
             if static[cell]:
@@ -213,10 +264,28 @@ class Scenario:
                 raise ValueError(f"Scenario.moving_obstacles[{i}]: {err}") from None
         return tuple(out)
 
+    @property
+    def start_cells(self) -> tuple[tuple[Cell, ...], ...]:
+        """``start_cells[g][j]``: the start cell of slot ``j`` of group ``g`` (``group_starts``,
+        or ``starts`` for every group)."""
+        return self.group_starts or (self.starts,) * self.n_groups
+
     @cached_property
     def robot_starts(self) -> npt.NDArray[np.int64]:
-        """``(n_robots, 2)`` start cell of each robot (slot starts repeated per group)."""
-        out = np.array(self.starts * self.n_groups, dtype=np.int64).reshape(-1, 2)
+        """``(n_robots, 2)`` start cell of each robot (``start_cells`` group after group)."""
+        out = np.array([c for grp in self.start_cells for c in grp], dtype=np.int64).reshape(-1, 2)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def formation_axes(self) -> npt.NDArray[np.int64]:
+        """``(n_groups, 2)``: each group's formation axis, the unit step along the dominant
+        axis from its slot 0's start to its last slot's, along the columns on a tie (east for a
+        row numbered west to east; ``(0, 0)`` for a group of one robot: its slots never cross)."""
+        out = np.zeros((self.n_groups, 2), dtype=np.int64)
+        for g, grp in enumerate(self.start_cells):
+            d_row, d_col = grp[-1][0] - grp[0][0], grp[-1][1] - grp[0][1]
+            out[g] = (0, int(np.sign(d_col))) if abs(d_col) >= abs(d_row) else (int(np.sign(d_row)), 0)
         out.setflags(write=False)
         return out
 
@@ -267,8 +336,11 @@ class Scenario:
                 how = "" if corner_cutting else " without squeezing between obstacle cells (corner_cutting=False)"
                 raise ValueError(
                     f"Scenario.nests[{g}][{j}]={self.nests[g][j]} cannot be reached from "
-                    f"Scenario.starts[{j}]={self.starts[j]} around the static obstacles{how}"
+                    f"Scenario.{self._start_label(g, j)}={self.start_cells[g][j]} around the static obstacles{how}"
                 )
+
+    def _start_label(self, g: int, j: int) -> str:
+        return f"group_starts[{g}][{j}]" if self.group_starts else f"starts[{j}]"
 
     @cached_property
     def makespan_lower_bound(self) -> int:
@@ -290,9 +362,10 @@ class Scenario:
         """``(n_groups, S, S)``: steps from slot ``j``'s start to nest ``k`` of the same group,
         around the static obstacles with corner cutting (Chebyshev steps when
         ``geodesic_affordable`` is False): no robot can do better, whatever the env's settings."""
-        s, starts = self.group_size, np.array(self.starts, dtype=np.int64)
+        s = self.group_size
         out = np.empty((self.n_groups, s, s), dtype=np.int64)
         for g in range(self.n_groups):
+            starts = self.robot_starts[g * s : (g + 1) * s]
             nests = self.robot_nests[g * s : (g + 1) * s]
             if self.geodesic_affordable:
                 fields = self.nest_distances[g * s : (g + 1) * s]  # (S nests, H, W)
@@ -325,22 +398,26 @@ class Scenario:
         cls,
         text: str,
         *,
-        n_groups: int = 2,
+        n_groups: int | None = None,
         release_interval: int = PAPER_PARAMS["release_interval"],
         name: str = "ascii",
         **params: Any,
     ) -> Scenario:
-        """Build a scenario from a map: ``.`` free, ``#`` obstacle, ``S`` start, ``N`` nest.
+        """Build a scenario from a map: ``.`` free, ``#`` obstacle, ``S`` start, ``N`` nest,
+        and for groups with cells of their own ``a``-``i`` a start and ``A``-``I`` a nest of
+        group 0-8.
 
         Start and nest cells are matched to formation slots from left to right (by column,
-        then row). Group 0's nests are the ``N`` cells; group ``g``'s nests lie ``g`` cells
-        behind them, toward the starts along the main direction of travel, so that robots
-        that arrived (and stay on their nests) never block a later group. Every later group
-        starts from the ``S`` cells. Other keyword parameters (``levels``,
-        ``evaporation_period``, ``max_steps``, ``moving_obstacles``, ``description``) are
-        passed to the constructor.
+        then row), within each group. Starts: the ``S`` cells are every group's, or each group
+        has its lettered start cells (``a`` group 0, ``b`` group 1, ...: groups that enter from
+        different sides). Nests: each group has its lettered nest cells (``A``, ``B``, ...), or
+        group 0's nests are the ``N`` cells and group ``g``'s lie ``g`` cells behind them,
+        toward the starts along the main direction of travel, so that robots that arrived (and
+        stay on their nests) never block a later group. ``n_groups`` defaults to the groups the
+        letters name, else 2 (an ``S``/``N`` map); a map that names its groups must agree with
+        it. Other keyword parameters (``levels``, ``evaporation_period``, ``max_steps``,
+        ``moving_obstacles``, ``description``) are passed to the constructor.
         """
-        check_int("n_groups", n_groups, minimum=1)
         rows = _map_rows(text)
         height, width = len(rows), len(rows[0])
         try:
@@ -353,55 +430,119 @@ class Scenario:
         if len(bad):
             r, c = (int(v) for v in bad[0])
             raise ValueError(_bad_char(rows[r][c], r, c))
-        cells: dict[str, list[Cell]] = {
-            ch: [(int(r), int(c)) for r, c in np.argwhere(grid == ord(ch)).tolist()] for ch in "#SN"
-        }
+        present = {chr(v) for v in np.unique(grid).tolist()}
         by_slot = lambda cell: (cell[1], cell[0])  # noqa: E731  (left to right)
-        starts = sorted(cells["S"], key=by_slot)
-        nests0 = sorted(cells["N"], key=by_slot)
-        if len(starts) != len(nests0) or not starts:
-            raise ValueError(
-                f"from_ascii: the map must hold as many 'S' as 'N' cells (one per formation slot, "
-                f"at least one); got {len(starts)} 'S' and {len(nests0)} 'N'"
-            )
-        back = _backward_step(starts, nests0)
-        nests: list[tuple[Cell, ...]] = []
-        for g in range(n_groups):
-            group = tuple((r + g * back[0], c + g * back[1]) for r, c in nests0)
-            for j, (r, c) in enumerate(group):
-                if not (0 <= r < height and 0 <= c < width) or rows[r][c] in "#S" or (g and (r, c) in cells["N"]):
+        cells: dict[str, list[Cell]] = {
+            ch: sorted(((int(r), int(c)) for r, c in np.argwhere(grid == ord(ch)).tolist()), key=by_slot)
+            for ch in present - set(".")
+        }
+        n_groups = _ascii_groups(present, n_groups)
+        size = len(cells.get("S", cells.get("a", [])))
+        group_starts = [cells.get(GROUP_START_CHARS[g], []) for g in range(n_groups)] if "a" in present else []
+        lettered_nests = [cells.get(GROUP_NEST_CHARS[g], []) for g in range(n_groups)] if "A" in present else []
+        lettered = (("start", GROUP_START_CHARS, group_starts), ("nest", GROUP_NEST_CHARS, lettered_nests))
+        for label, chars, groups in lettered:
+            for g, group in enumerate(groups):
+                if len(group) != size or not size:
                     raise ValueError(
-                        f"from_ascii: group {g}'s nest for slot {j} goes {g} cell(s) behind the 'N' cell "
-                        f"{nests0[j]}, at {(r, c)}, which is off the grid or not a free cell; "
-                        f"leave free cells behind the nests or use n_groups < {g + 1}"
+                        f"from_ascii: group {g} has {len(group)} {label} cell(s) ({chars[g]!r}), group 0 has {size} "
+                        f"start cell(s); every group needs one start and one nest per formation slot (at least one)"
                     )
-            nests.append(group)
+        starts = group_starts[0] if group_starts else cells.get("S", [])
+        if lettered_nests:
+            nests = [tuple(group) for group in lettered_nests]
+        else:
+            every_start = cells.get("S", []) + [cell for group in group_starts for cell in group]
+            nests = _nests_behind(rows, starts, cells.get("N", []), n_groups, every_start)
         return cls(
             name=name,
             height=height,
             width=width,
             starts=tuple(starts),
             nests=tuple(nests),
-            obstacle_cells=tuple(cells["#"]),
+            obstacle_cells=tuple(cells.get("#", [])),
             release_interval=release_interval,
+            group_starts=tuple(tuple(group) for group in group_starts) if len(group_starts) > 1 else (),
             **params,
         )
 
     def to_ascii(self) -> str:
         """The static map as text: ``#`` obstacle, ``S`` start, ``N`` nest of group 0,
-        ``n`` nest of a later group, ``.`` free. Moving obstacles are not drawn."""
+        ``n`` nest of a later group, ``.`` free. A scenario with ``group_starts`` is written in
+        ``from_ascii``'s lettered form (``a``/``A`` group 0's starts and nests, ``b``/``B``
+        group 1's, ...), which reads back to the same cells. Moving obstacles are not drawn."""
         grid = np.where(self.static_mask, "#", ".").astype("<U1")
-        for r, c in self.starts:
-            grid[r, c] = "S"
+        lettered = bool(self.group_starts) and self.n_groups <= len(GROUP_START_CHARS)
+        for g, group in enumerate(self.start_cells):
+            for r, c in group:
+                grid[r, c] = GROUP_START_CHARS[g] if lettered else "S"
         for g, group in enumerate(self.nests):
             for r, c in group:
-                grid[r, c] = "N" if g == 0 else "n"
+                grid[r, c] = GROUP_NEST_CHARS[g] if lettered else ("N" if g == 0 else "n")
         return "\n".join("".join(row) for row in grid)
 
 
 #: ``_ASCII_ALLOWED[byte]``: the byte is a map character of ``ASCII_CHARS``.
 _ASCII_ALLOWED = np.zeros(256, dtype=bool)
-_ASCII_ALLOWED[[ord(ch) for ch in ASCII_CHARS]] = True
+_ASCII_ALLOWED[[ord(ch) for ch in (*ASCII_CHARS, *GROUP_START_CHARS, *GROUP_NEST_CHARS)]] = True
+
+
+def _ascii_groups(present: set[str], n_groups: int | None) -> int:
+    """The number of groups of an ASCII map: the letters it uses (consecutive from ``a``/``A``,
+    not beside ``S``/``N`` of the same kind), else ``n_groups`` (2 if None)."""
+    named = 0
+    for label, chars, plain in (("start", GROUP_START_CHARS, "S"), ("nest", GROUP_NEST_CHARS, "N")):
+        used = [ch in present for ch in chars]
+        if not any(used):
+            continue
+        if plain in present:
+            raise ValueError(
+                f"from_ascii: the map marks {label}s both with {plain!r} and with group letters "
+                f"({chars[0]!r}-{chars[-1]!r}); use one or the other"
+            )
+        count = used.index(False) if False in used else len(used)
+        if any(used[count:]):
+            raise ValueError(
+                f"from_ascii: the map's {label} letters skip group {count} ({chars[count]!r}); groups are "
+                f"lettered {chars[0]!r}, {chars[1]!r}, ... without gaps"
+            )
+        if named and count != named:
+            raise ValueError(f"from_ascii: the map's start letters name {named} groups, its nest letters {count}")
+        named = count
+    if named:
+        if n_groups is not None and n_groups != named:
+            raise ValueError(f"from_ascii: n_groups={n_groups}, but the map's letters name {named} groups")
+        return named
+    if n_groups is None:
+        return 2
+    check_int("n_groups", n_groups, minimum=1)
+    return n_groups
+
+
+def _nests_behind(
+    rows: list[str], starts: list[Cell], nests0: list[Cell], n_groups: int, start_cells: list[Cell]
+) -> list[tuple[Cell, ...]]:
+    """Group ``g``'s nests ``g`` cells behind the ``N`` cells, toward the starts."""
+    if len(starts) != len(nests0) or not starts:
+        marks = "'S'" if start_cells == starts else "start cells of each group"
+        raise ValueError(
+            f"from_ascii: the map must hold as many {marks} as 'N' cells (one per formation slot, at least "
+            f"one); got {len(starts)} {marks} and {len(nests0)} 'N'"
+        )
+    back = _backward_step(start_cells, nests0)
+    height, width = len(rows), len(rows[0])
+    nests: list[tuple[Cell, ...]] = []
+    for g in range(n_groups):
+        group = tuple((r + g * back[0], c + g * back[1]) for r, c in nests0)
+        for j, (r, c) in enumerate(group):
+            if not (0 <= r < height and 0 <= c < width) or (rows[r][c] != "." and (g or rows[r][c] != "N")):
+                raise ValueError(
+                    f"from_ascii: group {g}'s nest for slot {j} goes {g} cell(s) behind the 'N' cell "
+                    f"{nests0[j]}, at {(r, c)}, which is off the grid or not a free cell; "
+                    f"leave free cells behind the nests or use n_groups < {g + 1}"
+                )
+        nests.append(group)
+    return nests
 
 
 def _bad_char(ch: str, r: int, c: int) -> str:

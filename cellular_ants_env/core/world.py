@@ -243,10 +243,8 @@ class World:
         self.position[...] = self.start
         self.status = np.full((b, n), WAITING, dtype=np.int8)
         self.arrival_step[...] = -1
-        # formation axis: unit step along the dominant axis from slot 0's start to the last slot's
-        spread = _stack(scenarios, lambda s: np.asarray(s.starts[-1]) - np.asarray(s.starts[0]))  # (B, 2)
-        horizontal = np.abs(spread[:, 1]) >= np.abs(spread[:, 0])
-        self.axis = np.where(horizontal[:, None], [[0, 1]], [[1, 0]]) * np.sign(spread.sum(axis=1, keepdims=True))
+        # (B, N, 2) each robot's formation axis: its group's (Scenario.formation_axes)
+        self.axis = _stack(scenarios, lambda s: np.repeat(s.formation_axes, s.group_size, axis=0))
         self.t_max = 0
         self._cached_events = -1
         self._distance_events = (-1, -1)
@@ -457,7 +455,8 @@ class World:
     def _swap_crossed(self) -> IntArr:
         """Swap the slots (and nests and slot starts) of formation neighbours that crossed.
 
-        Slots are numbered along the formation axis (``axis``: east for a row formation). When
+        Slots are numbered along the formation axis (``axis``, per robot its group's: east for
+        a row formation). When
         a bypass has put a robot strictly beyond its right neighbour along the axis, both being
         on the grid and not arrived, the two exchange slots, nests and slot start cells; agent
         names never change. A robot takes part in at most one swap per step. Returns the global
@@ -468,7 +467,7 @@ class World:
         pair_left, pair_right = self._pairs  # global indices of active neighbour pairs (left, right)
         if not len(pair_left):
             return NO_ROBOTS
-        proj = (self.robot_rc * self.axis[:, None, :]).sum(axis=-1).reshape(-1)  # (B * N,)
+        proj = (self.robot_rc * self.axis).sum(axis=-1).reshape(-1)  # (B * N,)
         crossed = proj[pair_left] > proj[pair_right]
         if not crossed.any():
             return NO_ROBOTS

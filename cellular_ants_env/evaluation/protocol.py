@@ -12,7 +12,7 @@ out-of-distribution block, and those kinds on bodies; it ranks the planners besi
 | protocol 3's suites | | as below |
 | each of ``KIND_FAMILIES`` (``rooms``, ``caves``, ``combs``, ...) | grid | its first 100 held-out maps |
 | each of ``OOD_FAMILIES`` (``labyrinths``, ``diagonals``; ``ood``) | grid | its first 100 held-out maps |
-| ``hard_physics`` | physics | protocol 3's 20, plus the first 2 held-out maps of each of ``KIND_FAMILIES`` (36) |
+| ``hard_physics`` | physics | protocol 3's 20, plus the first 2 held-out maps of each of ``KIND_FAMILIES`` (38) |
 
 Its records add ``makespan_bound`` (``Scenario.makespan_bound``: a lower bound whatever slots
 swap), ``makespan_over_bound`` and ``sum_of_costs`` (over robots, the steps from its release to

@@ -47,12 +47,14 @@ MAX_ATTEMPTS = 1000
 
 @dataclass(frozen=True)
 class Team:
-    """A family's grid and team: ``Scenario`` fields ``height``, ``width``, ``starts``, ``nests``."""
+    """A family's grid and team: ``Scenario`` fields ``height``, ``width``, ``starts``, ``nests``
+    and ``group_starts``."""
 
     height: int
     width: int
     starts: tuple[Cell, ...]
     nests: tuple[tuple[Cell, ...], ...]
+    group_starts: tuple[tuple[Cell, ...], ...] = ()
 
     @property
     def row_max(self) -> int:
@@ -88,6 +90,7 @@ class Draft:
     movers: list[MovingObstacle] = field(default_factory=list)
     cells: list[Cell] = field(default_factory=list)
     team: Team = PAPER_TEAM
+    release_interval: int = PAPER_PARAMS["release_interval"]
 
 
 Drawer = Callable[[np.random.Generator], Draft]
@@ -481,6 +484,37 @@ LABYRINTH_TEAM = Team(
 )
 
 
+#: The team of ``crossings``: group 0 in row 0 bound south, group 1 in column 0 bound east.
+CROSS_TEAM = Team(
+    27,
+    29,
+    KIND_TEAM.starts,
+    (tuple((26, c) for _, c in KIND_TEAM.starts), tuple((r, 28) for r in (3, 8, 13, 18, 23))),
+    (KIND_TEAM.starts, tuple((r, 0) for r in (3, 8, 13, 18, 23))),
+)
+
+
+def _draw_crossings(rng: np.random.Generator) -> Draft:
+    """Two subgroups whose paths cross: group 0 (a row) from the north bound south, group 1 (a
+    column) from the west bound east, released 0-10 steps apart. Half the maps funnel both
+    through a crossroads (a band 2-4 cells wide each way between four blocks), the others hold
+    2-5 rectangles in the middle."""
+    team = CROSS_TEAM
+    mask = np.zeros((team.height, team.width), dtype=bool)
+    if rng.random() < 0.5:
+        width = int(rng.integers(2, 5))
+        row, col = int(rng.integers(8, 16)), int(rng.integers(8, 18))
+        mask[3:24, 3:26] = True
+        mask[row : row + width, 3:26] = False
+        mask[3:24, col : col + width] = False
+    else:
+        for _ in range(int(rng.integers(2, 6))):
+            h, w = int(rng.integers(1, 5)), int(rng.integers(1, 5))
+            r, c = int(rng.integers(4, 23 - h)), int(rng.integers(4, 25 - w))
+            mask[r : r + h, c : c + w] = True
+    return Draft([], cells=_cells_of(mask), team=team, release_interval=int(rng.integers(0, 11)))
+
+
 def _draw_labyrinths(rng: np.random.Generator) -> Draft:
     """2-3 concentric rectangular rings around the nests at the map's centre, each with one
     opening 1-2 cells wide on a side drawn at random (never the side of the ring inside it)."""
@@ -581,6 +615,8 @@ class Family:
                     width=team.width,
                     starts=team.starts,
                     nests=team.nests,
+                    group_starts=team.group_starts,
+                    release_interval=draft.release_interval,
                     obstacles=tuple(draft.shapes),
                     obstacle_cells=tuple(draft.cells),
                     moving_obstacles=tuple(draft.movers),
@@ -717,6 +753,14 @@ FAMILIES = {
             longer=True,
         ),
         Family(
+            "crossings",
+            "Two subgroups whose paths cross: one from the north, one (a column) from the west, "
+            "released 0-10 steps apart, through a crossroads 2-4 cells wide or around 2-5 "
+            "rectangles, on 27 x 29 cells.",
+            _draw_crossings,
+            longer=True,
+        ),
+        Family(
             "labyrinths",
             "Out of distribution (no training maps): 2-3 concentric rings with one opening each "
             "around the nests at the centre, one subgroup of five, on 33 x 33 cells.",
@@ -748,6 +792,7 @@ KIND_FAMILIES: tuple[str, ...] = (
     "bays",
     "pillars",
     "warehouse",
+    "crossings",
 )
 #: Kinds of protocol 4 that nothing trains on (no training seeds): its out-of-distribution block.
 OOD_FAMILIES: tuple[str, ...] = ("labyrinths", "diagonals")

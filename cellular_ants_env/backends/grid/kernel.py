@@ -122,12 +122,12 @@ class Robots(NamedTuple):
 
 
 class Envs(NamedTuple):
-    """Per environment ``(B,)``."""
+    """Per environment ``(B,)``, and each robot's formation axis."""
 
     t: Any
     n_arrived: Any
     swap_count: Any
-    axis: Any  # (B, 2) unit step of the formation axis
+    axis: Any  # (B, N, 2) unit step of each robot's formation axis (its group's)
 
 
 class Movers(NamedTuple):
@@ -322,8 +322,8 @@ def crossed_pairs(robots: Robots, envs: Envs, pair_left: Any) -> int:
             r = robots.neighbour[b, i, 1]
             if r < 0 or status[b, i] != ACTIVE or status[b, r] != ACTIVE:
                 continue
-            along_i = rc[b, i, 0] * axis[b, 0] + rc[b, i, 1] * axis[b, 1]
-            if along_i > rc[b, r, 0] * axis[b, 0] + rc[b, r, 1] * axis[b, 1]:
+            a0, a1 = axis[b, i, 0], axis[b, i, 1]  # a formation pair is one group: one axis
+            if rc[b, i, 0] * a0 + rc[b, i, 1] * a1 > rc[b, r, 0] * a0 + rc[b, r, 1] * a1:
                 pair_left[k] = b * n + i
                 is_right[b, r] = True
                 k += 1

@@ -30,7 +30,7 @@ def required_cell_mm(scenario: Scenario, gap: float) -> float:
     nests keep ``gap`` from each other and from the obstacles and the frame (only lengths of
     at least ``(2 * RADIUS + gap) / SEARCH_CELLS`` are told apart)."""
     k = SEARCH_CELLS
-    cells = np.unique(np.concatenate([np.asarray(scenario.starts), scenario.robot_nests]), axis=0)  # (P, 2)
+    cells = np.unique(np.concatenate([scenario.robot_starts, scenario.robot_nests]), axis=0)  # (P, 2)
     span = np.arange(-k, k + 1)
     offsets = np.stack(np.meshgrid(span, span, indexing="ij"), axis=-1).reshape(-1, 2)  # (S, 2)
     # other starts and nests within the window: the nearest one
