@@ -182,6 +182,8 @@ BACKEND_NAMES: Final[tuple[str, ...]] = tuple(BACKENDS)
 OPTION_TYPES: Final[tuple[type, ...]] = tuple(entry.options for entry in BACKENDS.values())
 #: What happens to a robot that reaches its nest (``EnvConfig.on_arrival``).
 ON_ARRIVAL: tuple[str, ...] = ("stay", "leave")
+#: How the PettingZoo envs give each robot its observation (``EnvConfig.observation_format``).
+OBSERVATION_FORMATS: tuple[str, ...] = ("box", "dict")
 
 
 @dataclass(frozen=True)
@@ -216,6 +218,11 @@ class EnvConfig:
         info_metrics: put the episode metrics in ``infos[agent]["cellular_ants"]`` on the
             episode's last step (for hand-written loops; a key that appears only at the end
             breaks libraries that fix the info keys at reset, such as TorchRL and Tianshou).
+        observation_format: ``"box"`` (the default): each observation is the ``(D,)`` float32
+            vector of ``ObservationLayout``; ``"dict"``: ``{"observation": that vector,
+            "action_mask": (9,) int8}``, as PettingZoo's classic envs give it (the mask is the
+            infos' ``action_mask``), for libraries that read masks from the observation only
+            (Tianshou's ``PettingZooEnv``, PettingZoo's SB3 action-mask recipe).
         memory_budget: GiB the simulation's arrays may take (``backends.base.estimate_bytes``);
             a bigger scenario is refused before anything is allocated.
     """
@@ -230,6 +237,7 @@ class EnvConfig:
     options: Any = None
     on_arrival: Literal["stay", "leave"] = "stay"
     info_metrics: bool = False
+    observation_format: Literal["box", "dict"] = "box"
     memory_budget: float = 4.0
 
     def __post_init__(self) -> None:
@@ -253,6 +261,7 @@ class EnvConfig:
         object.__setattr__(self, "corner_cutting", check_flag("corner_cutting", self.corner_cutting))
         check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)
         object.__setattr__(self, "info_metrics", check_flag("info_metrics", self.info_metrics))
+        check_choice("observation_format", self.observation_format, OBSERVATION_FORMATS)
 
     def options_of(self, kind: type[T]) -> T:
         """The backend options as ``kind`` (a backend reads its own options through this)."""

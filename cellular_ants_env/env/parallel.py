@@ -133,7 +133,14 @@ class CellularAntsEnv(ParallelEnv):
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
         self.layout: ObservationLayout = self.simulation.layout
         low, high = self.layout.bounds()
-        self.observation_spaces = {a: spaces.Box(low, high, dtype=np.float32) for a in self.possible_agents}
+        box = spaces.Box(low, high, dtype=np.float32)
+        self._dict_observations = self.config.observation_format == "dict"
+        self.observation_spaces: dict[str, spaces.Space[Any]] = {
+            a: spaces.Dict({"observation": box, "action_mask": spaces.Box(0, 1, (N_ACTIONS,), dtype=np.int8)})
+            if self._dict_observations
+            else box
+            for a in self.possible_agents
+        }
         self.action_spaces: dict[str, spaces.Space[Any]] = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
         codes = paper_cell_codes(n, self.scenario.levels)
         self.state_space = spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
@@ -152,7 +159,9 @@ class CellularAntsEnv(ParallelEnv):
         world: World = getattr(self.simulation, "world")  # noqa: B009 - not in the Backend protocol
         return world
 
-    def observation_space(self, agent: str) -> spaces.Box:
+    def observation_space(self, agent: str) -> spaces.Space[Any]:
+        """The observation ``Box`` (``observation_format="dict"``: a ``Dict`` of it and the
+        action mask); the same object on every call."""
         return self.observation_spaces[agent]
 
     def action_space(self, agent: str) -> spaces.Space[Any]:
@@ -189,7 +198,7 @@ class CellularAntsEnv(ParallelEnv):
         infos = self._infos(self.agents, self._live, np.zeros(len(self.agents), dtype=bool), obs[0])
         if self.render_mode == "human":
             self.render()
-        return dict(zip(self.agents, obs[0])), infos
+        return self._observations(self.agents, obs[0], infos), infos
 
     def step(self, actions: ActionDict) -> tuple[dict[str, Any], ...]:
         """Apply one action per agent of ``env.agents`` and advance one CA step (see the spec card)."""
@@ -212,7 +221,6 @@ class CellularAntsEnv(ParallelEnv):
                 result.collided[0, live],
             )
             bits = None if bits is None else bits[0, live]
-        obs = dict(zip(agents, observations))
         rewards = dict(zip(agents, reward_row.tolist()))
         done = bool(result.done[0])
         truncated = bool(result.truncated[0])
@@ -227,6 +235,7 @@ class CellularAntsEnv(ParallelEnv):
         else:
             terminations = dict.fromkeys(agents, False)
         infos = self._infos(agents, live, collided, observations, bits)
+        obs = self._observations(agents, observations, infos)
         if done:
             if self.config.info_metrics:
                 metrics = self.simulation.episode_metrics(0)
@@ -241,6 +250,13 @@ class CellularAntsEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terminations, truncations, infos
+
+    def _observations(self, agents: list[str], rows: npt.NDArray[np.float32], infos: dict[str, Any]) -> dict[str, Any]:
+        """Each agent's observation row, or with ``observation_format="dict"`` the row and its
+        action mask (the infos' array)."""
+        if not self._dict_observations:
+            return dict(zip(agents, rows))
+        return {a: {"observation": row, "action_mask": infos[a]["action_mask"]} for a, row in zip(agents, rows)}
 
     def _actions_array(self, actions: ActionDict, agents: list[str]) -> npt.NDArray[np.int64]:
         """``(N,)`` actions of every robot (0 for those without one) from the ``actions`` dict."""

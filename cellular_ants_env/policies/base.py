@@ -39,6 +39,11 @@ class ReportsRuleFamilies(Protocol):
     def families(self) -> dict[str, str]: ...
 
 
+def observation_vector(observation: Any) -> Any:
+    """The observation vector of an observation in either of the env's formats."""
+    return observation["observation"] if isinstance(observation, dict) else observation
+
+
 class BasePolicy:
     """Shared plumbing: dict <-> batch conversion and the SB3-style ``predict``."""
 
@@ -65,7 +70,7 @@ class BasePolicy:
         if not observations:
             return {}
         names = list(observations)
-        batch = np.stack([observations[a] for a in names])
+        batch = np.stack([observation_vector(observations[a]) for a in names])
         return dict(zip(names, self.act_batch(batch).tolist()))
 
     def predict(

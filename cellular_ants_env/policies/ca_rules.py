@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray
+from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray, observation_vector
 from cellular_ants_env.policies.rules import (
     ACO,
     DECISION_TABLE,
@@ -313,7 +313,7 @@ class CARulePolicy(BasePolicy):
             return {}
         names = list(observations)
         rows = np.array([self._row[a] for a in names], dtype=np.int64)
-        actions = self.act_batch(np.stack([observations[a] for a in names]), rows)
+        actions = self.act_batch(np.stack([observation_vector(observations[a]) for a in names]), rows)
         return dict(zip(names, actions.tolist()))
 
     def families(self) -> dict[str, str]:

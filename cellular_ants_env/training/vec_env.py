@@ -86,6 +86,11 @@ class CellularAntsVecEnv(SlotVecEnv):
                 f"evaluate on it with parallel_env(..., backend={backend!r})"
             )
         config, scenario_overrides = parse_options(backend, max_cycles, overrides)
+        if config.observation_format != "box":
+            raise ValueError(
+                f"observation_format: CellularAntsVecEnv gives (n_envs * N, D) arrays (allowed: 'box'); its "
+                f"masks come from action_masks(), which MaskablePPO reads; got {config.observation_format!r}"
+            )
         if config.on_arrival != "stay":
             raise ValueError(
                 f"on_arrival: every robot of CellularAntsVecEnv keeps its slot until its episode ends "

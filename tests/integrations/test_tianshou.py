@@ -11,7 +11,7 @@ import pytest
 import cellular_ants_env
 
 
-def collect_one_episode(scenario: Any) -> tuple[Any, Any]:
+def collect_one_episode(scenario: Any, **options: Any) -> tuple[Any, Any]:
     pytest.importorskip("tianshou")
     from tianshou.algorithm.multiagent.marl import MultiAgentOffPolicyAlgorithm
     from tianshou.algorithm.random import MARLRandomDiscreteMaskedOffPolicyAlgorithm
@@ -19,7 +19,7 @@ def collect_one_episode(scenario: Any) -> tuple[Any, Any]:
     from tianshou.env import DummyVectorEnv, PettingZooEnv
 
     def make() -> PettingZooEnv:
-        return PettingZooEnv(cellular_ants_env.env(scenario))
+        return PettingZooEnv(cellular_ants_env.env(scenario, **options))
 
     env = make()
     algorithms = [MARLRandomDiscreteMaskedOffPolicyAlgorithm(env.action_space) for _ in env.agents]
@@ -46,3 +46,16 @@ def test_tianshou_goes_on_after_robots_arrive() -> None:
     assert stats.n_collected_episodes == 1 and stats.n_collected_steps % 4 == 0  # whole steps of 4 robots
     arrived = buffer.info["arrived"][: stats.n_collected_steps]
     assert arrived.any() and not arrived.all()  # some robots arrived while the episode went on
+
+
+@pytest.mark.slow  # Tianshou's collector steps the AEC env agent by agent (several seconds)
+def test_tianshou_reads_the_masks_of_dict_observations_and_its_masked_algorithm_obeys_them() -> None:
+    stats, buffer = collect_one_episode("paper_rect", observation_format="dict")
+    n = stats.n_collected_steps
+    assert stats.n_collected_episodes == 1 and n == 100 * 10
+    masks, actions = np.asarray(buffer.obs.mask[:n]), np.asarray(buffer.act[:n])
+    assert masks.shape == (n, 9) and (masks.sum(axis=1) < 9).any()  # the env's masks, not all-True ones
+    assert int((~masks[np.arange(n), actions].astype(bool)).sum()) == 0  # no forbidden move chosen
+    # with the default Box observations Tianshou sees no mask: every action is legal to it
+    _, plain = collect_one_episode("paper_rect")
+    assert np.asarray(plain.obs.mask[:n]).all()
