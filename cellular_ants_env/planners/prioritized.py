@@ -64,6 +64,9 @@ def plan_all(
 
     ``home``: cells of the robots already home (held for good). Tasks are tried in the given
     order; one that fails moves to the front and the planning starts again (``restarts`` times).
+    Every robot on the grid stands on its cell now, planned or not: nobody planned before it may
+    enter that cell at the first step (the env refuses a move into a cell occupied at the start
+    of the step), so a robot planned later can still step aside.
     """
     order = list(tasks)
     best: tuple[dict[int, tuple[int, list[int]]], list[int]] = ({}, [t.robot for t in tasks])
@@ -71,13 +74,19 @@ def plan_all(
         reservations = Reservations()
         for cell in home:
             reservations.add(0, [cell], hold=True)
+        standing = {(t.cell, 0) for t in order if not t.waiting}
+        reservations.occupied |= standing  # each robot's own cell is freed for its own search
         plans: dict[int, tuple[int, list[int]]] = {}
         failed: list[Task] = []
         for task in order:
             start = release_time(reservations, task.cell, task.earliest, horizon) if task.waiting else 0
+            if not task.waiting:
+                reservations.occupied.discard((task.cell, 0))
             path = search(grid, reservations, task.cell, start, task.goal, heuristics[task.goal], horizon, budget)
             if path is None:
                 failed.append(task)
+                if not task.waiting:
+                    reservations.occupied.add((task.cell, 0))  # it stays there this step
                 continue
             reservations.add(start, path, hold=True)
             plans[task.robot] = (start, path)

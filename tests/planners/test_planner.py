@@ -11,6 +11,7 @@ import pytest
 import cellular_ants_env as ca
 from cellular_ants_env.evaluation.registry import CENTRALISED, POLICIES
 from cellular_ants_env.planners import PIBTPolicy, PlannerPolicy
+from cellular_ants_env.planners.prioritized import Task, plan_all
 from cellular_ants_env.planners.spacetime import Reservations, SpaceTimeMap, search
 from cellular_ants_env.rollout import rollout
 from cellular_ants_env.scenarios.procedural import FAMILIES
@@ -45,6 +46,27 @@ def test_a_robot_may_not_follow_another_into_the_cell_it_leaves() -> None:
     assert search(grid, ahead, cell[0], 0, cell[4], zero, horizon=10, budget=1000) is None
     # with a horizon of 2 steps B cannot reach cell 2 (it needs 3)
     assert search(grid, ahead, cell[0], 0, cell[2], zero, horizon=2, budget=1000) is None
+
+
+def test_a_robot_planned_first_does_not_run_over_one_not_planned_yet() -> None:
+    # row 0: # # P # #      B (on (1, 1)) goes into the pocket P; A (on (1, 0)) must pass B's cell
+    # row 1: A B . . G      to reach G. Planned first, A may not enter B's cell at step 1 (B stands
+    pw = 7  # there at the start of that step), so B can still step aside: no restart needed
+    open_cells = np.zeros(4 * pw, dtype=bool)
+    pocket, a, b, goal = pw + 3, 2 * pw + 1, 2 * pw + 2, 2 * pw + 5
+    open_cells[[pocket, a, b, 2 * pw + 3, 2 * pw + 4, goal]] = True
+    zero = np.zeros(4 * pw, dtype=np.int32)
+    tasks = [Task(0, a, 0, goal, False), Task(1, b, 0, pocket, False)]
+    plans, unplanned = plan_all(SpaceTimeMap(open_cells, pw), tasks, [], {goal: zero, pocket: zero}, 20, 1000, 0)
+    assert unplanned == []
+    (_, pa), (_, pb) = plans[0], plans[1]
+    assert pa[-1] == goal and pb[-1] == pocket
+    at = lambda path, k: path[min(k, len(path) - 1)]  # noqa: E731  (a robot stays on its last cell)
+    for k in range(max(len(pa), len(pb))):
+        for mine, other in ((pa, pb), (pb, pa)):
+            assert at(mine, k + 1) != at(other, k + 1)  # one robot a cell
+            if at(mine, k + 1) != at(mine, k):  # a move: into no cell occupied at the start of the step
+                assert at(mine, k + 1) != at(other, k), (pa, pb, k)
 
 
 def test_diagonal_squeeze_follows_the_corner_cutting_setting() -> None:
