@@ -100,7 +100,7 @@ def test_no_group_beats_its_bound_on_random_maps_with_swaps(seed: int) -> None:
 
 @pytest.mark.slow
 def test_no_recorded_episode_finishes_below_its_bound() -> None:
-    """Over the committed logs: 0 of 19,802 finished episodes below the bound (1,005 are below
+    """Over the committed logs: 0 of 26,250 finished episodes below the bound (1,102 are below
     the fixed-nests ``makespan_lower_bound``, most of them the planners' on maps with swaps)."""
     checked = 0
     for record in _records():
