@@ -13,7 +13,11 @@ A leaderboard ranks files other people send in, so loading one for evaluation ne
 
 Anything else (not a zip, other entries, a custom activation or network class, pickled
 objects in the weights, another observation layout or action space) is refused with a
-``CheckpointError`` naming the file and what is wrong. Needs torch (the ``[train]`` extra).
+``CheckpointError`` naming the file and what is wrong, on one line. So is an entry that would
+inflate beyond ``MAX_WEIGHTS_BYTES`` / ``MAX_JSON_BYTES`` (checked in the zip's directory before
+inflating, then read with a cap: a zip bomb costs at most that), JSON nested too deep or with
+integers too long to parse, and weights that are not finite real numbers. Needs torch (the
+``[train]`` extra).
 """
 
 from __future__ import annotations
@@ -28,7 +32,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.training.network import MAX_BYTES, CheckpointError, PolicyNetwork
+from cellular_ants_env.training.network import (
+    MAX_BYTES,
+    MAX_JSON_BYTES,
+    MAX_WEIGHTS_BYTES,
+    CheckpointError,
+    PolicyNetwork,
+)
 from cellular_ants_env.training.rllib_checkpoint import is_rllib_checkpoint, read_rllib_checkpoint
 
 #: The actor's weights in an SB3 ``MlpPolicy`` state dict: hidden layer k and the action layer.
@@ -56,16 +66,16 @@ def read_checkpoint(path: str | Path) -> PolicyNetwork:
         names = set(archive.namelist())
         if "policy.pth" not in names or "data" not in names:
             raise CheckpointError(f"{where} has no 'policy.pth' and 'data' entries (not an SB3 checkpoint)")
+        weights_file = read_entry(archive, "policy.pth", MAX_WEIGHTS_BYTES, where)
+        data_text = read_entry(archive, "data", MAX_JSON_BYTES, where)
         try:
-            state = torch.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
+            state = torch.load(io.BytesIO(weights_file), map_location="cpu", weights_only=True)
         except Exception as err:  # weights_only refuses anything but tensors and plain containers
+            first = (str(err).strip().splitlines() or [""])[0]
             raise CheckpointError(
-                f"{where}: 'policy.pth' holds more than weights ({type(err).__name__}: {err})"
+                f"{where}: 'policy.pth' holds more than weights ({type(err).__name__}: {first})"
             ) from None
-        try:
-            data = json.loads(archive.read("data"))
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            raise CheckpointError(f"{where}: its 'data' entry is not JSON") from None
+        data = parse_json(data_text, f"{where}: its 'data' entry")
     if not isinstance(state, dict) or not isinstance(data, dict):
         raise CheckpointError(f"{where}: 'policy.pth' or 'data' is not a mapping")
     _check_policy_kwargs(where, data.get("policy_kwargs"))
@@ -74,6 +84,48 @@ def read_checkpoint(path: str | Path) -> PolicyNetwork:
     n_actions = weights[-1][0].shape[0]
     _check_spaces(where, data, observation_size, n_actions)
     return PolicyNetwork(str(path), weights, observation_size, n_actions, _layout_beside(path), _masked_beside(path))
+
+
+def read_entry(archive: zipfile.ZipFile, name: str, limit: int, where: str) -> bytes:
+    """Entry ``name`` inflated, refused before inflating when the zip's directory says it is
+    larger than ``limit`` bytes, and read with a cap of ``limit`` (the directory may lie)."""
+    info = archive.getinfo(name)
+    if info.file_size > limit:
+        raise CheckpointError(
+            f"{where}: entry {name!r} inflates to {info.file_size:,} bytes; at most {limit:,} are read"
+        )
+    try:
+        with archive.open(info) as handle:
+            content = handle.read(limit + 1)
+    except (zipfile.BadZipFile, OSError, EOFError, RuntimeError, NotImplementedError) as err:
+        raise CheckpointError(f"{where}: entry {name!r} cannot be read ({type(err).__name__}: {err})") from None
+    if len(content) > limit:
+        raise CheckpointError(f"{where}: entry {name!r} inflates to more than {limit:,} bytes; at most that is read")
+    return content
+
+
+def parse_json(text: bytes | str, what: str) -> Any:
+    """``text`` as JSON, or a one-line ``CheckpointError`` naming ``what`` (not JSON, nested too
+    deep, an integer too long to read)."""
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise CheckpointError(f"{what} is not JSON") from None
+    except RecursionError:
+        raise CheckpointError(f"{what} is JSON nested too deep to read") from None
+    except ValueError as err:  # e.g. an integer of more digits than Python converts
+        raise CheckpointError(f"{what} cannot be read as JSON ({err})") from None
+
+
+def _read_sidecar(meta: Path) -> Any:
+    """The JSON object beside a checkpoint (at most ``MAX_JSON_BYTES``), or ``CheckpointError``."""
+    what = f"checkpoint metadata {str(meta)!r}"
+    if meta.stat().st_size > MAX_JSON_BYTES:
+        raise CheckpointError(f"{what} has {meta.stat().st_size:,} bytes; at most {MAX_JSON_BYTES:,} are read")
+    value = parse_json(meta.read_bytes(), what)
+    if not isinstance(value, dict):
+        raise CheckpointError(f"{what} is not a JSON object")
+    return value
 
 
 def _check_policy_kwargs(where: str, kwargs: Any) -> None:
@@ -94,6 +146,8 @@ def _check_policy_kwargs(where: str, kwargs: Any) -> None:
 def _actor_weights(
     where: str, state: dict[str, Any]
 ) -> tuple[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]], ...]:
+    import torch
+
     hidden: dict[int, dict[str, Any]] = {}
     action: dict[str, Any] = {}
     for key, value in state.items():
@@ -110,11 +164,18 @@ def _actor_weights(
     out: list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]] = []
     width = None
     for w, b in layers:
-        if w is None or b is None or w.ndim != 2 or b.ndim != 1 or w.shape[0] != b.shape[0]:
+        if not isinstance(w, torch.Tensor) or not isinstance(b, torch.Tensor):
+            raise CheckpointError(f"{where}: a layer's weight or bias is missing or not a tensor")
+        if w.ndim != 2 or b.ndim != 1 or w.shape[0] != b.shape[0]:
             raise CheckpointError(f"{where}: a layer's weight and bias do not fit each other")
         if width is not None and w.shape[1] != width:
             raise CheckpointError(f"{where}: a layer takes {w.shape[1]} inputs after a layer of {width}")
         width = w.shape[0]
+        for t in (w, b):
+            if t.is_complex() or not t.is_floating_point():
+                raise CheckpointError(f"{where}: a layer's weights are {t.dtype}, not real floating-point numbers")
+            if not bool(t.isfinite().all()):
+                raise CheckpointError(f"{where}: a layer's weights hold NaN or infinite values")
         out.append((w.detach().numpy().astype(np.float32), b.detach().numpy().astype(np.float32)))
     return tuple(out)
 
@@ -138,11 +199,8 @@ def _masked_beside(path: Path) -> bool:
     meta = path.with_suffix(".json")
     if not meta.is_file():
         return False
-    try:
-        algorithm = json.loads(meta.read_text()).get("algorithm", "ppo")
-    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError):
-        raise CheckpointError(f"checkpoint metadata {str(meta)!r} is not a JSON object") from None
-    if algorithm not in ALGORITHMS:
+    algorithm = _read_sidecar(meta).get("algorithm", "ppo")
+    if not isinstance(algorithm, str) or algorithm not in ALGORITHMS:
         raise CheckpointError(
             f"checkpoint metadata {str(meta)!r}: algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}"
         )
@@ -158,10 +216,7 @@ def _layout_beside(path: Path) -> tuple[tuple[str, int], ...] | None:
     meta = path.with_suffix(".json")
     if not meta.is_file():
         return None
-    try:
-        layout = json.loads(meta.read_text()).get("observation_layout")
-    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError):
-        raise CheckpointError(f"checkpoint metadata {str(meta)!r} is not a JSON object") from None
+    layout = _read_sidecar(meta).get("observation_layout")
     if layout is None:
         return None
     if not isinstance(layout, list) or not all(

@@ -16,6 +16,11 @@ from cellular_ants_env.types import N_ACTIONS
 
 #: Largest checkpoint read (a policy for our observations is well under 1 MB).
 MAX_BYTES = 256 * 2**20
+#: Largest inflated entry of a checkpoint zip read: the weights (``policy.pth``), the JSON
+#: ``data`` entry, and the JSON file beside the checkpoint (checked before inflating, then read
+#: with a cap, so a zip bomb costs no more than this).
+MAX_WEIGHTS_BYTES = 64 * 2**20
+MAX_JSON_BYTES = 4 * 2**20
 
 
 class CheckpointError(ValueError):

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.training.network import MAX_BYTES, CheckpointError, PolicyNetwork
+from cellular_ants_env.training.network import MAX_BYTES, MAX_JSON_BYTES, CheckpointError, PolicyNetwork
 
 #: The file that marks an RLlib checkpoint directory.
 MARKER = "rllib_checkpoint.json"
@@ -103,10 +103,16 @@ def _sidecar(root: Path, where: str) -> dict[str, Any]:
             f"{where} has no {SIDECAR} (written by baselines/train_rllib.py): its network cannot be known "
             "without unpickling its class, which evaluation never does"
         )
+    if file.stat().st_size > MAX_JSON_BYTES:
+        raise CheckpointError(
+            f"{where}: {SIDECAR} has {file.stat().st_size:,} bytes; at most {MAX_JSON_BYTES:,} are read"
+        )
     try:
-        meta = json.loads(file.read_text())
+        meta = json.loads(file.read_bytes())
     except (ValueError, UnicodeDecodeError):
-        raise CheckpointError(f"{where}: {SIDECAR} is not JSON") from None
+        raise CheckpointError(f"{where}: {SIDECAR} is not JSON (or holds an integer too long to read)") from None
+    except RecursionError:
+        raise CheckpointError(f"{where}: {SIDECAR} is JSON nested too deep to read") from None
     if not isinstance(meta, dict) or not isinstance(meta.get("policy_id"), str):
         raise CheckpointError(f"{where}: {SIDECAR} needs a string 'policy_id'")
     if meta.get("activation") != "tanh":
@@ -132,7 +138,10 @@ def _array(name: str, value: Any, where: str) -> npt.NDArray[np.float32]:
         raise CheckpointError(f"{where}: weight {name!r} has shape {shape!r}")
     if not isinstance(data, bytes) or len(data) != int(np.prod(shape)) * np.dtype(dtype).itemsize:
         raise CheckpointError(f"{where}: weight {name!r}: its bytes do not match its shape {shape}")
-    return np.frombuffer(data, dtype=np.dtype(dtype)).reshape(shape).astype(np.float32)
+    array = np.frombuffer(data, dtype=np.dtype(dtype)).reshape(shape).astype(np.float32)
+    if not np.isfinite(array).all():
+        raise CheckpointError(f"{where}: weight {name!r} holds NaN or infinite values")
+    return array
 
 
 def _layers(state: dict[str, Any], where: str) -> list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:

@@ -21,7 +21,7 @@ NOT_AN_INT = st.one_of(
 BOUNDS = {
     "levels": (1, 1000),
     "evaporation_period": (1, 10_000),
-    "max_steps": (1, 10_000_000),
+    "max_steps": (26, 10_000_000),  # paper_rect releases its second group at step 25
     "max_cycles": (1, 10_000_000),
     "radio_range": (1, 2048),
 }
