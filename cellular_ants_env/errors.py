@@ -28,7 +28,11 @@ def check_float(name: str, value: Any, *, minimum: float | None = None) -> float
     """Return ``value`` as a finite ``float`` (optionally ``>= minimum``) or raise."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond a float's range
+        digits = len(str(abs(int(value))))
+        raise ValueError(f"{name} must be a finite number, got an integer of {digits} digits") from None
     if not math.isfinite(value):
         raise ValueError(f"{name} must be a finite number, got {value}")
     if minimum is not None and value < minimum:

@@ -11,6 +11,7 @@ import numpy.typing as npt
 from cellular_ants_env.backends import RobotFacts
 from cellular_ants_env.backends.scoring import Scoring
 from cellular_ants_env.config import EnvConfig
+from cellular_ants_env.core.geometry import shape_cells
 from cellular_ants_env.core.observe import Observer
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import World
@@ -23,12 +24,21 @@ OBSERVATION_SIZE = sum(size for _, size in FIELD_SIZES)
 def estimate_bytes(scenarios: list[Scenario], geodesic: bool) -> int:
     """Bytes the simulation of ``scenarios`` needs, about: per padded cell its code, last deposit
     and move-claim scratch (13 bytes) and, with geodesic progress, a distance per robot (4 bytes
-    each), plus the observations (one float32 per layout value and robot)."""
+    each), plus the observations (one float32 per layout value and robot), plus the moving
+    obstacles' footprints (8 bytes per cell of a shape and position of its track, padded to the
+    batch's largest: ``World.movers.frames``). Counted from the movers' declarations, before
+    any footprint is built."""
     first = scenarios[0]
     cells = (first.height + 2) * (first.width + 2)
     per_env = cells * 13 + first.n_robots * OBSERVATION_SIZE * 4
     if geodesic:
         per_env += first.n_robots * cells * 4
+    movers = [s.moving_obstacles for s in scenarios]
+    n_max = max(len(m) for m in movers)
+    if n_max:
+        t_max = max(o.track_length() for m in movers for o in m)
+        f_max = max(shape_cells(o.shape) for m in movers for o in m)
+        per_env += n_max * t_max * f_max * 8
     return len(scenarios) * per_env
 
 

@@ -107,31 +107,15 @@ GEODESIC_CELL_BUDGET: Final[int] = 2**22
 
 
 def component_labels(free: npt.NDArray[np.bool_], corner_cutting: bool = True) -> npt.NDArray[np.int64]:
-    """Label the 8-connected regions of ``free`` cells: ``(H, W)``, -1 on blocked cells.
+    """Label the regions of ``free`` cells a robot can walk between: ``(H, W)``, -1 on blocked
+    cells, 0, 1, ... in the order of each region's first cell (row by row).
 
-    Two cells get the same label exactly when a robot can walk from one to the other
-    (``corner_cutting=False``: without diagonal moves between two blocked cells).
-    """
-    height, width = free.shape
-    labels = np.full((height, width), -1, dtype=np.int64)
-    free_list = free.tolist()
-    label_rows = labels.tolist()
-    steps = [(int(dr), int(dc)) for dr, dc in MOVES[1:]]
-    next_label = 0
-    for r0 in range(height):
-        for c0 in range(width):
-            if not free_list[r0][c0] or label_rows[r0][c0] >= 0:
-                continue
-            label_rows[r0][c0] = next_label
-            queue = deque([(r0, c0)])
-            while queue:
-                r, c = queue.popleft()
-                for dr, dc in steps:
-                    nr, nc = r + dr, c + dc
-                    if 0 <= nr < height and 0 <= nc < width and free_list[nr][nc] and label_rows[nr][nc] < 0:
-                        if not corner_cutting and _squeezes(free, r, c, dr, dc):
-                            continue
-                        label_rows[nr][nc] = next_label
-                        queue.append((nr, nc))
-            next_label += 1
-    return np.array(label_rows, dtype=np.int64).reshape(height, width)
+    With corner cutting the regions are the 8-connected ones. Without it a diagonal move is
+    open only when a cell beside it is free, and then that cell joins the two orthogonally:
+    the regions are the 4-connected ones. scipy's ``ndimage.label`` labels them (in C: a
+    2,048-side map in well under a second)."""
+    from scipy import ndimage
+
+    structure = np.ones((3, 3), dtype=bool) if corner_cutting else ndimage.generate_binary_structure(2, 1)
+    labels, _ = ndimage.label(np.asarray(free, dtype=bool), structure=structure)
+    return labels.astype(np.int64) - 1

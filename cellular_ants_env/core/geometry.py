@@ -7,15 +7,23 @@ A cell ``(r, c)`` belongs to a shape when the cell's centre ``(r, c)`` lies insi
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.errors import check_choice, check_int, check_positive_float
+from cellular_ants_env.errors import check_choice, check_float, check_int, check_positive_float
 
 Cell = tuple[int, int]
+
+#: Bounds of a moving obstacle, checked at construction: steps per move, waypoints, how far a
+#: waypoint lies from the start (twice the largest grid side), positions of the whole track.
+MAX_PERIOD = 10_000_000
+MAX_WAYPOINTS = 10_000
+MAX_OFFSET = 4096
+MAX_TRACK = 100_000
 
 
 @dataclass(frozen=True)
@@ -54,9 +62,7 @@ class Ellipse:
         check_positive_float("Ellipse.radius_rows", self.radius_rows)
         check_positive_float("Ellipse.radius_cols", self.radius_cols)
         for name in ("row", "col"):
-            value = getattr(self, name)
-            if not np.isfinite(value):
-                raise ValueError(f"Ellipse.{name} must be a finite number, got {value!r}")
+            check_float(f"Ellipse.{name}", getattr(self, name))
 
     def mask(self, height: int, width: int) -> npt.NDArray[np.bool_]:
         """Cells whose centres lie inside the ellipse on a ``height x width`` grid."""
@@ -95,15 +101,45 @@ class MovingObstacle:
     def __post_init__(self) -> None:
         if not isinstance(self.shape, (Rect, Ellipse)):
             raise ValueError(f"MovingObstacle.shape must be a Rect or an Ellipse, got {type(self.shape).__name__}")
-        check_int("MovingObstacle.period", self.period, minimum=1)
+        check_int("MovingObstacle.period", self.period, minimum=1, maximum=MAX_PERIOD)
         check_choice("MovingObstacle.mode", self.mode, ("bounce", "loop"))
-        if len(self.waypoints) == 0:
-            raise ValueError("MovingObstacle.waypoints must hold at least one (d_row, d_col) offset")
+        if not isinstance(self.waypoints, (tuple, list)) or not 1 <= len(self.waypoints) <= MAX_WAYPOINTS:
+            raise ValueError(
+                f"MovingObstacle.waypoints must hold at least one and at most {MAX_WAYPOINTS} (d_row, d_col) "
+                f"offsets, got {self.waypoints!r}"[:300]
+            )
+        points = []
         for point in self.waypoints:
-            if len(point) != 2 or not all(isinstance(v, (int, np.integer)) for v in point):
+            if (
+                not isinstance(point, (tuple, list))
+                or len(point) != 2
+                or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in point)
+            ):
                 raise ValueError(
-                    f"MovingObstacle.waypoints entries must be (d_row, d_col) integer pairs, got {point!r}"
+                    f"MovingObstacle.waypoints entries must be (d_row, d_col) integer pairs, got {point!r}"[:300]
                 )
+            if max(abs(int(v)) for v in point) > MAX_OFFSET:
+                raise ValueError(
+                    f"MovingObstacle.waypoints entry {tuple(int(v) for v in point)} lies more than {MAX_OFFSET} "
+                    "cells from the shape's position (no grid is that large)"
+                )
+            points.append((int(point[0]), int(point[1])))
+        object.__setattr__(self, "waypoints", tuple(points))
+        if self.track_length() > MAX_TRACK:
+            raise ValueError(
+                f"MovingObstacle's track has {self.track_length():,} positions; at most {MAX_TRACK:,} "
+                "(fewer or nearer waypoints)"
+            )
+
+    def track_length(self) -> int:
+        """The number of positions of :meth:`track`, counted without building it."""
+        points = [(0, 0), *self.waypoints]
+        legs = [max(abs(b[0] - a[0]), abs(b[1] - a[1])) for a, b in itertools.pairwise(points)]
+        forward = sum(legs)
+        if self.mode == "loop":
+            closing = max(abs(points[-1][0]), abs(points[-1][1]))
+            return forward + max(closing, 1)
+        return max(2 * forward, 1)
 
     def track(self) -> npt.NDArray[np.int64]:
         """The cyclic sequence of offsets the obstacle takes, shape ``(T, 2)``.
@@ -134,37 +170,52 @@ def _walk(start: Cell, end: Cell) -> list[Cell]:
     return path
 
 
-def shifted(mask: npt.NDArray[np.bool_], d_row: int, d_col: int) -> npt.NDArray[np.bool_]:
-    """``mask`` translated by ``(d_row, d_col)``; cells pushed past the edge are dropped."""
-    height, width = mask.shape
-    out = np.zeros_like(mask)
-    if abs(d_row) >= height or abs(d_col) >= width:
-        return out
-    src_r = slice(max(0, -d_row), min(height, height - d_row))
-    src_c = slice(max(0, -d_col), min(width, width - d_col))
-    dst_r = slice(max(0, d_row), min(height, height + d_row))
-    dst_c = slice(max(0, d_col), min(width, width + d_col))
-    out[dst_r, dst_c] = mask[src_r, src_c]
-    return out
-
-
-def moving_footprints(
+def moving_cells(
     obstacle: MovingObstacle, height: int, width: int
-) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]]:
-    """Track offsets ``(T, 2)`` and the footprint of the shape at each, ``(T, H, W)``.
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Track offsets ``(T, 2)`` and the ``(row, col)`` cells the shape covers at each,
+    ``(T, F, 2)`` (``F`` cells of the shape), without a grid per position.
 
     Raises:
-        ValueError: when the shape leaves the grid at some point of its track (a moving
-            obstacle must stay whole on the grid).
+        ValueError: when the shape leaves the grid at some point of its track (checked on its
+            bounding box before anything per position is built: a moving obstacle must stay
+            whole on the grid), or covers no cell.
     """
-    base = obstacle.shape.mask(height, width)
-    size = int(base.sum())
+    base = np.argwhere(obstacle.shape.mask(height, width)).astype(np.int64)  # (F, 2)
     track = obstacle.track()
-    frames = np.stack([shifted(base, int(dr), int(dc)) for dr, dc in track])
-    if size == 0 or np.any(frames.reshape(len(track), -1).sum(axis=1) != size):
-        raise ValueError(
-            f"MovingObstacle with shape {obstacle.shape} and waypoints {obstacle.waypoints} "
-            f"leaves the {height} x {width} grid (or covers no cell): every position of its "
-            "track must lie whole on the grid"
-        )
-    return track, frames
+    whole = _whole_cells(obstacle.shape)
+    if len(base) == 0 or whole is None or len(base) != whole:
+        _leaves(obstacle, height, width)
+    low, high = base.min(axis=0) + track.min(axis=0), base.max(axis=0) + track.max(axis=0)
+    if low.min() < 0 or high[0] >= height or high[1] >= width:
+        _leaves(obstacle, height, width)
+    cells = base[None, :, :] + track[:, None, :]
+    return track, cells
+
+
+def shape_cells(shape: Shape) -> int:
+    """An upper bound on the cells ``shape`` covers (its bounding box), without rasterising it."""
+    if isinstance(shape, Rect):
+        return shape.height * shape.width
+    return (int(2 * shape.radius_rows) + 1) * (int(2 * shape.radius_cols) + 1)
+
+
+def _whole_cells(shape: Shape) -> int | None:
+    """Cells of ``shape`` on an unbounded grid (a Rect's area; an Ellipse's count on a grid
+    around it), to tell whether the grid cuts it; None when it is too large to count."""
+    if isinstance(shape, Rect):
+        return shape.height * shape.width
+    r0, c0 = int(np.floor(shape.row - shape.radius_rows)) - 1, int(np.floor(shape.col - shape.radius_cols)) - 1
+    h, w = int(2 * shape.radius_rows) + 4, int(2 * shape.radius_cols) + 4
+    if h * w > 2**24:
+        return None
+    moved = Ellipse(shape.row - r0, shape.col - c0, shape.radius_rows, shape.radius_cols)
+    return int(moved.mask(h, w).sum())
+
+
+def _leaves(obstacle: MovingObstacle, height: int, width: int) -> None:
+    raise ValueError(
+        f"MovingObstacle with shape {obstacle.shape} and waypoints {obstacle.waypoints} "[:400]
+        + f"leaves the {height} x {width} grid (or covers no cell): every position of its "
+        "track must lie whole on the grid"
+    )

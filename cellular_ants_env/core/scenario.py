@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from cellular_ants_env.core.assignment import bottleneck_assignment
 from cellular_ants_env.core.distance import GEODESIC_CELL_BUDGET, component_labels, distance_fields
-from cellular_ants_env.core.geometry import Cell, Ellipse, MovingObstacle, Rect, Shape, moving_footprints
+from cellular_ants_env.core.geometry import Cell, Ellipse, MovingObstacle, Rect, Shape, moving_cells, shape_cells
 from cellular_ants_env.errors import check_int
 
 #: The paper's parameters (Sect. 9.3.2), the defaults of every scenario.
@@ -48,6 +48,8 @@ MAX_EVAPORATION_PERIOD = 10_000
 MAX_STEPS = 10_000_000
 #: The pheromone table has levels x evaporation_period entries at most this many.
 MAX_PHEROMONE_TABLE = 1_000_000
+#: The moving obstacles' footprints (positions of a track x cells of its shape, summed) at most.
+MAX_MOVER_CELLS = 2**24
 
 
 @dataclass(frozen=True)
@@ -105,7 +107,7 @@ class Scenario:
                 f"{MAX_PHEROMONE_TABLE:,} (a cell keeps its pheromone that many steps); allowed: at most that"
             )
         check_int("Scenario.max_steps", self.max_steps, minimum=1, maximum=MAX_STEPS)
-        check_int("Scenario.release_interval", self.release_interval, minimum=0)
+        check_int("Scenario.release_interval", self.release_interval, minimum=0, maximum=MAX_STEPS)
         for attr in ("starts", "nests", "obstacles", "obstacle_cells", "moving_obstacles", "group_starts"):
             object.__setattr__(self, attr, _as_tuple(attr, getattr(self, attr)))
         if len(self.starts) == 0:
@@ -139,9 +141,16 @@ class Scenario:
             "obstacle_cells",
             tuple(self._cell(f"obstacle_cells[{i}]", c) for i, c in enumerate(self.obstacle_cells)),
         )
+        footprint = 0
         for i, mover in enumerate(self.moving_obstacles):
             if not isinstance(mover, MovingObstacle):
                 raise ValueError(f"Scenario.moving_obstacles[{i}] must be a MovingObstacle, got {type(mover).__name__}")
+            footprint += mover.track_length() * shape_cells(mover.shape)
+            if footprint > MAX_MOVER_CELLS:
+                raise ValueError(
+                    f"Scenario.moving_obstacles[{i}]: the moving obstacles' tracks x shape cells come to "
+                    f"{footprint:,} cell positions, more than {MAX_MOVER_CELLS:,} (shorter tracks or smaller shapes)"
+                )
         self._check_layout()
 
     def _cell(self, name: str, cell: Any) -> Cell:
@@ -212,8 +221,8 @@ class Scenario:
         for label, cell in labelled:
             if static[cell]:
                 raise ValueError(f"Scenario.{label}={cell} lies on a static obstacle")
-        for i, (_, frames) in enumerate(self.moving_tracks):
-            covered = np.any(frames, axis=0, keepdims=False).astype(bool).reshape(self.height, self.width)
+        for i in range(len(self.moving_obstacles)):
+            covered = self.swept(i)
             for label, cell in labelled:
                 if covered[cell]:
                     raise ValueError(
@@ -254,15 +263,24 @@ class Scenario:
         return mask
 
     @cached_property
-    def moving_tracks(self) -> tuple[tuple[npt.NDArray[np.int64], npt.NDArray[np.bool_]], ...]:
-        """Per moving obstacle: track offsets ``(T, 2)`` and footprints ``(T, H, W)``."""
+    def moving_tracks(self) -> tuple[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]], ...]:
+        """Per moving obstacle: track offsets ``(T, 2)`` and the ``(row, col)`` cells it covers
+        at each position, ``(T, F, 2)`` (see :func:`~cellular_ants_env.core.geometry.moving_cells`)."""
         out = []
         for i, mover in enumerate(self.moving_obstacles):
             try:
-                out.append(moving_footprints(mover, self.height, self.width))
+                out.append(moving_cells(mover, self.height, self.width))
             except ValueError as err:
                 raise ValueError(f"Scenario.moving_obstacles[{i}]: {err}") from None
         return tuple(out)
+
+    def swept(self, i: int | None = None) -> npt.NDArray[np.bool_]:
+        """``(H, W)`` cells moving obstacle ``i`` (every one, for None) covers at some point."""
+        mask = np.zeros((self.height, self.width), dtype=bool)
+        tracks = self.moving_tracks if i is None else self.moving_tracks[i : i + 1]
+        for _, cells in tracks:
+            mask[cells[..., 0].reshape(-1), cells[..., 1].reshape(-1)] = True
+        return mask
 
     @property
     def start_cells(self) -> tuple[tuple[Cell, ...], ...]:

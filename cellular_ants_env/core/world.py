@@ -320,16 +320,14 @@ class World:
         tracks = [s.moving_tracks for s in scenarios]
         n_max = max((len(t) for t in tracks), default=0)
         t_max = max((len(tr) for t in tracks for tr, _ in t), default=1)
-        f_max = max((int(fr[0].sum()) for t in tracks for _, fr in t), default=1)
+        f_max = max((cells.shape[1] for t in tracks for _, cells in t), default=1)
         frames = np.zeros((self.batch, n_max, t_max, f_max), dtype=np.int64)
         track_len = np.zeros((self.batch, n_max), dtype=np.int64)
         period = np.ones((self.batch, n_max), dtype=np.int64)
         for b, (scenario, per_env) in enumerate(zip(scenarios, tracks)):
             frames[b] = self.grid_base[b]
-            for m, ((track, footprints), spec) in enumerate(zip(per_env, scenario.moving_obstacles)):
-                for k in range(len(track)):
-                    cells = self.to_flat(np.argwhere(footprints[k])) + self.grid_base[b]
-                    frames[b, m, k, : len(cells)] = cells
+            for m, ((track, cells), spec) in enumerate(zip(per_env, scenario.moving_obstacles)):
+                frames[b, m, : len(track), : cells.shape[1]] = self.to_flat(cells) + self.grid_base[b]
                 track_len[b, m] = len(track)
                 period[b, m] = spec.period
         block = np.zeros((4, self.batch, n_max), dtype=np.int64)

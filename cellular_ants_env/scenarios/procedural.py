@@ -636,9 +636,7 @@ def _clear_of_movers(scenario: Scenario) -> bool:
     """Every nest reachable from its start avoiding all cells the moving obstacles sweep."""
     if not scenario.moving_obstacles:
         return True
-    blocked = scenario.static_mask.copy()
-    for _, frames in scenario.moving_tracks:
-        blocked |= frames.any(axis=0)
+    blocked = scenario.static_mask | scenario.swept()
     labels = component_labels(~blocked)
     starts, nests = scenario.robot_starts, scenario.robot_nests
     start_labels = labels[starts[:, 0], starts[:, 1]]

@@ -51,6 +51,22 @@ def test_random_maps_match_the_reference_both_ways() -> None:
             assert np.array_equal(labels[source] == labels, (fast != UNREACHABLE) & free) or not free[source]
 
 
+@pytest.mark.parametrize("density", [0.2, 0.45, 0.6])
+def test_regions_are_exactly_the_cells_a_search_reaches_from_each_cell(density: float) -> None:
+    rng = np.random.default_rng(int(density * 100))
+    for _ in range(8):
+        free = rng.random((int(rng.integers(1, 9)), int(rng.integers(1, 11)))) > density
+        cells = [tuple(int(v) for v in rc) for rc in np.argwhere(free)]
+        for corner_cutting in (True, False):
+            labels = component_labels(free, corner_cutting=corner_cutting)
+            assert (labels[~free] == -1).all() and (labels[free] >= 0).all()
+            firsts = [labels[c] for c in cells]  # row by row: ids appear in order 0, 1, ...
+            assert list(dict.fromkeys(firsts)) == list(range(len(set(firsts))))
+            for source in cells:
+                reach = distance_field_reference(free, source, corner_cutting=corner_cutting) != UNREACHABLE
+                assert np.array_equal(labels == labels[source], reach & free)
+
+
 def test_a_squeeze_is_a_refused_move_without_corner_cutting() -> None:
     scenario = Scenario.from_ascii(SQUEEZE, n_groups=1)
     results = {}

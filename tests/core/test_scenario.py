@@ -158,9 +158,7 @@ def test_families_are_deterministic_and_solvable(family: str) -> None:
     for seed in [*train, *range(HELDOUT_SEEDS.start, HELDOUT_SEEDS.start + 20)]:
         a, b = maker.make(seed), maker.make(seed)
         assert a == b
-        blocked = a.static_mask.copy()
-        for _, frames in a.moving_tracks:
-            blocked |= frames.any(axis=0)
+        blocked = a.static_mask | a.swept()
         labels = component_labels(~blocked)
         for (sr, sc), (nr, nc) in zip(a.robot_starts.tolist(), a.robot_nests.tolist()):
             assert labels[sr, sc] >= 0 and labels[sr, sc] == labels[nr, nc]

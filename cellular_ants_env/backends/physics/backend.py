@@ -122,7 +122,11 @@ class PhysicsBackend(CABackend):
         self.control_every = max(1, round(pc.control_period / self.dt))
         self.obstacle_mm = pc.ir_threshold_mm or min(self.cell, MAX_THRESHOLD_MM)
         self.robot_mm = pc.robot_threshold_mm or min(2 * self.cell, MAX_THRESHOLD_MM)
-        movers = [(track, frames[0]) for track, frames in scenario.moving_tracks]
+        movers = []
+        for track, cells in scenario.moving_tracks:  # each shape's footprint at its start position
+            footprint = np.zeros((scenario.height, scenario.width), dtype=bool)
+            footprint[cells[0, :, 0], cells[0, :, 1]] = True
+            movers.append((track, footprint))
         boxes, self.ellipses = static_geometry(scenario, self.cell)
         self.arena = Arena(boxes, movers, world.n_robots, self.cell, self.ellipses)
         frame = np.ones((world.padded_height, world.padded_width), dtype=bool)
