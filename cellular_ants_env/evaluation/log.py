@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import os
 import time
 from numbers import Real
@@ -42,23 +43,71 @@ def record_key(record: dict[str, Any]) -> tuple[Any, ...]:
     return tuple(record.get(field) for field in KEY_FIELDS)
 
 
+#: Key fields every record has, and the types they must be.
+REQUIRED_KEYS: dict[str, type] = {"protocol": str, "policy": str, "scenario": str, "seed": int}
+#: Key fields a record may leave out (records of early protocols), and the types they may be.
+OPTIONAL_KEYS: dict[str, tuple[type, ...]] = {
+    "checkpoint": (str, type(None)),
+    "suite": (str, type(None)),
+    "backend": (str,),
+}
+#: Metrics every record has (the tables count them), and the metrics that are booleans.
+REQUIRED_METRICS = ("success", "collisions")
+BOOLEAN_METRICS = frozenset({"success"})
+#: Longest text of a key field.
+MAX_KEY_TEXT = 1000
+
+
 def check_record(record: Any, where: str) -> dict[str, Any]:
-    """``record`` if it is an episode record (an object with the key fields and numeric
-    metrics), else a ``LogError`` naming ``where``."""
+    """``record`` if it is an episode record, else a ``LogError`` naming ``where``: an object
+    with the key fields of the right types (``REQUIRED_KEYS``, ``OPTIONAL_KEYS``; a seed is a
+    non-negative integer) and metrics that are finite numbers, booleans where boolean
+    (``BOOLEAN_METRICS``), with ``REQUIRED_METRICS`` among them and a success rate in 0..1."""
     if not isinstance(record, dict):
         raise LogError(f"{where} is not a record (a JSON object), got a {type(record).__name__}")
-    missing = [f for f in ("protocol", "policy", "scenario", "seed", "metrics") if f not in record]
+    missing = [f for f in (*REQUIRED_KEYS, "metrics") if f not in record]
     if missing:
         raise LogError(f"{where} has no {', '.join(missing)}")
-    metrics = record["metrics"]
+    for name, kind in REQUIRED_KEYS.items():
+        value = record[name]
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise LogError(f"{where}: {name} must be a {kind.__name__}, got {_shown(value)}")
+    for name, kinds in OPTIONAL_KEYS.items():
+        if name in record and (not isinstance(record[name], kinds) or isinstance(record[name], bool)):
+            allowed = " or ".join("null" if k is type(None) else k.__name__ for k in kinds)
+            raise LogError(f"{where}: {name} must be a {allowed}, got {_shown(record[name])}")
+    for name in (*REQUIRED_KEYS, *OPTIONAL_KEYS):
+        if isinstance(record.get(name), str) and not 0 < len(record[name]) <= MAX_KEY_TEXT:
+            raise LogError(f"{where}: {name} must be 1..{MAX_KEY_TEXT} characters, got {len(record[name])}")
+    if record["seed"] < 0:
+        raise LogError(f"{where}: seed must be >= 0, got {record['seed']}")
+    _check_metrics(record["metrics"], where)
+    return record
+
+
+def _check_metrics(metrics: Any, where: str) -> None:
     if not isinstance(metrics, dict):
         raise LogError(f"{where}: metrics must be an object, got a {type(metrics).__name__}")
+    absent = [m for m in REQUIRED_METRICS if m not in metrics]
+    if absent:
+        raise LogError(f"{where}: metrics has no {', '.join(absent)}")
     for name, value in metrics.items():
-        if not isinstance(value, Real):
-            raise LogError(f"{where}: metric {name!r} must be a number, got {value!r}")
-    if isinstance(record["seed"], bool) or not isinstance(record["seed"], int):
-        raise LogError(f"{where}: seed must be an integer, got {record['seed']!r}")
-    return record
+        if name in BOOLEAN_METRICS:
+            if not isinstance(value, bool):
+                raise LogError(f"{where}: metric {name!r} must be true or false, got {_shown(value)}")
+        elif isinstance(value, bool) or not isinstance(value, Real):
+            raise LogError(f"{where}: metric {name!r} must be a number, got {_shown(value)}")
+        elif not math.isfinite(value):
+            raise LogError(f"{where}: metric {name!r} must be a finite number, got {value!r}")
+    rate = metrics.get("success_rate")
+    if rate is not None and not 0 <= rate <= 1:
+        raise LogError(f"{where}: metric 'success_rate' must lie in 0..1, got {rate!r}")
+
+
+def _shown(value: Any) -> str:
+    """``value`` for a message: its repr, cut to 80 characters."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 class EpisodeLog:
@@ -111,7 +160,9 @@ class EpisodeLog:
             where = f"{self.path}: line {number}"
             try:
                 record = check_record(json.loads(line), where)
-            except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as err:
+            except (ValueError, RecursionError) as err:  # ValueError: JSON's, or an integer too long to read
+                if isinstance(err, LogError):
+                    raise
                 raise LogError(f"{where} is not a JSON record ({type(err).__name__}); fix or remove it") from None
             key = record_key(record)
             if key in seen:

@@ -29,7 +29,7 @@ def record(seed: int, **extra: Any) -> dict[str, Any]:
         "scenario": "paper_rect",
         "seed": seed,
         "backend": "grid",
-        "metrics": {"success": False, "makespan": 100},
+        "metrics": {"success": False, "makespan": 100, "collisions": 0},
         **extra,
     }
 
@@ -101,15 +101,42 @@ def test_a_second_writer_gets_a_message_not_a_hang(tmp_path: Path) -> None:
         ("[1, 2]\n", "line 1 is not a record"),
         ("[" * 100000 + "\n", "line 1 is not a JSON record"),
         (json.dumps({k: v for k, v in record(0).items() if k != "metrics"}) + "\n", "line 1 has no metrics"),
-        (line(record(0)) + json.dumps(record(1, metrics={"makespan": "long"})) + "\n", "line 2: metric 'makespan'"),
+        (
+            line(record(0))
+            + json.dumps(record(1, metrics={"success": False, "collisions": 0, "makespan": "long"}))
+            + "\n",
+            "line 2: metric 'makespan' must be a number",
+        ),
         (line(record(0)) + "{oops\n" + line(record(1)), "line 2 is not a JSON record"),
+        # crafted records: each used to crash later, or to count wrongly
+        (line(record(0, policy=["greedy"])), r"line 1: policy must be a str, got \['greedy'\]"),
+        (line({**record(0), "seed": True}), "line 1: seed must be a int, got True"),
+        (line({**record(0), "seed": -3}), "line 1: seed must be >= 0"),
+        (line(record(0, checkpoint=7)), "line 1: checkpoint must be a str or null, got 7"),
+        (line(record(0, suite="")), "line 1: suite must be 1..1000 characters"),
+        (line(record(0, metrics={})), "line 1: metrics has no success, collisions"),
+        (line(record(0, metrics={"success": 7.0, "collisions": 0})), "metric 'success' must be true or false, got 7.0"),
+        (line(record(0, metrics={"success": True, "collisions": True})), "metric 'collisions' must be a number"),
+        (
+            '{"protocol": "2", "policy": "g", "scenario": "s", "seed": 0, "metrics": {"success": true, '
+            '"collisions": NaN}}\n',
+            "metric 'collisions' must be a finite number, got nan",
+        ),
+        (
+            '{"protocol": "2", "policy": "g", "scenario": "s", "seed": 0, "metrics": {"success": true, '
+            '"collisions": Infinity}}\n',
+            "must be a finite number, got inf",
+        ),
+        (line(record(0, metrics={"success": True, "collisions": 0, "success_rate": 1.5})), "must lie in 0..1"),
+        ('{"seed": ' + "7" * 5000 + "}\n", "line 1 is not a JSON record"),
     ],
 )
 def test_bad_lines_are_named_with_their_number(tmp_path: Path, content: str, message: str) -> None:
     path = tmp_path / "episodes.jsonl"
     path.write_text(content)
-    with pytest.raises(LogError, match=message):
+    with pytest.raises(LogError, match=message) as err:
         EpisodeLog(path)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
 
 
 def test_paths_that_are_no_log_are_refused_at_once(tmp_path: Path) -> None:
