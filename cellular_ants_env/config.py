@@ -20,6 +20,13 @@ T = TypeVar("T")
 MAX_CELL_MM = 1000.0
 MAX_STEP_SECONDS = 60.0
 MAX_CONTROL_PERIOD = 0.1
+#: Longest IR detection threshold (mm): beyond the e-puck's IR range every reading is the same.
+MAX_IR_THRESHOLD_MM = 200.0
+#: Largest clearance bodies keep from moving obstacles and releases (mm; a body is 74 mm wide).
+MAX_BODY_GAP_MM = 100.0
+#: Most physics substeps one CA step may take (``step_seconds / dt``): 20,000 substeps of a few
+#: bodies already take seconds per step.
+MAX_SUBSTEPS = 20_000
 
 
 def _bounded(name: str, value: object, minimum: float, maximum: float) -> float:
@@ -77,7 +84,7 @@ class PhysicsOptions:
         for name in ("ir_threshold_mm", "robot_threshold_mm"):
             value = getattr(self, name)
             if value is not None:
-                object.__setattr__(self, name, check_float(f"physics.{name}", value, minimum=1.0))
+                object.__setattr__(self, name, _bounded(f"physics.{name}", value, 1.0, MAX_IR_THRESHOLD_MM))
         object.__setattr__(self, "dt", check_float("physics.dt", self.dt, minimum=1e-4))
         if self.dt > 0.05:
             raise ValueError(f"physics.dt must be <= 0.05 s for a stable drive, got {self.dt}")
@@ -86,7 +93,9 @@ class PhysicsOptions:
         if self.step_seconds is not None:
             seconds = _bounded("physics.step_seconds", self.step_seconds, self.dt, MAX_STEP_SECONDS)
             object.__setattr__(self, "step_seconds", seconds)
-        object.__setattr__(self, "body_gap_mm", check_float("physics.body_gap_mm", self.body_gap_mm, minimum=0.0))
+        object.__setattr__(self, "body_gap_mm", _bounded("physics.body_gap_mm", self.body_gap_mm, 0.0, MAX_BODY_GAP_MM))
+        if self.step_seconds is not None:
+            self.substeps(MAX_CELL_MM)  # a set step length: its substeps are known now
         for name in ("ir_noise", "ground_noise", "sensor_truth", "render_rays"):
             object.__setattr__(self, name, check_flag(f"physics.{name}", getattr(self, name)))
 
@@ -99,8 +108,17 @@ class PhysicsOptions:
         return max(1.0, math.ceil(10 * needed) / 10)
 
     def substeps(self, cell_mm: float) -> int:
-        """Physics substeps per CA step on cells of ``cell_mm``."""
-        return max(1, round(self.seconds_per_step(cell_mm) / self.dt))
+        """Physics substeps per CA step on cells of ``cell_mm``; ``ValueError`` beyond
+        ``MAX_SUBSTEPS`` (naming ``dt`` and ``step_seconds``)."""
+        seconds = self.seconds_per_step(cell_mm)
+        count = max(1, round(seconds / self.dt))
+        if count > MAX_SUBSTEPS:
+            raise ValueError(
+                f"physics.step_seconds / physics.dt = {seconds:g} / {self.dt:g} = {count:,} substeps per CA step"
+                f"{'' if self.step_seconds is not None else f' (cells of {cell_mm:g} mm)'}; at most {MAX_SUBSTEPS:,}: "
+                "raise dt or shorten step_seconds"
+            )
+        return count
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,10 @@ class SlotVecEnv(VecEnv):
         return [False for _ in self._get_indices(indices)]
 
 
+#: Most environments one vector env batches (checked before any scenario is drawn).
+MAX_ENVS = 65_536
+
+
 class CellularAntsVecEnv(SlotVecEnv):
     """``n_envs`` batched environments of ``scenario``, one slot per robot (see module doc)."""
 
@@ -76,7 +80,9 @@ class CellularAntsVecEnv(SlotVecEnv):
         seed: int | None = None,
         **overrides: Any,
     ) -> None:
-        self.n_envs = check_int("n_envs", n_envs, minimum=1)
+        self.n_envs = check_int("n_envs", n_envs, minimum=1, maximum=MAX_ENVS)
+        if seed is not None:
+            check_int("seed", seed, minimum=0)
         backend = check_choice("backend", overrides.pop("backend", "grid"), BACKEND_NAMES)
         if not backend_class(backend).batched:
             batched = [name for name in BACKEND_NAMES if backend_class(name).batched]

@@ -95,3 +95,33 @@ def test_a_legal_long_track_on_the_largest_map_builds_and_counts_in_the_memory_e
 def test_the_largest_open_map_builds_its_regions_at_once() -> None:
     scenario = ca.scenarios.get_scenario("open_2048x2048_r1")
     assert scenario.height == scenario.width == 2048  # the reachability check labelled 4M cells
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"body_gap_mm": 1e6}, r"physics.body_gap_mm must be <= 100"),
+        ({"ir_threshold_mm": 1e6}, r"physics.ir_threshold_mm must be <= 200"),
+        ({"robot_threshold_mm": 1e6}, r"physics.robot_threshold_mm must be <= 200"),
+        ({"dt": 1e-4, "step_seconds": 60}, r"= 600,000 substeps per CA step; at most 20,000"),
+    ],
+)
+def test_physics_options_are_bounded_before_anything_is_built(options: dict[str, float], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        ca.parallel_env("paper_rect", backend="physics", **options)
+
+
+def test_an_automatic_step_length_is_bounded_in_substeps_when_the_cell_is_known() -> None:
+    with pytest.raises(ValueError, match=r"11.9 / 0.0001 = 119,000 substeps per CA step \(cells of 1000 mm\)"):
+        ca.parallel_env("paper_rect", backend="physics", dt=1e-4, cell_mm=1000)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"n_envs": 10**7}, "n_envs must be <= 65536"), ({"n_envs": 2, "seed": -1}, "seed must be >= 0, got -1")],
+)
+def test_the_vector_env_checks_its_size_and_seed_first(kwargs: dict[str, int], message: str) -> None:
+    from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+
+    with pytest.raises(ValueError, match=message):
+        CellularAntsVecEnv("paper_rect", **kwargs)
