@@ -102,11 +102,18 @@ def ray_options(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     policy, checkpoint = args.policy, None
     if args.checkpoint is not None:
-        policy, checkpoint = f"{CHECKPOINT_PREFIX}{args.checkpoint}", file_hash(args.checkpoint)
+        policy = f"{CHECKPOINT_PREFIX}{args.checkpoint}"
     policy_factory(policy)  # a bad name or checkpoint fails before anything runs or is written
+    if args.checkpoint is not None:
+        checkpoint = file_hash(args.checkpoint)  # a file read whole once it is known to be a checkpoint
+    scenario_only = [f"--{name}" for name in ("seed", "episodes", "backend") if getattr(args, name) is not None]
     if args.scenario:
-        episodes = [(args.scenario, seed) for seed in range(args.seed, args.seed + args.episodes)]
-        suite, backend = None, args.backend
+        cellular_ants_env.get_scenario(args.scenario)  # a bad name fails before the log is opened
+        first = args.seed or 0
+        episodes = [(args.scenario, seed) for seed in range(first, first + (args.episodes or 10))]
+        suite, backend = None, args.backend or "grid"
+    elif scenario_only:
+        raise ValueError(f"{', '.join(scenario_only)}: only with --scenario (a suite fixes its own episodes)")
     else:
         chosen = get_suite(args.suite, quick=args.quick)
         episodes, suite, backend = list(chosen.episodes), chosen.name, chosen.backend
@@ -292,9 +299,9 @@ def _add_evaluate(sub: Any, policies: str) -> None:
     target = ev.add_mutually_exclusive_group()
     target.add_argument("--suite", default="paper", help=f"protocol suite: {', '.join(suite_names())} (default paper)")
     target.add_argument("--scenario", help="a scenario instead of a suite")
-    ev.add_argument("--seed", type=int, default=0, help="first seed with --scenario (default 0)")
-    ev.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend with --scenario (default grid)")
-    ev.add_argument("--episodes", type=positive_int, default=10, help="episodes with --scenario (default 10)")
+    ev.add_argument("--seed", type=int, help="first seed with --scenario (default 0)")
+    ev.add_argument("--backend", choices=BACKEND_NAMES, help="backend with --scenario (default grid)")
+    ev.add_argument("--episodes", type=positive_int, help="episodes with --scenario (default 10)")
     ev.add_argument("--quick", action="store_true", help="the quick version of the suite")
     ev.add_argument("--workers", type=positive_int, default=1, help="worker processes (default 1)")
     add_ray_option(ev)
@@ -365,8 +372,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     for name in ("steps", "fps", "episodes", "workers"):  # argparse hands '--opt=--' over as a list, untyped
-        value = getattr(args, name, 1)
-        if isinstance(value, bool) or not isinstance(value, int):
+        value = getattr(args, name, None)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
             parser.error(f"argument --{name}: must be an integer >= 1, got {value!r}")
     try:
         result: int = args.func(args)

@@ -181,7 +181,8 @@ class Scoring:
             "makespan_lower_bound": scenario.makespan_lower_bound,
             "collisions": int(self.collisions[b].sum()),
             "path_length": float(self.path_length[b].sum()),
-            "path_efficiency": straight / travelled if travelled > 0 else 0.0,
+            # at most 1: a body arrives once its centre is in the nest cell, short of the centre
+            "path_efficiency": min(1.0, straight / travelled) if travelled > 0 else 0.0,
             "formation_error": float(self.formation_sum[b] / steps) if steps else 0.0,
             "swaps": int(w.swap_count[b]),
             "steps": int(w.t[b]),

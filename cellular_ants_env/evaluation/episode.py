@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import inspect
 import platform
 import subprocess
 from collections.abc import Callable
@@ -42,6 +43,17 @@ def policy_factory(spec: str) -> Callable[..., BasePolicy]:
         raise ValueError(f"policy {spec!r} cannot be loaded: {err}") from None
     if not callable(factory):
         raise ValueError(f"policy {spec!r} is not callable")
+    try:
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):  # some callables have none to read: they are tried as they are
+        return factory
+    try:
+        signature.bind(None, seed=0)
+    except TypeError:
+        raise ValueError(
+            f"policy {spec!r} must be a factory called as factory(env, seed=...) returning a policy; "
+            f"its signature is {signature}"
+        ) from None
     return factory
 
 
@@ -63,9 +75,12 @@ def checkpoint_factory(path: str | Path) -> Callable[..., BasePolicy]:
 
 def file_hash(path: str | Path) -> str:
     """SHA-256 of a checkpoint file (its identity in the records); of an RLlib checkpoint
-    directory, of the files the loader reads (our JSON and every ``module_state.msgpack``)."""
+    directory, of the files the loader reads (our JSON and every ``module_state.msgpack``).
+    Anything else (a device, a pipe) is a ``ValueError``: it could be read for ever."""
     digest = hashlib.sha256()
     path = Path(path)
+    if not (path.is_dir() or path.is_file()):
+        raise ValueError(f"checkpoint {str(path)!r} is not a regular file or a checkpoint directory")
     files = [path]
     if path.is_dir():
         files = sorted(
