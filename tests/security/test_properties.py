@@ -85,3 +85,84 @@ def test_cli_counts_must_be_positive_and_the_error_names_the_option(
         main([command, f"{option}={value}"])
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and f"argument {option}: must be an integer >= 1" in err
+
+
+JSON = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=5)),
+    lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=5), inner, max_size=3)),
+    max_leaves=8,
+)
+RECORD_FIELDS = st.sampled_from(["protocol", "policy", "checkpoint", "suite", "scenario", "seed", "backend", "metrics"])
+
+
+@FAST
+@given(
+    changes=st.dictionaries(RECORD_FIELDS, JSON, max_size=3),
+    metrics=st.dictionaries(st.sampled_from(["success", "collisions", "makespan", "success_rate"]), JSON, max_size=4),
+)
+def test_any_record_is_accepted_whole_or_refused_with_a_log_error(
+    changes: dict[str, Any], metrics: dict[str, Any]
+) -> None:
+    from cellular_ants_env.evaluation.log import LogError, check_record
+
+    record: dict[str, Any] = {
+        "protocol": "4", "policy": "greedy", "checkpoint": None, "suite": "paper", "scenario": "paper_rect",
+        "seed": 0, "backend": "grid", "metrics": {"success": True, "collisions": 0, **metrics},
+    }  # fmt: skip
+    record.update(changes)
+    try:
+        checked = check_record(record, "line 1")
+    except LogError as err:
+        assert str(err).startswith("line 1") and "\n" not in str(err)
+    else:  # what the tables read is there and of its type
+        m = checked["metrics"]
+        assert isinstance(m["success"], bool) and not isinstance(m["collisions"], bool)
+        assert np.isfinite(m["collisions"]) and isinstance(checked["policy"], str) and checked["seed"] >= 0
+
+
+@FAST
+@given(
+    waypoints=st.lists(st.tuples(st.integers(-9, 9), st.integers(-9, 9)), min_size=1, max_size=4),
+    row=st.integers(-3, 12),
+    col=st.integers(-3, 12),
+    size=st.tuples(st.integers(1, 4), st.integers(1, 4)),
+    period=st.integers(-1, 4),
+    mode=st.sampled_from(["bounce", "loop", "spin"]),
+)
+def test_any_mover_gives_a_scenario_or_a_named_value_error(
+    waypoints: list[tuple[int, int]], row: int, col: int, size: tuple[int, int], period: int, mode: str
+) -> None:
+    from cellular_ants_env.core.geometry import MovingObstacle, Rect
+
+    try:
+        mover = MovingObstacle(Rect(row, col, *size), tuple(waypoints), period=period, mode=mode)  # type: ignore[arg-type]
+        scenario = ca.Scenario("t", 10, 10, ((0, 0),), (((9, 9),),), moving_obstacles=(mover,))
+    except ValueError as err:
+        assert str(err).startswith(("MovingObstacle", "Scenario")), str(err)
+    else:
+        track, cells = scenario.moving_tracks[0]
+        assert len(track) == mover.track_length() and (cells >= 0).all() and (cells < 10).all()
+        assert not scenario.swept()[0, 0] and not scenario.swept()[9, 9]
+
+
+@FAST
+@given(
+    entries=st.dictionaries(
+        st.sampled_from(["policy.pth", "data", "pytorch_variables.pth", "_stable_baselines3_version", "x"]),
+        st.binary(max_size=64),
+        max_size=4,
+    )
+)
+def test_any_zip_is_a_checkpoint_or_one_checkpoint_error(tmp_path_factory: Any, entries: dict[str, bytes]) -> None:
+    pytest.importorskip("torch")
+    import zipfile
+
+    from cellular_ants_env.training.checkpoint import CheckpointError, read_checkpoint
+
+    path = tmp_path_factory.mktemp("zips") / "x.zip"
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in entries.items():
+            archive.writestr(name, content)
+    with pytest.raises(CheckpointError) as err:
+        read_checkpoint(path)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
