@@ -83,6 +83,16 @@ CONTENDS = (np.abs(RING[:, None, :] - RING[None, :, :]).max(axis=-1) <= 1) & (np
 CONTENDS &= LEXI_BEFORE[None, :]
 
 
+#: ``TOUCHES[k, j]``: ring cells k and j are the same cell or Moore neighbours.
+TOUCHES = np.abs(RING[:, None, :] - RING[None, :, :]).max(axis=-1) <= 1
+
+
+def wall_joins_edge(frame: BoolArr, wall: IntArr) -> BoolArr:
+    """``(K,)``: the wall cell a robot follows (ring direction ``wall``, -1 none) is a cell of the
+    grid's edge or touches one, as far as the robot sees (``frame``, ``(K, 8)``)."""
+    return (wall >= 0) & (frame & TOUCHES[np.maximum(wall, 0)]).any(axis=1)
+
+
 #: ``FORWARD[g]``: ring moves that bring a robot nearer along greedy direction g (-1: none).
 FORWARD = np.vstack([(RING @ RING.T) > 0, np.zeros((1, 8), bool)])  # row -1 for "at the nest"
 #: ``NOT_BACK[h]``: ring moves that do not go back against heading h (-1: no heading yet).
@@ -489,9 +499,12 @@ class CARulePolicy(BasePolicy):
         wall that joins the edge) turns back: the robot reverses along the wall and bypasses on
         the other side (the allowed detour grows at every turn, so some turn finds the way
         round); round an obstacle that does not touch the edge the robot follows the wall to the
-        end, as Bug2 does; a robot jammed head-on in a corridor turns back too, unless it did."""
+        end, as Bug2 does; a robot jammed head-on in a corridor turns back too, unless it did.
+        With ``edge_join`` the edge counts only while the followed wall joins it (seen from the
+        robot: the wall cell is an edge cell or touches one), not whenever the edge is in view."""
         allowance = self.parameters["turn_back"] * np.power(float(self.parameters["turn_growth"]), mem.flips)
-        along_edge = p.frame.any(axis=1)
+        # ``edge_join``: only along a wall that joins the edge (else any edge in view counts)
+        along_edge = wall_joins_edge(p.frame, mem.wall) if "edge_join" in self.additions else p.frame.any(axis=1)
         runaway = ((p.remaining > mem.hit + allowance) & along_edge) | (
             (mem.stuck >= self.parameters["jam_limit"]) & (mem.flips == 0)
         )

@@ -234,6 +234,14 @@ DECLARED: Final[tuple[Addition, ...]] = (
         memory=("flips", "stuck"),
     ),
     Addition(
+        "edge_join",
+        "a bypass turns back at the grid's edge only while the wall it follows joins the edge (the wall cell is "
+        "an edge cell or touches one in view): round a wall that stands free of the edge, such as a box whose "
+        "door faces away from the nest, the robot follows it to the end as Bug2 does (acts on turn_back; "
+        "nothing without it)",
+        "avoid",
+    ),
+    Addition(
         "give_way",
         "a robot gives way to a robot earlier in reading order that could enter the same cell, for at most "
         "seen_patience steps to one it sees and patience to one it only hears of",

@@ -264,6 +264,8 @@ def test_the_final_approach_is_ours_and_brings_the_second_subgroup_back_in_line(
         ("large/4", "formation_bound"),
         ("large/4", "side_step"),
         ("corridors/0", "turn_back"),
+        ("boxed_starts/0", "edge_join"),
+        ("boxed_starts/1", "edge_join"),
     ],
 )
 def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
@@ -273,6 +275,20 @@ def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
         env = ca.parallel_env(scenario)
         results[without] = rollout(env, CARulePolicy(env, seed=0, without=without), 0).metrics["success"]
     assert results == {(): True, (addition,): False}
+
+
+def test_a_wall_joins_the_edge_when_its_cell_is_an_edge_cell_or_touches_one() -> None:
+    from cellular_ants_env.policies.ca_rules import wall_joins_edge
+    from cellular_ants_env.policies.rules import RING
+
+    ring = [tuple(v) for v in RING.tolist()]
+    north, north_east, east, south = (ring.index(c) for c in ((-1, 0), (-1, 1), (0, 1), (1, 0)))
+    top = np.zeros((1, 8), dtype=bool)
+    top[0, [ring.index((-1, -1)), north, north_east]] = True  # the edge is the row above the robot
+    # by hand: the wall cell east (0, 1) touches the edge cell (-1, 1); south (1, 0) touches none;
+    # north is an edge cell itself; no wall (-1) joins nothing
+    got = [bool(wall_joins_edge(top, np.array([w]))[0]) for w in (east, south, north, -1)]
+    assert got == [True, False, True, False]
 
 
 def test_the_frame_reads_2_on_bodies_too() -> None:
