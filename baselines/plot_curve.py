@@ -1,4 +1,4 @@
-"""Plot a training run's learning curve (held-out evaluations) to a PNG.
+"""Plot a training run's learning curve (its evaluations on validation maps) to a PNG.
 
 python baselines/plot_curve.py baselines/runs/ppo_seed0/curve.jsonl benchmarks/results/ppo_curve.png
 """

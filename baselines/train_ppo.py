@@ -15,7 +15,12 @@ beside it: the config, seed, steps, package and library versions); every ``eval.
 it evaluates the deterministic policy on validation maps (``eval.families``: each family's
 seeds 2,000,000 and up, which no evaluation suite contains), appends the result to ``curve.jsonl`` and keeps the best as
 ``best.zip`` (chosen on validation maps; the leaderboard ranks the final checkpoint on held-out
-maps). ``--resume`` continues from ``checkpoint.zip`` without
+maps); ``--eval-every`` sets that period (default: the config's, at most 1M steps). SB3's
+logger writes the training statistics (episode reward and length, losses, entropy, steps/s)
+to stdout (``--quiet``: not), ``OUT/logs/progress.csv`` and, when ``tensorboard`` is installed
+(the ``[train]`` extra), TensorBoard event files in ``OUT/logs``; a tqdm bar on stderr shows the
+steps, steps/s and the mean episode reward; at the end ``curve.png`` plots the validation curve
+(with matplotlib, the ``[bench]`` extra). ``--resume`` continues from ``checkpoint.zip`` without
 losing it: it loads the checkpoint with SB3's own loader, which unpickles and so executes code
 from the file; resume only your own runs (evaluation never does this: see
 ``cellular_ants_env/training/checkpoint.py``). Needs the ``[train]`` extra.
@@ -33,7 +38,9 @@ from typing import Any
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecMonitor
+from tqdm import tqdm
 
 from cellular_ants_env.evaluation.episode import provenance
 from cellular_ants_env.files import atomic_path, write_text
@@ -100,21 +107,45 @@ def training_env(config: dict[str, Any], seed: int) -> tuple[MixtureVecEnv, list
     return MixtureVecEnv(vecs, [(n, k) for n, k in fields]), fields
 
 
+#: The longest validation period by default (agent-steps).
+EVAL_EVERY_MAX = 1_000_000
+
+
+def logger_formats(quiet: bool) -> list[str]:
+    """SB3 logger outputs: stdout (unless ``quiet``), CSV, and TensorBoard when it is installed."""
+    import importlib.util
+
+    formats = [] if quiet else ["stdout"]
+    formats.append("csv")
+    if importlib.util.find_spec("tensorboard") is not None:
+        formats.append("tensorboard")
+    return formats
+
+
 class Progress(BaseCallback):  # type: ignore[misc]
-    """Progress line, periodic evaluation and checkpoints."""
+    """A tqdm bar (steps, steps/s, mean episode reward), periodic validation and checkpoints."""
 
     def __init__(
-        self, out: Path, config: dict[str, Any], seed: int, total: int, fields: list[list[Any]], algo: str = "ppo"
+        self,
+        out: Path,
+        config: dict[str, Any],
+        seed: int,
+        total: int,
+        fields: list[list[Any]],
+        algo: str = "ppo",
+        eval_every: int | None = None,
     ) -> None:
         super().__init__()
         self.out, self.config, self.seed, self.total, self.fields = out, config, seed, total, fields
         self.algo = algo
         self.families = eval_families(config)
+        self.eval_every = eval_every or min(int(config["eval"]["every_steps"]), EVAL_EVERY_MAX)
         self.next_eval = self.next_ckpt = 0
         self.best: tuple[float, float, float] = (-1.0, -1.0, float("-inf"))
         self.started = time.time()
-        self.shown = -1
         self.deadline: float | None = None
+        self.bar: Any = None
+        self.wrote_best = False
 
     def meta(self) -> dict[str, Any]:
         return {
@@ -128,9 +159,8 @@ class Progress(BaseCallback):  # type: ignore[misc]
 
     def _on_training_start(self) -> None:
         self.first_step = self.num_timesteps
-        self.next_eval = (self.num_timesteps // self.config["eval"]["every_steps"] + 1) * self.config["eval"][
-            "every_steps"
-        ]
+        self.next_eval = (self.num_timesteps // self.eval_every + 1) * self.eval_every
+        self.bar = tqdm(total=self.total, unit="step", unit_scale=True, file=sys.stderr, desc="training")
         self.next_ckpt = (self.num_timesteps // self.config["checkpoint_every_steps"] + 1) * self.config[
             "checkpoint_every_steps"
         ]
@@ -142,17 +172,14 @@ class Progress(BaseCallback):  # type: ignore[misc]
     def _on_step(self) -> bool:
         done = self.num_timesteps
         # this run's share: with --resume, SB3 adds --total-steps to the checkpoint's steps
-        percent = max(0, min(100, int(100 * (done - self.first_step) / max(self.total, 1))))
-        if percent != self.shown:  # the progress bar moves by whole percents
-            self.shown = percent
-            rate = (done - self.first_step) / max(time.time() - self.started, 1e-9)
-            bar = "#" * (percent // 4)
-            sys.stderr.write(
-                f"\r[{bar:<25}] {done - self.first_step:,}/{self.total:,} steps of this run, {rate:,.0f} steps/s"
-            )
-            sys.stderr.flush()
+        ran = max(0, min(self.total, done - self.first_step))
+        if ran > self.bar.n:
+            self.bar.update(ran - self.bar.n)
+            rewards = [info["r"] for info in self.model.ep_info_buffer or ()]
+            if rewards:
+                self.bar.set_postfix(reward=f"{sum(rewards) / len(rewards):.2f}", refresh=False)
         if self.deadline is not None and time.time() > self.deadline:
-            sys.stderr.write("\n  time budget reached\n")
+            self.bar.write("  time budget reached")
             return False
         if done >= self.next_ckpt:
             save_model(self.model, self.out / "checkpoint.zip", self.meta())
@@ -163,13 +190,35 @@ class Progress(BaseCallback):  # type: ignore[misc]
             entry = {"steps": done, "seconds": time.time() - self.started, **result}
             with open(self.out / "curve.jsonl", "a") as handle:
                 handle.write(json.dumps(entry) + "\n")
-            sys.stderr.write(f"\n  eval at {done:,}: {result}\n")
+            self.bar.write(f"  validation at {done:,} steps: {result}")
+            for key, value in result.items():
+                if isinstance(value, (int, float)):
+                    self.logger.record(f"validation/{key}", value)
             score = (result["robots_home"], result["success"], -result["collisions"])
             if score > self.best:
                 self.best = score
                 save_model(self.model, self.out / "best.zip", {**self.meta(), "eval": result})
-            self.next_eval += self.config["eval"]["every_steps"]
+                self.wrote_best = True
+            self.next_eval += self.eval_every
         return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def plot_curve(out: Path) -> Path | None:
+    """``OUT/curve.png`` from ``OUT/curve.jsonl`` (None without evaluations or matplotlib)."""
+    import importlib.util
+
+    curve = out / "curve.jsonl"
+    if not curve.is_file() or not curve.read_text().strip() or importlib.util.find_spec("matplotlib") is None:
+        return None
+    sys.path.insert(0, str(Path(__file__).parent))
+    import plot_curve as plotter
+
+    plotter.main([str(curve), str(out / "curve.png")])
+    return out / "curve.png"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -184,12 +233,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--max-minutes", type=float, default=None, help="stop (and save) after this wall time")
     parser.add_argument(
+        "--eval-every",
+        type=int,
+        default=None,
+        help=f"agent-steps between validations (default: the config's eval.every_steps, at most {EVAL_EVERY_MAX:,})",
+    )
+    parser.add_argument(
+        "--quiet", action="store_true", help="no SB3 statistics table on stdout (CSV/TensorBoard still)"
+    )
+    parser.add_argument(
         "--algo",
         choices=ALGORITHMS,
         default="ppo",
         help="ppo (stable-baselines3) or maskable_ppo (sb3-contrib: PPO over the env's action masks)",
     )
     args = parser.parse_args(argv)
+    if args.eval_every is not None and args.eval_every < 1:
+        parser.error(f"--eval-every must be >= 1, got {args.eval_every}")
     config = json.loads(args.config.read_text())
     torch.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -213,13 +273,16 @@ def main(argv: list[str] | None = None) -> int:
         model = algorithm.load(checkpoint, env=env, device="cpu")
     else:
         model = algorithm("MlpPolicy", env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": net_arch}, **ppo)
-    callback = Progress(args.out, config, args.seed, args.total_steps, fields, args.algo)
+    model.set_logger(configure(str(args.out / "logs"), logger_formats(args.quiet)))
+    callback = Progress(args.out, config, args.seed, args.total_steps, fields, args.algo, args.eval_every)
     if args.max_minutes is not None:
         callback.deadline = time.time() + 60 * args.max_minutes
     model.learn(total_timesteps=args.total_steps, callback=callback, reset_num_timesteps=not args.resume)
     save_model(model, checkpoint, callback.meta())
-    sys.stderr.write("\n")
-    print(f"done: {model.num_timesteps:,} steps; checkpoint {checkpoint}, best {args.out / 'best.zip'}")
+    written = [checkpoint, args.out / "logs" / "progress.csv", args.out / "curve.jsonl", plot_curve(args.out)]
+    written.append(args.out / "best.zip")  # this run's or an earlier one's (with --resume)
+    shown = ", ".join(str(p) for p in written if p is not None and p.exists())
+    print(f"done: {model.num_timesteps:,} steps; wrote {shown}")
     return 0
 
 

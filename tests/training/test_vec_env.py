@@ -153,9 +153,15 @@ def test_training_script_smoke_and_resume(tmp_path: Path, capsys: pytest.Capture
     capsys.readouterr()
     assert train_ppo.main(["--config", str(path), "--total-steps", "1280", "--out", str(out), "--resume"]) == 0
     assert json.loads((out / "checkpoint.json").read_text())["steps"] >= 2560  # continued, not restarted
-    bars = [part for part in capsys.readouterr().err.split("\r") if part.startswith("[")]
-    assert bars and all(part.index("]") == 26 for part in bars)  # the bar of this run: 25 places, no overflow
-    assert "1,280/1,280 steps of this run" in bars[-1]
+    captured = capsys.readouterr()
+    bars = [part for part in captured.err.replace("\n", "\r").split("\r") if part.startswith("training:")]
+    assert bars and "1.28k/1.28k" in bars[-1] and "reward=" in bars[-1]  # this run's share, and the reward
+    assert "| rollout/" in captured.out and "ep_rew_mean" in captured.out  # SB3's statistics on stdout
+    rows = (out / "logs" / "progress.csv").read_text().splitlines()
+    assert "train/value_loss" in rows[0] and "rollout/ep_rew_mean" in rows[0] and len(rows) >= 2
+    assert any(p.name.startswith("events.out.tfevents") for p in (out / "logs").iterdir())  # TensorBoard
+    done = captured.out.strip().splitlines()[-1]
+    assert done.startswith("done:") and all(Path(p).exists() for p in done.split("wrote ")[1].split(", "))
     assert json.loads((out / "checkpoint.json").read_text())["observation_layout"][0] == ["obstacle", 9]
 
     from stable_baselines3 import PPO
@@ -244,3 +250,17 @@ def test_environments_reset_on_their_own_like_parallel_envs() -> None:
             else:
                 obs_par[b] = obs["robot_0"]
     assert staggered and min(ends) >= 2
+
+
+def test_training_validates_at_least_every_million_steps_unless_told() -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "baselines"))
+    import train_ppo
+
+    config = {"eval": {"every_steps": 4_000_000, "family": "mixed", "maps": 1}, "checkpoint_every_steps": 10}
+    assert train_ppo.Progress(Path("."), config, 0, 10, []).eval_every == 1_000_000
+    assert train_ppo.Progress(Path("."), config, 0, 10, [], eval_every=250_000).eval_every == 250_000
+    config["eval"]["every_steps"] = 500_000
+    assert train_ppo.Progress(Path("."), config, 0, 10, []).eval_every == 500_000
+    assert train_ppo.logger_formats(quiet=True)[0] == "csv"
