@@ -188,7 +188,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from cellular_ants_env.render.video import save_animation
+    from cellular_ants_env.render.video import check_writer, save_animation
+
+    check_writer(args.out)  # a missing writer fails before the episode is played
 
     scenario, policy, seed, backend = args.scenario, args.policy or "ca_rules", args.seed, args.backend
     if args.episode is not None:

@@ -31,6 +31,16 @@ def save_animation(path: str | Path, frames: Sequence[npt.NDArray[np.uint8]], fp
     return path
 
 
+def check_writer(path: str | Path) -> None:
+    """``ImportError`` naming the extra to install when the writer of ``path``'s format is
+    missing (checked before any episode is played)."""
+    if Path(path).suffix.lower() == ".mp4":
+        import importlib.util
+
+        if importlib.util.find_spec("imageio") is None or importlib.util.find_spec("imageio_ffmpeg") is None:
+            raise ImportError("MP4 export needs imageio and its ffmpeg plugin: pip install 'cellular-ants-env[video]'")
+
+
 def _write_gif(path: str, frames: Sequence[npt.NDArray[np.uint8]], fps: int) -> None:
     try:
         from PIL import Image

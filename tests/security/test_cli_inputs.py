@@ -52,3 +52,20 @@ def test_path_efficiency_is_at_most_one_by_construction() -> None:
     assert rollout(env, PlannerPolicy(env), 0).metrics["path_efficiency"] == pytest.approx(1.0)
     env.simulation.scoring.path_length[...] *= 0.9  # a body stops short of its nest cell's centre
     assert env.episode_metrics()["path_efficiency"] == 1.0
+
+
+def test_an_mp4_without_its_writer_is_refused_before_the_episode_is_played(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import importlib.util
+
+    import cellular_ants_env.cli as cli
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name.startswith("imageio") else real(name, *a)
+    )
+    played: list[str] = []
+    monkeypatch.setattr(cli, "record_frames", lambda *a, **k: played.append("episode") or ([], None))
+    message = refused(["render", "--out", str(tmp_path / "x.mp4")], capsys)
+    assert "MP4 export needs imageio" in message and played == [] and not (tmp_path / "x.mp4").exists()
