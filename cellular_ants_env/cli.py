@@ -25,7 +25,7 @@ from cellular_ants_env.evaluation.protocol import (
     suite_names,
 )
 from cellular_ants_env.evaluation.registry import POLICIES, policy_names
-from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, evaluate
+from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, LEARNED_LEFT_OUT, evaluate
 
 
 def record_frames(scenario: str, policy: str, seed: int, backend: str = "grid") -> tuple[list[np.ndarray], Any]:
@@ -152,7 +152,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def cmd_leaderboard(args: argparse.Namespace) -> int:
     from cellular_ants_env.evaluation.leaderboard import run_leaderboard, table_stem
 
-    chosen = "the default" if args.policies == list(DEFAULT_POLICIES) else "chosen with --policies"
+    default = args.policies == list(DEFAULT_POLICIES)
+    chosen = "the default" if default else "chosen with --policies"
+    if default and LEARNED_LEFT_OUT is not None:
+        chosen += f"; {LEARNED_LEFT_OUT}"
     line = f"policies: {' '.join(args.policies)} ({chosen}); output: {args.out}"
     if args.protocol >= "4" and REFERENCE_PLANNER not in args.policies:
         line += f"; {REFERENCE_PLANNER} added (protocol {args.protocol} compares every policy with it)"

@@ -7,6 +7,7 @@ number of workers, and come back in the order of the episodes asked for.
 from __future__ import annotations
 
 import ctypes
+import importlib.util
 import os
 import signal
 import sys
@@ -29,11 +30,9 @@ from cellular_ants_env.evaluation.protocol import PROTOCOL_VERSION, PROTOCOL_VER
 from cellular_ants_env.training.shipped import LEARNED, shipped_checkpoint
 
 
-def _default_policies() -> tuple[str, ...]:
+def default_policies() -> tuple[str, ...]:
     """random, greedy, the CA rules, the planners (``pibt``, ``planner``) and each learned
     baseline whose shipped checkpoints are all there, when torch (the ``[train]`` extra) is installed."""
-    import importlib.util
-
     base = ("random", "greedy", "ca_rules", "pibt", "planner")
     if importlib.util.find_spec("torch") is None:
         return base
@@ -44,7 +43,20 @@ def _default_policies() -> tuple[str, ...]:
 
 
 #: The policies the leaderboard ranks by default.
-DEFAULT_POLICIES = _default_policies()
+DEFAULT_POLICIES = default_policies()
+
+
+def left_out(defaults: tuple[str, ...]) -> str | None:
+    """Why a learned baseline is not among ``defaults`` (None when none is left out)."""
+    if set(LEARNED) <= set(defaults):
+        return None
+    if importlib.util.find_spec("torch") is None:
+        return "the learned baselines are left out: torch (the [train] extra) is not installed"
+    return "a learned baseline is left out: its shipped checkpoints are missing"
+
+
+#: Why the learned baselines are not among the defaults (None when they are): said wherever the default is used.
+LEARNED_LEFT_OUT = left_out(DEFAULT_POLICIES)
 
 
 def die_with_parent(parent: int) -> None:

@@ -342,3 +342,18 @@ def test_the_leaderboard_command_writes_into_the_current_directory_by_default(
         "LEADERBOARD_v1_quick.md",
         "episodes.jsonl",
     ]  # an earlier protocol: named so
+
+
+def test_the_default_policies_say_when_the_learned_baselines_are_left_out(monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.util
+
+    from cellular_ants_env.evaluation import runner
+
+    assert runner.left_out(runner.DEFAULT_POLICIES) is None or "left out" in str(
+        runner.left_out(runner.DEFAULT_POLICIES)
+    )
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "torch" else real(name, *a))
+    defaults = runner.default_policies()
+    assert defaults == ("random", "greedy", "ca_rules", "pibt", "planner")
+    assert runner.left_out(defaults) == "the learned baselines are left out: torch (the [train] extra) is not installed"
