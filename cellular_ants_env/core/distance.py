@@ -21,22 +21,12 @@ from cellular_ants_env.types import MOVES
 UNREACHABLE: Final[int] = np.iinfo(np.int32).max
 
 
-def diagonal_open(free: npt.NDArray[np.bool_], d_row: int, d_col: int) -> npt.NDArray[np.bool_]:
-    """``(H, W)``: a diagonal move between cell X and ``X + (d_row, d_col)`` does not squeeze
-    between two blocked cells, i.e. ``X + (d_row, 0)`` or ``X + (0, d_col)`` is free (off the grid
-    counts as blocked)."""
-    height, width = free.shape
-    padded = np.zeros((height + 2, width + 2), dtype=bool)
-    padded[1:-1, 1:-1] = free
-    beside_row = padded[1 + d_row : 1 + d_row + height, 1 : 1 + width]
-    beside_col = padded[1 : 1 + height, 1 + d_col : 1 + d_col + width]
-    return beside_row | beside_col
-
-
 def distance_fields(
     free: npt.NDArray[np.bool_], sources: npt.NDArray[np.int64], corner_cutting: bool = True
 ) -> npt.NDArray[np.int32]:
-    """Steps from each source cell to every cell, vectorised over sources.
+    """Steps from each source cell to every cell: a breadth-first search per source that
+    expands only its frontier (so a field costs time in proportion to the cells it reaches,
+    not to cells x distance).
 
     Args:
         free: ``(H, W)`` cells a robot may stand on.
@@ -47,27 +37,35 @@ def distance_fields(
         ``(K, H, W)`` int32 step counts, ``UNREACHABLE`` where no path exists.
     """
     height, width = free.shape
-    n_sources = len(sources)
-    dist = np.full((n_sources, height, width), UNREACHABLE, dtype=np.int32)
-    reached = np.zeros((n_sources, height + 2, width + 2), dtype=bool)  # padded by one cell
-    reached[np.arange(n_sources), sources[:, 0] + 1, sources[:, 1] + 1] = True
-    dist[reached[:, 1:-1, 1:-1]] = 0
-    passable = free[None, :, :]
+    pw = width + 2
+    open_cells = np.zeros((height + 2, pw), dtype=bool)  # padded by one blocked cell
+    open_cells[1:-1, 1:-1] = free
+    open_flat = open_cells.reshape(-1)
     steps = [(int(dr), int(dc)) for dr, dc in MOVES[1:]]
-    # cell X is reached from X + (dr, dc); a diagonal step passes X + (dr, 0) and X + (0, dc)
-    squeeze = {(dr, dc): diagonal_open(free, dr, dc) for dr, dc in steps if dr and dc and not corner_cutting}
+    offsets = np.array([dr * pw + dc for dr, dc in steps], dtype=np.int64)
+    # a diagonal step from X passes X + (dr, 0) and X + (0, dc): without corner cutting one must be free
+    diagonals = [(j, dr * pw, dc) for j, (dr, dc) in enumerate(steps) if dr and dc and not corner_cutting]
+    # every source's grid in one flat array: cell c of source k at k * size + c (the blocked
+    # padding keeps each step inside its own grid)
+    size = open_flat.size
+    starts = np.asarray(sources, dtype=np.int64).reshape(-1, 2)
+    dist = np.full(len(starts) * size, UNREACHABLE, dtype=np.int32)
+    frontier = np.arange(len(starts), dtype=np.int64) * size + (starts[:, 0] + 1) * pw + starts[:, 1] + 1
+    dist[frontier] = 0
+    passable = np.tile(open_flat, len(starts))  # each source's open cells
+    unseen = passable.copy()  # open and not reached yet
+    unseen[frontier] = False
     step = 0
-    while True:
+    while len(frontier):
         step += 1
-        grown = np.zeros((n_sources, height, width), dtype=bool)
-        for dr, dc in steps:
-            came = reached[:, 1 + dr : 1 + dr + height, 1 + dc : 1 + dc + width]
-            grown |= came & squeeze[(dr, dc)] if (dr, dc) in squeeze else came
-        frontier = grown & passable & ~reached[:, 1:-1, 1:-1]  # (K, H, W)
-        if not frontier.any():
-            return dist
+        cand = frontier[:, None] + offsets[None, :]  # (F, 8) neighbours of the frontier
+        ok = unseen[cand]
+        for j, row_step, col_step in diagonals:
+            ok[:, j] &= passable[frontier + row_step] | passable[frontier + col_step]
+        frontier = np.unique(cand[ok])
+        unseen[frontier] = False
         dist[frontier] = step
-        reached[:, 1:-1, 1:-1] |= frontier
+    return dist.reshape(len(starts), height + 2, pw)[:, 1:-1, 1:-1].copy()
 
 
 def _squeezes(free: npt.NDArray[np.bool_], r: int, c: int, dr: int, dc: int) -> bool:
