@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import os
 import stat
+import sys
 import warnings
 from pathlib import Path
 from typing import Any, Final
@@ -73,9 +74,9 @@ def cache_directory() -> str | None:
     given = os.environ.get("NUMBA_CACHE_DIR")
     path = Path(given) if given else default_cache_root()
     try:
-        if not given:
+        if not path.exists():  # made private; one that exists is checked as it is
             path.parent.mkdir(parents=True, exist_ok=True)
-            path.mkdir(mode=0o700, exist_ok=True)
+            path.mkdir(mode=0o700)
         reason = unsafe_because(path)
     except OSError as err:
         reason = f"{path}: {err.strerror or err}"
@@ -114,6 +115,24 @@ def jit(fn: Any) -> Any:
         config.CACHE_DIR = saved
 
 
+def will_compile(dispatcher: Any) -> bool:
+    """Whether the first call of compiled ``dispatcher`` compiles it (nothing compiled in this
+    process and no cache index on disk), as far as numba lets one see."""
+    if not AVAILABLE or getattr(dispatcher, "signatures", None):
+        return False
+    index = getattr(getattr(getattr(dispatcher, "_cache", None), "_cache_file", None), "_index_path", None)
+    return index is None or not os.path.exists(index)
+
+
+def announce_compile(dispatcher: Any, what: str) -> None:
+    """One line on an interactive stderr before ``dispatcher`` compiles (it takes seconds)."""
+    if will_compile(dispatcher) and sys.stderr.isatty():
+        where = cache_directory()
+        then = f"then cached in {where}" if where else "in every process: no private cache directory"
+        sys.stderr.write(f"compiling {what} (once, about 10-30 s; {then})\n")
+        sys.stderr.flush()
+
+
 def jitable(fn: Any) -> Any:
     """``fn`` callable both from compiled code (compiled inline there) and from Python (as plain
     Python, returning Python objects: nothing compiled is boxed on the way back)."""
@@ -124,4 +143,13 @@ def jitable(fn: Any) -> Any:
     return register_jitable(fn)
 
 
-__all__ = ["AVAILABLE", "cache_directory", "default_cache_root", "jit", "jitable", "unsafe_because"]
+__all__ = [
+    "AVAILABLE",
+    "announce_compile",
+    "cache_directory",
+    "default_cache_root",
+    "jit",
+    "jitable",
+    "unsafe_because",
+    "will_compile",
+]

@@ -132,3 +132,15 @@ def test_a_directory_is_private_only_if_nobody_else_can_write_it_or_replace_it(t
     if os.getuid() == 0:  # only root can give a directory away
         os.chown(home, 65534, -1)
         assert "belongs to uid 65534" in str(unsafe_because(home))
+
+
+def test_the_first_compile_is_announced_on_a_terminal_only(module: Path, tmp_path: Path) -> None:
+    code = """
+import sys, tinykernel
+from cellular_ants_env.core.jit import will_compile
+print(will_compile(tinykernel.twice), tinykernel.twice(2), will_compile(tinykernel.twice))
+"""
+    fresh = run(code, {"NUMBA_CACHE_DIR": str(private(tmp_path / "fresh"))}, module)
+    assert fresh.stdout.split() == ["True", "4", "False"], fresh.stderr  # compiled on its first call
+    warm = run(code, {"NUMBA_CACHE_DIR": str(tmp_path / "warm")}, module)
+    assert warm.stdout.split() == ["False", "4", "False"], warm.stderr  # the cache holds it
