@@ -65,13 +65,18 @@ class RaySession:
         import ray
 
         if not ray.is_initialized():
-            ray.init(
-                address=self.address,
-                num_cpus=self.workers if self.address is None else None,
-                include_dashboard=False,
-                log_to_driver=False,
-                configure_logging=False,
-            )
+            try:
+                ray.init(
+                    address=self.address,
+                    num_cpus=self.workers if self.address is None else None,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                    configure_logging=False,
+                )
+            except Exception as err:  # Ray's start-up and connection failures come in many types
+                first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+                where = f"join the Ray cluster at {self.address!r}" if self.address else "start Ray on this machine"
+                raise ConnectionError(f"could not {where}: {type(err).__name__}: {first}") from None
             self._started = True
         remote = ray.remote(num_cpus=1, max_restarts=MAX_RESTARTS, max_task_retries=MAX_TASK_RETRIES)(EpisodeWorker)
         self.actors = [remote.remote() for _ in range(self.workers)]

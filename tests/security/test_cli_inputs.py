@@ -69,3 +69,22 @@ def test_an_mp4_without_its_writer_is_refused_before_the_episode_is_played(
     monkeypatch.setattr(cli, "record_frames", lambda *a, **k: played.append("episode") or ([], None))
     message = refused(["render", "--out", str(tmp_path / "x.mp4")], capsys)
     assert "MP4 export needs imageio" in message and played == [] and not (tmp_path / "x.mp4").exists()
+
+
+def test_ray_failing_to_start_or_join_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sys
+    import types
+
+    fake = types.ModuleType("ray")
+    fake.is_initialized = lambda: False  # type: ignore[attr-defined]
+
+    def init(**kwargs: object) -> None:
+        raise RuntimeError("Timed out while waiting for GCS to become available.\n  (a long Ray traceback)")
+
+    fake.init = init  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    argv = ["evaluate", "--policy", "greedy", "--scenario", "paper_rect", "--episodes", "2", "--ray", "10.0.0.9:6379"]
+    message = refused(argv, capsys)
+    assert "could not join the Ray cluster at '10.0.0.9:6379': RuntimeError: Timed out while waiting" in message
