@@ -75,6 +75,7 @@ def module(tmp_path: Path) -> Path:
     return home
 
 
+@pytest.mark.slow  # compiles a kernel in subprocesses (a few seconds)
 def test_a_payload_in_numbas_default_place_beside_the_module_is_not_read(module: Path, tmp_path: Path) -> None:
     marker = tmp_path / "ran"
     (name,) = {p.name for p in index_files(tmp_path / "warm")}
@@ -88,6 +89,7 @@ def test_a_payload_in_numbas_default_place_beside_the_module_is_not_read(module:
     assert oct((tmp_path / "xdg" / "cellular-ants" / "numba").stat().st_mode & 0o777) == "0o700"
 
 
+@pytest.mark.slow  # compiles a kernel in subprocesses (a few seconds)
 def test_a_shared_numba_cache_dir_is_refused_and_its_payload_not_read(module: Path, tmp_path: Path) -> None:
     marker = tmp_path / "ran"
     shared = tmp_path / "shared"
@@ -100,6 +102,7 @@ def test_a_shared_numba_cache_dir_is_refused_and_its_payload_not_read(module: Pa
     assert "NUMBA_CACHE_DIR is not private" in out.stderr and "writable by group or others" in out.stderr
 
 
+@pytest.mark.slow  # compiles a kernel in subprocesses (a few seconds)
 def test_the_payload_is_real_a_private_cache_of_ones_own_is_trusted(module: Path, tmp_path: Path) -> None:
     # the control: the same planted index in a directory only this user can write does run (numba
     # trusts its cache), which is why the cache must be a directory nobody else can write
@@ -134,6 +137,7 @@ def test_a_directory_is_private_only_if_nobody_else_can_write_it_or_replace_it(t
         assert "belongs to uid 65534" in str(unsafe_because(home))
 
 
+@pytest.mark.slow  # compiles a kernel in subprocesses (a few seconds)
 def test_the_first_compile_is_announced_on_a_terminal_only(module: Path, tmp_path: Path) -> None:
     code = """
 import sys, tinykernel
