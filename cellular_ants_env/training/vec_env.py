@@ -115,6 +115,8 @@ class CellularAntsVecEnv(SlotVecEnv):
             self.n_envs * self.n_robots, spaces.Box(low, high, dtype=np.float32), spaces.Discrete(N_ACTIONS)
         )
         self._actions = np.zeros((self.n_envs, self.n_robots), dtype=np.int64)
+        #: the empty info dicts handed out step after step; one a caller wrote into is replaced
+        self._empty_infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         self._obs: npt.NDArray[np.float32] | None = None
         self._mask_bits: npt.NDArray[np.int64] | None = None  # (num_envs,) of the latest observations
 
@@ -156,7 +158,7 @@ class CellularAntsVecEnv(SlotVecEnv):
         rewards = result.rewards.astype(np.float32).reshape(-1)
         obs = result.observations.reshape(self.num_envs, -1)
         dones = np.zeros(self.num_envs, dtype=bool)
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        infos = self._fresh_infos()
         ended = np.flatnonzero(result.done).tolist()
         if ended:
             n = self.n_robots
@@ -167,9 +169,7 @@ class CellularAntsVecEnv(SlotVecEnv):
                 metrics = self.sim.episode_metrics(b)
                 truncated = not metrics["success"]
                 for j, slot in enumerate(range(b * n, (b + 1) * n)):
-                    info = infos[slot]
-                    info["terminal_observation"] = terminal[k * n + j]
-                    info["TimeLimit.truncated"] = truncated
+                    infos[slot] = {"terminal_observation": terminal[k * n + j], "TimeLimit.truncated": truncated}
                 infos[b * n]["cellular_ants"] = metrics
             fresh = [self.source.draw(self._rng) for _ in ended]
             for b, scenario in zip(ended, fresh):
@@ -182,6 +182,17 @@ class CellularAntsVecEnv(SlotVecEnv):
         )
         self._obs = obs
         return obs, rewards, dones, infos
+
+    def _fresh_infos(self) -> list[dict[str, Any]]:
+        """This step's info list: a new list of empty dicts. The empty dicts are reused from step
+        to step (building 2,560 a step cost a quarter of a 256-env step); one that a caller
+        (VecMonitor, a wrapper) wrote into is replaced by a new one first, so nothing written
+        into one step's infos shows in a later step's. A list kept from an earlier step shares
+        its still-empty dicts with later lists: copy an info before writing into one you keep."""
+        pool = self._empty_infos
+        for i in np.flatnonzero(np.fromiter(map(len, pool), dtype=np.int64, count=len(pool))).tolist():
+            pool[i] = {}
+        return list(pool)
 
     def close(self) -> None:
         """Nothing to release."""

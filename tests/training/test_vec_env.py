@@ -264,3 +264,26 @@ def test_training_validates_at_least_every_million_steps_unless_told() -> None:
     config["eval"]["every_steps"] = 500_000
     assert train_ppo.Progress(Path("."), config, 0, 10, []).eval_every == 500_000
     assert train_ppo.logger_formats(quiet=True)[0] == "csv"
+
+
+def test_what_vecmonitor_writes_into_infos_never_shows_in_another_slot_or_step() -> None:
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    small = ca.Scenario.from_ascii("S.S\n...\nN.N", n_groups=1, max_steps=6)
+    raw = CellularAntsVecEnv(small, n_envs=3, seed=0)
+    vec = VecNormalize(VecMonitor(raw))
+    vec.reset()
+    rng = np.random.default_rng(0)
+    episodes = 0
+    for _ in range(40):
+        _, _, dones, infos = vec.step(rng.integers(0, 9, size=vec.num_envs))
+        assert len({id(info) for info in infos}) == len(infos)  # no dict shared between slots
+        for slot, (done, info) in enumerate(zip(dones, infos)):
+            if done:
+                assert {"episode", "terminal_observation", "TimeLimit.truncated"} <= set(info), slot
+                episodes += 1
+            else:
+                assert info == {}, (slot, info)  # nothing left from an earlier step's writes
+        for info in infos:
+            info["mine"] = 1  # a caller writing into every info: the next step starts clean
+    assert episodes >= 6
