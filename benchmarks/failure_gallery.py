@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 import cellular_ants_env as ca
-from cellular_ants_env.evaluation.episode import ON_ARRIVAL, policy_factory
+from cellular_ants_env.evaluation.episode import policy_factory
+from cellular_ants_env.evaluation.protocol import ON_ARRIVAL
 from cellular_ants_env.files import write_text
 from cellular_ants_env.render.png import save_png
 from cellular_ants_env.rollout import rollout
