@@ -24,9 +24,9 @@ UNREACHABLE: Final[int] = np.iinfo(np.int32).max
 def distance_fields(
     free: npt.NDArray[np.bool_], sources: npt.NDArray[np.int64], corner_cutting: bool = True
 ) -> npt.NDArray[np.int32]:
-    """Steps from each source cell to every cell: a breadth-first search per source that
-    expands only its frontier (so a field costs time in proportion to the cells it reaches,
-    not to cells x distance).
+    """Steps from each source cell to every cell: one breadth-first search over every source's
+    grid at once that expands only the frontier (so a field costs time in proportion to the
+    cells it reaches, not to cells x distance).
 
     Args:
         free: ``(H, W)`` cells a robot may stand on.

@@ -194,10 +194,9 @@ class Scenario:
         object.__setattr__(self, "group_starts", tuple(groups))
 
     def _check_layout(self) -> None:
-        per_group = bool(self.group_starts)
-        starts = [
+        starts = [  # shared starts are checked once
             (g, self._start_label(g, j), c)
-            for g, grp in enumerate(self.start_cells if per_group else (self.starts,))
+            for g, grp in enumerate(self.group_starts or (self.starts,))
             for j, c in enumerate(grp)
         ]
         seen: dict[Cell, tuple[int, str]] = {}

@@ -454,11 +454,10 @@ class World:
         """Swap the slots (and nests and slot starts) of formation neighbours that crossed.
 
         Slots are numbered along the formation axis (``axis``, per robot its group's: east for
-        a row formation). When
-        a bypass has put a robot strictly beyond its right neighbour along the axis, both being
-        on the grid and not arrived, the two exchange slots, nests and slot start cells; agent
-        names never change. A robot takes part in at most one swap per step. Returns the global
-        indices of the robots that swapped.
+        a row formation). When a bypass has put a robot strictly beyond its right neighbour
+        along the axis, both being on the grid and not arrived, the two exchange slots, nests
+        and slot start cells; agent names never change. A robot takes part in at most one swap
+        per step. Returns the global indices of the robots that swapped.
         """
         if self.events != self._cached_events:  # a robot arrived this step: it swaps no more
             self._cache_masks()

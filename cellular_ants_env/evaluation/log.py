@@ -159,11 +159,10 @@ class EpisodeLog:
                 continue
             where = f"{self.path}: line {number}"
             try:
-                record = check_record(json.loads(line), where)
+                parsed = json.loads(line)
             except (ValueError, RecursionError) as err:  # ValueError: JSON's, or an integer too long to read
-                if isinstance(err, LogError):
-                    raise
                 raise LogError(f"{where} is not a JSON record ({type(err).__name__}); fix or remove it") from None
+            record = check_record(parsed, where)
             key = record_key(record)
             if key in seen:
                 self.duplicates += 1

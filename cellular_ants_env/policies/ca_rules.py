@@ -78,13 +78,10 @@ from cellular_ants_env.types import RING_OF_MOORE, moore_index
 
 #: ``LEXI_BEFORE[k]``: ring cell k comes before the robot in reading order (north, then west).
 LEXI_BEFORE = (RING[:, 0] < 0) | ((RING[:, 0] == 0) & (RING[:, 1] < 0))
-#: ``CONTENDS[t, j]``: a robot on ring cell j, earlier in reading order, could also enter ring cell t.
-CONTENDS = (np.abs(RING[:, None, :] - RING[None, :, :]).max(axis=-1) <= 1) & (np.arange(8)[:, None] != np.arange(8))
-CONTENDS &= LEXI_BEFORE[None, :]
-
-
 #: ``TOUCHES[k, j]``: ring cells k and j are the same cell or Moore neighbours.
 TOUCHES = np.abs(RING[:, None, :] - RING[None, :, :]).max(axis=-1) <= 1
+#: ``CONTENDS[t, j]``: a robot on ring cell j, earlier in reading order, could also enter ring cell t.
+CONTENDS = TOUCHES & ~np.eye(8, dtype=bool) & LEXI_BEFORE[None, :]
 
 
 def wall_joins_edge(frame: BoolArr, wall: IntArr) -> BoolArr:

@@ -11,6 +11,8 @@ import numpy.typing as npt
 from cellular_ants_env.files import atomic_path
 
 FORMATS = (".gif", ".mp4")
+#: What an MP4 needs, said when it is missing.
+MP4_NEEDS = "MP4 export needs imageio and its ffmpeg plugin: pip install 'cellular-ants-env[video]'"
 
 
 def save_animation(path: str | Path, frames: Sequence[npt.NDArray[np.uint8]], fps: int = 5) -> Path:
@@ -38,7 +40,7 @@ def check_writer(path: str | Path) -> None:
         import importlib.util
 
         if importlib.util.find_spec("imageio") is None or importlib.util.find_spec("imageio_ffmpeg") is None:
-            raise ImportError("MP4 export needs imageio and its ffmpeg plugin: pip install 'cellular-ants-env[video]'")
+            raise ImportError(MP4_NEEDS)
 
 
 def _write_gif(path: str, frames: Sequence[npt.NDArray[np.uint8]], fps: int) -> None:
@@ -54,7 +56,5 @@ def _write_mp4(path: str, frames: Sequence[npt.NDArray[np.uint8]], fps: int) -> 
     try:
         import imageio.v3 as iio
     except ImportError:
-        raise ImportError(
-            "MP4 export needs imageio and its ffmpeg plugin: pip install 'cellular-ants-env[video]'"
-        ) from None
+        raise ImportError(MP4_NEEDS) from None
     iio.imwrite(path, np.stack(frames), fps=fps, codec="libx264", macro_block_size=1)

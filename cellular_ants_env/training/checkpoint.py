@@ -23,7 +23,6 @@ integers too long to parse, and weights that are not finite real numbers. Needs 
 from __future__ import annotations
 
 import io
-import json
 import re
 import zipfile
 from pathlib import Path
@@ -38,6 +37,8 @@ from cellular_ants_env.training.network import (
     MAX_WEIGHTS_BYTES,
     CheckpointError,
     PolicyNetwork,
+    parse_json,
+    read_json_file,
 )
 from cellular_ants_env.training.rllib_checkpoint import is_rllib_checkpoint, read_rllib_checkpoint
 
@@ -83,7 +84,11 @@ def read_checkpoint(path: str | Path) -> PolicyNetwork:
     observation_size = weights[0][0].shape[1]
     n_actions = weights[-1][0].shape[0]
     _check_spaces(where, data, observation_size, n_actions)
-    return PolicyNetwork(str(path), weights, observation_size, n_actions, _layout_beside(path), _masked_beside(path))
+    meta = path.with_suffix(".json")
+    sidecar = _read_sidecar(meta) if meta.is_file() else None
+    return PolicyNetwork(
+        str(path), weights, observation_size, n_actions, _layout_in(sidecar, meta), _masked_in(sidecar, meta)
+    )
 
 
 def read_entry(archive: zipfile.ZipFile, name: str, limit: int, where: str) -> bytes:
@@ -104,25 +109,10 @@ def read_entry(archive: zipfile.ZipFile, name: str, limit: int, where: str) -> b
     return content
 
 
-def parse_json(text: bytes | str, what: str) -> Any:
-    """``text`` as JSON, or a one-line ``CheckpointError`` naming ``what`` (not JSON, nested too
-    deep, an integer too long to read)."""
-    try:
-        return json.loads(text)
-    except (json.JSONDecodeError, UnicodeDecodeError):
-        raise CheckpointError(f"{what} is not JSON") from None
-    except RecursionError:
-        raise CheckpointError(f"{what} is JSON nested too deep to read") from None
-    except ValueError as err:  # e.g. an integer of more digits than Python converts
-        raise CheckpointError(f"{what} cannot be read as JSON ({err})") from None
-
-
-def _read_sidecar(meta: Path) -> Any:
-    """The JSON object beside a checkpoint (at most ``MAX_JSON_BYTES``), or ``CheckpointError``."""
+def _read_sidecar(meta: Path) -> dict[str, Any]:
+    """The JSON object beside a checkpoint, or ``CheckpointError``."""
     what = f"checkpoint metadata {str(meta)!r}"
-    if meta.stat().st_size > MAX_JSON_BYTES:
-        raise CheckpointError(f"{what} has {meta.stat().st_size:,} bytes; at most {MAX_JSON_BYTES:,} are read")
-    value = parse_json(meta.read_bytes(), what)
+    value = read_json_file(meta, what)
     if not isinstance(value, dict):
         raise CheckpointError(f"{what} is not a JSON object")
     return value
@@ -172,7 +162,7 @@ def _actor_weights(
             raise CheckpointError(f"{where}: a layer takes {w.shape[1]} inputs after a layer of {width}")
         width = w.shape[0]
         for t in (w, b):
-            if t.is_complex() or not t.is_floating_point():
+            if not t.is_floating_point():  # complex and integer tensors are not
                 raise CheckpointError(f"{where}: a layer's weights are {t.dtype}, not real floating-point numbers")
             if not bool(t.isfinite().all()):
                 raise CheckpointError(f"{where}: a layer's weights hold NaN or infinite values")
@@ -193,13 +183,12 @@ def _check_spaces(where: str, data: dict[str, Any], observation_size: int, n_act
         raise CheckpointError(f"{where}: its action space has {count} actions, its weights give {n_actions}")
 
 
-def _masked_beside(path: Path) -> bool:
-    """Whether the ``.json`` beside the checkpoint says it was trained with action masks
-    (``"algorithm": "maskable_ppo"``); ``"ppo"`` or no record: not."""
-    meta = path.with_suffix(".json")
-    if not meta.is_file():
+def _masked_in(sidecar: dict[str, Any] | None, meta: Path) -> bool:
+    """Whether the ``.json`` beside the checkpoint (``sidecar``, read from ``meta``) says it was
+    trained with action masks (``"algorithm": "maskable_ppo"``); ``"ppo"`` or no record: not."""
+    if sidecar is None:
         return False
-    algorithm = _read_sidecar(meta).get("algorithm", "ppo")
+    algorithm = sidecar.get("algorithm", "ppo")
     if not isinstance(algorithm, str) or algorithm not in ALGORITHMS:
         raise CheckpointError(
             f"checkpoint metadata {str(meta)!r}: algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}"
@@ -211,12 +200,9 @@ def _masked_beside(path: Path) -> bool:
 ALGORITHMS = ("ppo", "maskable_ppo")
 
 
-def _layout_beside(path: Path) -> tuple[tuple[str, int], ...] | None:
+def _layout_in(sidecar: dict[str, Any] | None, meta: Path) -> tuple[tuple[str, int], ...] | None:
     """The observation layout recorded in the ``.json`` beside the checkpoint, if any."""
-    meta = path.with_suffix(".json")
-    if not meta.is_file():
-        return None
-    layout = _read_sidecar(meta).get("observation_layout")
+    layout = None if sidecar is None else sidecar.get("observation_layout")
     if layout is None:
         return None
     if not isinstance(layout, list) or not all(

@@ -5,7 +5,9 @@ reader (:mod:`cellular_ants_env.training.checkpoint`) and the RLlib one
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,6 +27,27 @@ MAX_JSON_BYTES = 4 * 2**20
 
 class CheckpointError(ValueError):
     """A checkpoint that cannot be loaded safely or does not fit the env."""
+
+
+def parse_json(text: bytes | str, what: str) -> Any:
+    """``text`` as JSON, or a one-line ``CheckpointError`` naming ``what`` (not JSON, nested too
+    deep, an integer too long to read)."""
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise CheckpointError(f"{what} is not JSON") from None
+    except RecursionError:
+        raise CheckpointError(f"{what} is JSON nested too deep to read") from None
+    except ValueError as err:  # e.g. an integer of more digits than Python converts
+        raise CheckpointError(f"{what} cannot be read as JSON ({err})") from None
+
+
+def read_json_file(file: Path, what: str) -> Any:
+    """A checkpoint's JSON file (at most ``MAX_JSON_BYTES``) parsed, or ``CheckpointError``."""
+    size = file.stat().st_size
+    if size > MAX_JSON_BYTES:
+        raise CheckpointError(f"{what} has {size:,} bytes; at most {MAX_JSON_BYTES:,} are read")
+    return parse_json(file.read_bytes(), what)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,6 @@ head's linear layers: the same actor as SB3's ``MlpPolicy``, so the result is a
 from __future__ import annotations
 
 import itertools
-import json
 import re
 from pathlib import Path
 from typing import Any
@@ -30,7 +29,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from cellular_ants_env.training.network import MAX_BYTES, MAX_JSON_BYTES, CheckpointError, PolicyNetwork
+from cellular_ants_env.training.network import MAX_BYTES, CheckpointError, PolicyNetwork, read_json_file
 
 #: The file that marks an RLlib checkpoint directory.
 MARKER = "rllib_checkpoint.json"
@@ -103,16 +102,7 @@ def _sidecar(root: Path, where: str) -> dict[str, Any]:
             f"{where} has no {SIDECAR} (written by baselines/train_rllib.py): its network cannot be known "
             "without unpickling its class, which evaluation never does"
         )
-    if file.stat().st_size > MAX_JSON_BYTES:
-        raise CheckpointError(
-            f"{where}: {SIDECAR} has {file.stat().st_size:,} bytes; at most {MAX_JSON_BYTES:,} are read"
-        )
-    try:
-        meta = json.loads(file.read_bytes())
-    except (ValueError, UnicodeDecodeError):
-        raise CheckpointError(f"{where}: {SIDECAR} is not JSON (or holds an integer too long to read)") from None
-    except RecursionError:
-        raise CheckpointError(f"{where}: {SIDECAR} is JSON nested too deep to read") from None
+    meta = read_json_file(file, f"{where}: {SIDECAR}")
     if not isinstance(meta, dict) or not isinstance(meta.get("policy_id"), str):
         raise CheckpointError(f"{where}: {SIDECAR} needs a string 'policy_id'")
     if meta.get("activation") != "tanh":

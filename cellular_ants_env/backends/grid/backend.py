@@ -38,7 +38,8 @@ class GridBackend(CABackend):
         kernels = config.options_of(GridOptions).kernels
         #: whether steps run the compiled kernel (``GridOptions.kernels``; the numpy path otherwise)
         self.compiled = kernels == "numba" or (kernels == "auto" and jit.AVAILABLE)
-        self._announced = False  # the kernel's compile is announced before the first step
+        if self.compiled:  # the first step compiles the kernel: say so once, before it
+            jit.announce_compile(kernel.grid_step, "the grid kernel")
         self._params = params = np.zeros(kernel.N_PARAMS, dtype=np.int64)
         world = self.world  # what does not change from one reset to the next
         params[kernel.P_CELLS] = world.cells_per_grid
@@ -134,9 +135,6 @@ class GridBackend(CABackend):
         counters = self._counters
         if actions.dtype != np.int64 or not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions, dtype=np.int64)
-        if not self._announced:
-            self._announced = True
-            jit.announce_compile(kernel.grid_step, "the grid kernel")
         kernel.grid_step(actions, *self._state, obs, rewards, collided, arrived_now, masks, ends, counters)
         arrival_events, released, swaps, t_max, next_release, any_arrival = counters[: kernel.N_COUNTERS].tolist()
         swapped = counters[kernel.N_COUNTERS : kernel.N_COUNTERS + 2 * swaps].copy() if swaps else None
