@@ -22,24 +22,27 @@ OBSERVATION_SIZE = sum(size for _, size in FIELD_SIZES)
 
 
 def estimate_bytes(scenarios: list[Scenario], geodesic: bool) -> int:
-    """Bytes the simulation of ``scenarios`` needs, about: per padded cell its code, last deposit
-    and move-claim scratch (13 bytes) and, with geodesic progress, a distance per robot (4 bytes
-    each), plus the observations (one float32 per layout value and robot), plus the moving
-    obstacles' footprints (8 bytes per cell of a shape and position of its track, padded to the
-    batch's largest: ``World.movers.frames``). Counted from the movers' declarations, before
-    any footprint is built."""
+    """Bytes the simulation of ``scenarios`` holds, about. Per env: each padded cell's code,
+    last deposit and move-claim scratch (13 bytes), with geodesic progress the world's distance
+    to each robot's nest (4 bytes per robot and cell), the observations (one float32 per layout
+    value and robot) and the moving obstacles' footprints (8 bytes per cell of a shape and
+    position of its track, padded to the batch's largest: ``World.movers.frames``). Per distinct
+    scenario (envs drawn as the same map share it): its obstacle mask (1 byte a cell) and, with
+    geodesic progress, its own distance fields (4 bytes per robot and cell). Counted from the
+    declarations, before anything is built; ``tests/env/test_memory.py`` holds it to what numpy
+    allocates."""
     first = scenarios[0]
     cells = (first.height + 2) * (first.width + 2)
-    per_env = cells * 13 + first.n_robots * OBSERVATION_SIZE * 4
-    if geodesic:
-        per_env += first.n_robots * cells * 4
+    per_robot_cell = 4 if geodesic else 0
+    per_env = cells * (13 + first.n_robots * per_robot_cell) + first.n_robots * OBSERVATION_SIZE * 4
+    per_scenario = first.height * first.width * (1 + first.n_robots * per_robot_cell)
     movers = [s.moving_obstacles for s in scenarios]
     n_max = max(len(m) for m in movers)
     if n_max:
         t_max = max(o.track_length() for m in movers for o in m)
         f_max = max(shape_cells(o.shape) for m in movers for o in m)
         per_env += n_max * t_max * f_max * 8
-    return len(scenarios) * per_env
+    return len(scenarios) * per_env + len({id(s) for s in scenarios}) * per_scenario
 
 
 class CABackend:

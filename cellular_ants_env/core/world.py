@@ -204,7 +204,7 @@ class World:
         wall[:, 1:-1, 1:-1] = _stack(scenarios, lambda s: s.static_mask)
         frame = np.ones((self.padded_height, self.padded_width), dtype=bool)
         frame[1:-1, 1:-1] = False
-        self.code = np.where(wall, WALL, 0).astype(np.uint8)
+        self.code = np.where(wall, np.uint8(WALL), np.uint8(0))  # uint8 throughout: no int64 map in between
         self.code[:, frame] |= FRAME
         self.code = self.code.reshape(-1)
         self.deposit = np.full(b * self.cells_per_grid, NEVER, dtype=np.int32)

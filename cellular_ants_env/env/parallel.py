@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -142,15 +143,14 @@ class CellularAntsEnv(ParallelEnv):
             for a in self.possible_agents
         }
         self.action_spaces: dict[str, spaces.Space[Any]] = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
-        codes = paper_cell_codes(n, self.scenario.levels)
-        self.state_space = spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
         self._live = np.zeros(0, dtype=np.int64)
         self._info_events = -1
         self._info_link_events = -1
         self._info_fixed: list[dict[str, Any]] = []
-        #: read-only (row, col) array of each flat cell of env 0, made when first asked for (``_cell``)
-        pw = self._padded_width = self.scenario.width + 2
-        self._cell_arrays: list[npt.NDArray[np.int64] | None] = [None for _ in range((self.scenario.height + 2) * pw)]
+        #: read-only (row, col) array of a flat cell of env 0, made when first asked for (``_cell``):
+        #: only the cells robots stood on, not a slot per cell of the map
+        self._padded_width = self.scenario.width + 2
+        self._cell_arrays: dict[int, npt.NDArray[np.int64]] = {}
 
     @property
     def world(self) -> World:
@@ -158,6 +158,13 @@ class CellularAntsEnv(ParallelEnv):
         renderers, tools and tests): not part of the backend contract, which the env itself keeps to."""
         world: World = getattr(self.simulation, "world")  # noqa: B009 - not in the Backend protocol
         return world
+
+    @cached_property
+    def state_space(self) -> spaces.Box:
+        """The space of :meth:`state`: ``(H, W)`` int16 cell codes (the paper's, Eqs. 9.1-9.3, with
+        a nest code). Built when first asked for: its bounds are two arrays of the map's size."""
+        codes = paper_cell_codes(self.scenario.n_robots, self.scenario.levels)
+        return spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
 
     def observation_space(self, agent: str) -> spaces.Space[Any]:
         """The observation ``Box`` (``observation_format="dict"``: a ``Dict`` of it and the
@@ -318,7 +325,7 @@ class CellularAntsEnv(ParallelEnv):
         infos = {}
         for agent, fixed, flat, hit, mask in zip(agents, self._info_fixed, local, collided.tolist(), bits.tolist()):
             info = fixed.copy()  # the template has every key already: no resizing
-            cell = cell_of[flat]
+            cell = cell_of.get(flat)
             info["cell"] = self._cell(flat) if cell is None else cell
             info["collided"] = hit
             info["action_mask"] = MASK_ROWS[mask]
@@ -374,7 +381,7 @@ class CellularAntsEnv(ParallelEnv):
 
     def _cell(self, flat: int) -> npt.NDArray[np.int64]:
         """The read-only ``(row, col)`` array of flat cell ``flat`` of env 0 (one per cell, shared)."""
-        cell = self._cell_arrays[flat]
+        cell = self._cell_arrays.get(flat)
         if cell is None:
             cell = np.array(divmod(flat, self._padded_width), dtype=np.int64) - 1
             cell.setflags(write=False)

@@ -11,13 +11,18 @@ retried record is the one the lost run would have given.
 
 ``address=None`` starts a local Ray instance with ``workers`` CPUs (and shuts it down afterwards);
 ``"auto"`` or ``"ray://host:port"`` joins a running cluster (see the README's "Running on a
-cluster"). Ray is imported here only: the core never needs it.
+cluster"). Ray is imported here only: the core never needs it. A local instance is watched by
+:mod:`cellular_ants_env.evaluation.reaper`: if the driver is killed, none of Ray's processes
+outlive it (Ray's own agents would for a minute or more).
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
+
+from cellular_ants_env.evaluation import reaper
 
 #: One episode: ``run_episode``'s arguments.
 Job = tuple[str, str, int, str, "str | None", "str | None", str]
@@ -59,12 +64,14 @@ class RaySession:
         self.address = address
         self.actors: list[Any] = []
         self._started = False
+        self._watchdog: Any = None
 
     def __enter__(self) -> RaySession:
         global _SESSION
         import ray
 
         if not ray.is_initialized():
+            before = reaper.descendants(os.getpid()) if self.address is None else []
             try:
                 ray.init(
                     address=self.address,
@@ -80,6 +87,10 @@ class RaySession:
             self._started = True
         remote = ray.remote(num_cpus=1, max_restarts=MAX_RESTARTS, max_task_retries=MAX_TASK_RETRIES)(EpisodeWorker)
         self.actors = [remote.remote() for _ in range(self.workers)]
+        if self._started and self.address is None:
+            # the local instance's processes, once its actors run: stopped if this driver dies
+            ray.get([actor.pid.remote() for actor in self.actors])
+            self._watchdog = reaper.start(before)
         _SESSION = self
         return self
 
@@ -93,6 +104,8 @@ class RaySession:
         self.actors = []
         if self._started:
             ray.shutdown()
+            reaper.release(self._watchdog)  # stops what outlives the shutdown (Ray's agents)
+            self._watchdog = None
 
 
 _SESSION: RaySession | None = None

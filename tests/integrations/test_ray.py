@@ -71,3 +71,43 @@ def test_the_cli_with_ray_writes_what_it_writes_without(tmp_path: Any) -> None:
         == 0
     )
     assert len(out.read_text().splitlines()) == 3
+
+
+#: A driver that starts a local Ray instance with two actors, prints every process below it,
+#: and waits to be killed.
+KILLED_DRIVER = """
+import os, time
+from cellular_ants_env.evaluation import reaper
+from cellular_ants_env.evaluation.distributed import RaySession
+with RaySession(2):
+    watched = [f"{p}:{t}" for p, t in reaper.descendants(os.getpid())]
+    print(" ".join(watched), flush=True)
+    time.sleep(600)
+"""
+
+
+@pytest.mark.slow
+def test_no_ray_process_outlives_a_killed_driver() -> None:
+    """Ray's dashboard and runtime-env agents outlived a SIGKILLed driver by a minute or more;
+    the watchdog of a local instance stops every process of it within seconds."""
+    import subprocess
+    import sys
+    import time
+
+    from cellular_ants_env.evaluation import reaper
+
+    driver = subprocess.Popen([sys.executable, "-c", KILLED_DRIVER], stdout=subprocess.PIPE, text=True)
+    assert driver.stdout is not None
+    line = driver.stdout.readline()
+    stamps = [(int(p), int(t)) for p, t in (w.split(":") for w in line.split())]
+    try:
+        assert len(stamps) >= 4, line  # the GCS, the raylet, its agents, the actors, the watchdog
+        driver.send_signal(signal.SIGKILL)
+        driver.wait()
+        deadline = time.monotonic() + 20
+        while reaper.alive(stamps) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert reaper.alive(stamps) == []
+    finally:
+        for pid, _ in reaper.alive(stamps):
+            os.kill(pid, signal.SIGKILL)

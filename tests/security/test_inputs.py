@@ -130,8 +130,10 @@ def test_levels_must_fit_the_int16_state_codes() -> None:
 def test_a_scenario_over_the_memory_budget_is_refused_before_it_is_built() -> None:
     with pytest.raises(ValueError, match=r"needs about .* GiB, more than memory_budget=0.001 GiB; allowed: raise"):
         ca.parallel_env("open_512x512_r100", memory_budget=0.001)
-    with pytest.raises(ValueError, match=r"needs about 9.8 GiB.*or progress='chebyshev'"):
-        ca.parallel_env("open_512x512_r10000", progress="geodesic")  # a distance field per robot: 10,000 x 514^2 x 4 B
+    # two distance fields per robot (the scenario's, 512^2 x 4 B, and the world's, 514^2 x 4 B):
+    # 10,000 x (1,048,576 + 1,056,784) B = 19.6 GiB (the rest is under 0.01 GiB)
+    with pytest.raises(ValueError, match=r"needs about 19.6 GiB.*or progress='chebyshev'"):
+        ca.parallel_env("open_512x512_r10000", progress="geodesic")
     ca.parallel_env("open_256x256_r1000")  # "auto" falls back to Chebyshev distances: fits
 
 
