@@ -180,8 +180,18 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from cellular_ants_env.speed import api_seconds_per_step
 
-    per_step = api_seconds_per_step(args.scenario, args.steps, args.seed)
     robots = cellular_ants_env.get_scenario(args.scenario).n_robots
+    print(f"timing {args.steps:,} steps of {args.scenario} ({robots} robots) ...", file=sys.stderr, flush=True)
+    started = time.perf_counter()
+    shown = [started]
+
+    def progress(done: int) -> None:  # a line every 5 s at most, on stderr
+        now = time.perf_counter()
+        if now - shown[0] >= 5.0:
+            shown[0] = now
+            print(f"  {done:,} / {args.steps:,} steps, {now - started:.0f} s", file=sys.stderr, flush=True)
+
+    per_step = api_seconds_per_step(args.scenario, args.steps, args.seed, progress=progress)
     print(
         f"{args.scenario}: {1 / per_step:,.0f} env-steps/s, {robots / per_step:,.0f} "
         f"agent-steps/s ({robots} robots, random actions, ParallelEnv API); "
