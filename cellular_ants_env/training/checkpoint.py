@@ -185,19 +185,25 @@ def _check_spaces(where: str, data: dict[str, Any], observation_size: int, n_act
 
 def _masked_in(sidecar: dict[str, Any] | None, meta: Path) -> bool:
     """Whether the ``.json`` beside the checkpoint (``sidecar``, read from ``meta``) says it was
-    trained with action masks (``"algorithm": "maskable_ppo"``); ``"ppo"`` or no record: not."""
+    trained with action masks (``"algorithm"`` in ``MASKED_ALGORITHMS``); ``"ppo"`` or no record: not."""
     if sidecar is None:
         return False
     algorithm = sidecar.get("algorithm", "ppo")
-    if not isinstance(algorithm, str) or algorithm not in ALGORITHMS:
+    if not isinstance(algorithm, str) or algorithm not in RECORDED_ALGORITHMS:
         raise CheckpointError(
-            f"checkpoint metadata {str(meta)!r}: algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}"
+            f"checkpoint metadata {str(meta)!r}: algorithm must be one of {', '.join(RECORDED_ALGORITHMS)}, "
+            f"got {algorithm!r}"
         )
-    return bool(algorithm == "maskable_ppo")
+    return algorithm in MASKED_ALGORITHMS
 
 
-#: What ``"algorithm"`` beside a checkpoint may say (``baselines/train_ppo.py --algo``).
+#: What ``baselines/train_ppo.py --algo`` trains.
 ALGORITHMS = ("ppo", "maskable_ppo")
+#: What ``"algorithm"`` beside a checkpoint may say: those, and ``imitation``
+#: (``baselines/train_imitation.py``: an MLP actor trained on an expert's moves).
+RECORDED_ALGORITHMS = (*ALGORITHMS, "imitation")
+#: The algorithms whose policies choose among the moves the robot's masks allow.
+MASKED_ALGORITHMS = ("maskable_ppo", "imitation")
 
 
 def _layout_in(sidecar: dict[str, Any] | None, meta: Path) -> tuple[tuple[str, int], ...] | None:

@@ -1,0 +1,276 @@
+"""Train a policy by imitating an expert (``pibt``): behaviour cloning, then DAgger rounds.
+
+    python baselines/train_imitation.py --config baselines/imitation_config.json --seed 0 \\
+        --out baselines/runs/imitation_seed0
+
+The recipe of MAPF-GPT at our scale: a decentralised policy that reads only the robot's own
+observation learns to choose the move the expert chooses. The expert is ``pibt`` (it decides
+every robot's next cell from the state, so it labels any state, including those the learner
+reaches on its own). Round 0 plays the expert on ``maps`` training maps of each family and
+records, for every robot on the grid, its observation (the config's ``fields``), its action mask
+and the expert's move. Each DAgger round then plays a mixture on fresh training maps (each
+robot's move is the expert's with probability ``beta``, else the learner's), labels every state
+with the expert's move, adds the samples to the data set and trains again on all of it. Training
+is cross-entropy over the moves the mask allows (``MaskablePPO``'s actor network, so the result
+is an SB3 checkpoint that the project's safe loader reads and that acts among allowed moves).
+
+Only training seeds are played (``FAMILIES[f].train_seeds``, from ``--seed``'s offset); after each
+round the policy is scored on validation maps (seeds 2,000,000 and up: in no evaluation suite),
+appended to ``curve.jsonl``. Writes ``OUT/checkpoint.zip`` and ``checkpoint.json`` (the config,
+the rounds, the samples, the provenance) atomically after every round, and ``OUT/data_round<k>.npz``
+(the samples of round k, plain arrays). Needs the ``[train]`` extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+#: One episode to play: (scenario name, policy seed, learner weights or None, beta).
+Job = tuple[str, int, "list[tuple[np.ndarray, np.ndarray]] | None", float]
+
+
+def learner_moves(
+    weights: list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]],
+    x: npt.NDArray[np.float32],
+    masks: npt.NDArray[np.bool_],
+) -> npt.NDArray[np.int64]:
+    """The MLP's deterministic moves among the allowed ones (tanh between layers, numpy)."""
+    h = x
+    for k, (w, b) in enumerate(weights):
+        h = h @ w.T + b
+        if k < len(weights) - 1:
+            h = np.tanh(h)
+    h = np.where(masks, h, -np.inf)
+    return np.argmax(h, axis=1).astype(np.int64)
+
+
+def play(job: Job, fields: list[tuple[str, int]]) -> dict[str, Any]:
+    """One episode of the mixture (``beta`` = 1: the expert alone): every on-grid robot's
+    observation, mask and expert move, and the episode's metrics."""
+    import cellular_ants_env
+    from cellular_ants_env.evaluation.protocol import ON_ARRIVAL
+    from cellular_ants_env.planners import PIBTPolicy
+
+    scenario, seed, weights, beta = job
+    env = cellular_ants_env.parallel_env(scenario, on_arrival=ON_ARRIVAL)
+    expert = PIBTPolicy(env, seed=seed)
+    rng = np.random.default_rng(seed)
+    columns = env.layout.columns(fields)
+    waiting = env.layout.slices["waiting"]
+    observations, infos = env.reset(seed=0)
+    expert.reset()
+    xs, masks, labels = [], [], []
+    while env.agents:
+        agents = list(env.agents)
+        labelled = expert.act({a: observations[a] for a in agents})
+        obs = np.stack([observations[a] for a in agents])
+        mask = np.stack([infos[a]["action_mask"] for a in agents]).astype(bool)
+        label = np.array([labelled[a] for a in agents], dtype=np.int64)
+        on_grid = obs[:, waiting][:, 0] == 0
+        xs.append(obs[on_grid][:, columns])
+        masks.append(mask[on_grid])
+        labels.append(label[on_grid])
+        moves = label
+        if weights is not None and beta < 1.0:
+            own = learner_moves(weights, obs[:, columns], mask)
+            moves = np.where(rng.random(len(agents)) < beta, label, own)
+        observations, _, _, _, infos = env.step(dict(zip(agents, moves.tolist())))
+    metrics = env.episode_metrics()
+    return {
+        "x": np.concatenate(xs).astype(np.float32),
+        "mask": np.concatenate(masks),
+        "label": np.concatenate(labels),
+        "success": float(metrics["success"]),
+    }
+
+
+def _play(args: tuple[Job, list[tuple[str, int]]]) -> dict[str, Any]:
+    return play(*args)
+
+
+def gather(jobs: list[Job], fields: list[tuple[str, int]], workers: int) -> dict[str, Any]:
+    """The samples of ``jobs`` (in job order, whatever the number of workers) and the share of
+    episodes with every robot home."""
+    tasks = [(job, fields) for job in jobs]
+    if workers > 1:
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            played = pool.map(_play, tasks, chunksize=4)
+    else:
+        played = [_play(t) for t in tasks]
+    return {
+        "x": np.concatenate([p["x"] for p in played]),
+        "mask": np.concatenate([p["mask"] for p in played]),
+        "label": np.concatenate([p["label"] for p in played]),
+        "success": float(np.mean([p["success"] for p in played])),
+    }
+
+
+def round_jobs(config: dict[str, Any], seed: int, round_k: int, weights: Any, beta: float) -> list[Job]:
+    """Round ``round_k``'s episodes: ``maps`` fresh training maps of each family (a training run
+    of seed s takes the block of training seeds from s * 10,000: runs of different seeds never
+    share a map)."""
+    from cellular_ants_env.scenarios import FAMILIES
+
+    maps = int(config["maps"] if round_k == 0 else config["dagger"]["maps"])
+    first = seed * 10_000 + round_k * 1_000
+    jobs: list[Job] = []
+    for family in config["families"]:
+        seeds = FAMILIES[family].train_seeds
+        for k in range(maps):
+            jobs.append((f"{family}/{seeds[first + k]}", seed * 1_000_003 + round_k * 10_007 + k, weights, beta))
+    return jobs
+
+
+def actor_weights(model: Any) -> list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:
+    """The actor's layers of an SB3 MLP policy as numpy arrays (hidden layers, then the moves)."""
+    policy = model.policy
+    layers = [m for m in policy.mlp_extractor.policy_net if hasattr(m, "weight")] + [policy.action_net]
+    return [(m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy()) for m in layers]
+
+
+def fit(model: Any, data: dict[str, Any], train: dict[str, Any], seed: int) -> dict[str, float]:
+    """Cross-entropy of the actor over the allowed moves on all of ``data``: ``epochs`` passes
+    in shuffled batches. The mean loss and accuracy of the last pass."""
+    import torch
+
+    policy = model.policy
+    params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
+    optimiser = torch.optim.Adam(params, lr=float(train["learning_rate"]))
+    x = torch.as_tensor(data["x"])
+    allowed = torch.as_tensor(data["mask"])
+    y = torch.as_tensor(data["label"])
+    gen = torch.Generator().manual_seed(seed)
+    size = int(train["batch_size"])
+    loss_sum = hits = 0.0
+    for _ in range(int(train["epochs"])):
+        order = torch.randperm(len(y), generator=gen)
+        loss_sum = hits = 0.0
+        for start in range(0, len(y), size):
+            idx = order[start : start + size]
+            logits = policy.action_net(policy.mlp_extractor.forward_actor(x[idx]))
+            logits = logits.masked_fill(~allowed[idx], -1e9)
+            loss = torch.nn.functional.cross_entropy(logits, y[idx])
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            loss_sum += float(loss.detach()) * len(idx)
+            hits += float((logits.argmax(dim=1) == y[idx]).sum())
+    return {"loss": loss_sum / len(y), "accuracy": hits / len(y)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", type=Path, default=Path(__file__).with_name("imitation_config.json"))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("baselines/runs/imitation"))
+    parser.add_argument("--workers", type=int, default=2, help="processes playing episodes (default 2)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    args = parser.parse_args(argv)
+    config = json.loads(args.config.read_text())
+    check_config(config, parser)
+
+    import torch
+    from sb3_contrib import MaskablePPO
+
+    from cellular_ants_env.evaluation.episode import provenance
+    from cellular_ants_env.layout import FIELD_SIZES
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from train_ppo import eval_families, evaluate_maps, save_model, training_env
+
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    args.out.mkdir(parents=True, exist_ok=True)
+    sizes = dict(FIELD_SIZES)
+    fields = [(name, sizes[name]) for name in config["fields"]]
+    spaces_env, _ = training_env({"scenario": "rects", "n_envs": 1, "fields": config["fields"], "slot_swaps": True}, 0)
+    model = MaskablePPO(
+        "MlpPolicy", spaces_env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": config["net_arch"]}
+    )
+    betas = [1.0, *config["dagger"]["betas"]]
+    data: dict[str, Any] | None = None
+    started = time.time()
+    history = []
+    best: tuple[float, float, float] | None = None
+    for k, beta in enumerate(betas):
+        weights = None if k == 0 else actor_weights(model)
+        t0 = time.time()
+        new = gather(round_jobs(config, args.seed, k, weights, beta), fields, args.workers)
+        np.savez_compressed(args.out / f"data_round{k}.npz", x=new["x"], mask=new["mask"], label=new["label"])
+        played = time.time() - t0
+        if data is None:
+            data = {key: new[key] for key in ("x", "mask", "label")}
+        else:
+            data = {key: np.concatenate([data[key], new[key]]) for key in ("x", "mask", "label")}
+        t1 = time.time()
+        fitted = fit(model, data, config["train"], args.seed * 100 + k)
+        trained = time.time() - t1
+        scores = evaluate_maps(model, eval_families(config), int(config["eval"]["maps"]), fields)
+        entry = {
+            "round": k,
+            "beta": beta,
+            "mixture_success": new["success"],
+            "samples": len(data["label"]),
+            "seconds_playing": played,
+            "seconds_training": trained,
+            "seconds": time.time() - started,
+            **fitted,
+            **scores,
+        }
+        history.append(entry)
+        with open(args.out / "curve.jsonl", "a") as handle:
+            handle.write(json.dumps(entry) + "\n")
+        summary = {m: round(entry[m], 3) for m in ("mixture_success", "loss", "accuracy", "success", "robots_home")}
+        print(f"round {k} (beta {beta}): {entry['samples']:,} samples, {summary}", flush=True)
+        meta = {
+            "config": config,
+            "seed": args.seed,
+            "rounds": k + 1,
+            "samples": len(data["label"]),
+            "observation_layout": [list(f) for f in fields],
+            "algorithm": "imitation",
+            "expert": config["expert"],
+            "history": history,
+            **provenance(),
+        }
+        save_model(model, args.out / "checkpoint.zip", meta)
+        score = (entry["robots_home"], entry["success"], -entry["collisions"])
+        if best is None or score > best:  # chosen on validation maps, which no suite holds
+            best = score
+            save_model(model, args.out / "best.zip", {**meta, "eval": scores})
+    written = ", ".join(str(args.out / n) for n in ("checkpoint.zip", "best.zip", "curve.jsonl"))
+    print(f"done in {time.time() - started:.0f} s; wrote {written}")
+    return 0
+
+
+def check_config(config: dict[str, Any], parser: argparse.ArgumentParser) -> None:
+    """Refuse a config naming unknown families or fields, or an expert other than ``pibt``."""
+    from cellular_ants_env.layout import FIELD_SIZES
+    from cellular_ants_env.scenarios import FAMILIES
+
+    unknown = [f for f in config.get("families", []) if f not in FAMILIES or not FAMILIES[f].trainable]
+    if unknown or not config.get("families"):
+        trainable = sorted(f for f in FAMILIES if FAMILIES[f].trainable)
+        parser.error(f"families: {unknown or 'none given'} are not trainable families; allowed: {', '.join(trainable)}")
+    sizes = dict(FIELD_SIZES)
+    bad = [f for f in config.get("fields", []) if f not in sizes]
+    if bad or not config.get("fields"):
+        parser.error(f"fields: unknown observation field(s) {bad or 'none given'}; allowed: {', '.join(sizes)}")
+    if config.get("expert") != "pibt":
+        parser.error(f"expert: only 'pibt' labels any state; got {config.get('expert')!r}")
+    betas = config.get("dagger", {}).get("betas", [])
+    if not all(isinstance(b, (int, float)) and 0 <= b <= 1 for b in betas):
+        parser.error(f"dagger.betas must be numbers in 0..1, got {betas}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
