@@ -170,6 +170,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         plots=not args.no_plots,
         version=args.protocol,
         announce=lambda: print(line, file=sys.stderr, flush=True),
+        export=None if args.export is None else (args.export[0], Path(args.export[1])),
         **ray_options(args),
     )
     print((Path(args.out) / f"{table_stem(args.quick, args.protocol)}.md").read_text())
@@ -351,6 +352,12 @@ def _add_leaderboard(sub: Any, policies: str) -> None:
     )
     lb.add_argument("--no-progress", action="store_true", help="no progress bar")
     lb.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    lb.add_argument(
+        "--export",
+        nargs=2,
+        metavar=("FORMAT", "FILE"),
+        help="also write the table's episodes to FILE; FORMAT: marl-eval (raw-data JSON for marl-eval, rliable)",
+    )
     lb.add_argument(
         "--protocol",
         choices=PROTOCOL_VERSIONS,

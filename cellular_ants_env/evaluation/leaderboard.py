@@ -11,12 +11,14 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from cellular_ants_env.errors import check_choice
 from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
+from cellular_ants_env.evaluation.export import EXPORT_FORMATS, marl_eval
 from cellular_ants_env.evaluation.log import EpisodeLog, record_key
 from cellular_ants_env.evaluation.protocol import (
     PROTOCOL_VERSION,
@@ -47,15 +49,22 @@ def run_leaderboard(
     executor: str = "processes",
     ray_address: str | None = None,
     announce: Callable[[], None] | None = None,
+    export: tuple[str, str | Path] | None = None,
 ) -> list[dict[str, Any]]:
     """Evaluate ``policies`` (and checkpoints, each loaded by ``load_checkpoint``) on the protocol.
 
     Returns the aggregated rows. Episodes already in ``out/episodes.jsonl`` are not run again.
     ``announce`` is called once everything is checked and the log is open, before any episode.
+    ``export=("marl-eval", FILE)`` also writes the table's episodes to ``FILE`` in marl-eval's
+    JSON shape (:mod:`cellular_ants_env.evaluation.export`).
     """
     out = Path(out)
     check_choice("protocol version", version, PROTOCOL_VERSIONS)
     check_executor(executor, ray_address)
+    if export is not None:
+        check_choice("export format", export[0], EXPORT_FORMATS)
+        if not Path(export[1]).parent.is_dir():
+            raise ValueError(f"export file {str(export[1])!r}: its folder does not exist")
     entries = _entries(policies, checkpoints, version)
     wanted: set[tuple[Any, ...]] = set()
     session: contextlib.AbstractContextManager[Any] = contextlib.nullcontext()
@@ -101,6 +110,8 @@ def run_leaderboard(
     write_text(out / f"{stem}.csv", csv_table(rows, version))
     for note in notes:
         print(note)
+    if export is not None:
+        write_text(Path(export[1]), json.dumps(marl_eval(records), indent=1, sort_keys=True) + "\n")
     if plots:
         from cellular_ants_env.evaluation.plots import write_plots
 
