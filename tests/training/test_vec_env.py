@@ -178,7 +178,7 @@ def test_training_script_smoke_and_resume(tmp_path: Path, capsys: pytest.Capture
     assert all(np.isfinite(p.detach().numpy()).all() for p in loss_params)
 
 
-@pytest.mark.parametrize("name", ["ppo", "maskable_ppo"])
+@pytest.mark.parametrize("name", ["ppo", "maskable_ppo", "imitation"])
 def test_every_shipped_seed_loads_and_acts(name: str) -> None:
     from cellular_ants_env.evaluation.episode import policy_factory
     from cellular_ants_env.training.shipped import LEARNED, member_checkpoint, members
@@ -189,17 +189,18 @@ def test_every_shipped_seed_loads_and_acts(name: str) -> None:
     for seed, member in zip(LEARNED[name], members(name), strict=True):
         meta = json.loads(member_checkpoint(member).with_suffix(".json").read_text())
         assert (meta["algorithm"], meta["seed"]) == (name, seed)  # the file is what its name says
-        assert meta["config"]["slot_swaps"] is True and "to_nest" not in dict(meta["observation_layout"])
+        assert "to_nest" not in dict(meta["observation_layout"])  # size-free fields only
+        assert meta["config"].get("slot_swaps", True) is True  # as evaluated (imitation plays the default env)
         policy = policy_factory(member)(env, seed=0)
         actions = policy.act({a: obs[a] for a in env.agents})
         assert set(actions) == set(env.agents)
         assert all(env.action_space(a).contains(v) for a, v in actions.items())
-        if name == "maskable_ppo":  # chooses among the moves the robot's mask allows
+        if name != "ppo":  # chooses among the moves the robot's mask allows
             assert all(infos[a]["action_mask"][v] for a, v in actions.items())
         first = first or actions
     assert policy_factory(name)(env, seed=0).act({a: obs[a] for a in env.agents}) == first  # the name: seed 0
     size = sum(member_checkpoint(m).stat().st_size for n in LEARNED for m in members(n))
-    assert size < 6 * 2**20  # a few MB in all
+    assert size < 8 * 2**20  # a few MB in all
 
 
 def test_a_checkpoint_of_another_layout_is_refused(tmp_path: Path) -> None:
