@@ -1,0 +1,133 @@
+"""Cellular ants as BenchMARL tasks: MAPPO, IPPO, QMIX, ... on any preset or procedural family.
+
+BenchMARL 1.5 runs on torchrl 0.11, which cannot share a virtualenv with the torchrl 0.15 of the
+``integrations`` extra: install it in its own (the README's "BenchMARL" recipe), then
+
+    from benchmarl.algorithms import MappoConfig
+    from benchmarl.experiment import Experiment, ExperimentConfig
+    from benchmarl.models.mlp import MlpConfig
+    from cellular_ants_env.integrations.benchmarl import CellularAntsTask
+
+    task = CellularAntsTask.TRAPS.get_task()          # or .get_task({"scenario": "traps", ...})
+    Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(), model_config=MlpConfig.get_from_yaml(),
+               critic_model_config=MlpConfig.get_from_yaml(), seed=0, config=ExperimentConfig.get_from_yaml()).run()
+
+A task is one scenario (a preset, or a family: a new training map at every reset) wrapped by
+torchrl's ``PettingZooWrapper`` around the ParallelEnv: one group, ``robot``, whose observations
+are the env's vectors and whose action masks come from the infos (``action_mask``), so
+BenchMARL's algorithms choose among the allowed moves. The task's config is the scenario and any
+``parallel_env`` option (``{"scenario": "mazes", "slot_swaps": True}``); ``max_steps`` is the
+longest episode of the scenario (``Scenario.max_steps``; a family's limit is its largest).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from typing import Any
+
+from benchmarl.environments.common import Task, TaskClass
+from torchrl.envs import EnvBase, PettingZooWrapper
+
+import cellular_ants_env
+from cellular_ants_env.scenarios import FAMILIES, PRESETS, get_scenario
+
+#: The tasks: every preset and every family with training maps, by upper-case name.
+TASK_SCENARIOS: dict[str, str] = {
+    **{name.upper(): name for name in PRESETS},
+    **{name.upper(): name for name, family in FAMILIES.items() if family.trainable},
+}
+
+
+def _max_steps(scenario: str) -> int:
+    """The longest episode of ``scenario``: its own limit, or over a family's first training maps."""
+    if scenario in FAMILIES:
+        family = FAMILIES[scenario]
+        return max(get_scenario(f"{scenario}/{seed}").max_steps for seed in family.train_seeds[:50])
+    return int(get_scenario(scenario).max_steps)
+
+
+class CellularAntsTaskClass(TaskClass):
+    """A BenchMARL task class over ``cellular_ants_env.parallel_env`` (see the module docstring)."""
+
+    def _scenario(self) -> tuple[str, dict[str, Any]]:
+        config = copy.deepcopy(self.config)
+        scenario = config.pop("scenario", TASK_SCENARIOS[self.name])
+        return scenario, config
+
+    def get_env_fun(
+        self, num_envs: int, continuous_actions: bool, seed: int | None, device: Any
+    ) -> Callable[[], EnvBase]:
+        scenario, options = self._scenario()
+
+        def make() -> EnvBase:
+            env = cellular_ants_env.parallel_env(scenario, **options)
+            return PettingZooWrapper(env=env, categorical_actions=True, device=device, seed=seed)
+
+        return make
+
+    def supports_continuous_actions(self) -> bool:
+        return False
+
+    def supports_discrete_actions(self) -> bool:
+        return True
+
+    def has_render(self, env: EnvBase) -> bool:
+        return False
+
+    def max_steps(self, env: EnvBase) -> int:
+        return _max_steps(self._scenario()[0])
+
+    def group_map(self, env: EnvBase) -> dict[str, list[str]]:
+        return dict(env.group_map)
+
+    def _only(self, env: EnvBase, key: str) -> Any:
+        spec = env.observation_spec.clone()
+        for group in self.group_map(env):
+            for name in list(spec[group].keys()):
+                if name != key:
+                    del spec[group][name]
+            if spec[group].is_empty():
+                del spec[group]
+        return None if spec.is_empty() else spec
+
+    def observation_spec(self, env: EnvBase) -> Any:
+        return self._only(env, "observation")
+
+    def action_mask_spec(self, env: EnvBase) -> Any:
+        return self._only(env, "action_mask")
+
+    def info_spec(self, env: EnvBase) -> Any:
+        return self._only(env, "info")
+
+    def state_spec(self, env: EnvBase) -> Any:
+        return None  # the critic of MAPPO reads every robot's observation
+
+    def action_spec(self, env: EnvBase) -> Any:
+        return env.full_action_spec
+
+    @staticmethod
+    def env_name() -> str:
+        return "cellular_ants"
+
+
+class _Tasks(Task):
+    """What every member of :data:`CellularAntsTask` does (members come from ``TASK_SCENARIOS``)."""
+
+    @staticmethod
+    def associated_class() -> type[CellularAntsTaskClass]:
+        return CellularAntsTaskClass
+
+    def get_task(self, config: dict[str, Any] | None = None) -> CellularAntsTaskClass:
+        """The task with ``config`` (default: its scenario with the env's default options); no
+        YAML file is read (BenchMARL's own tasks read theirs from its package)."""
+        return CellularAntsTaskClass(name=self.name, config=dict(config or {}))
+
+    def get_from_yaml(self, path: str | None = None) -> CellularAntsTaskClass:
+        if path is not None:
+            raise ValueError(f"cellular-ants tasks read no YAML file (got path={path!r}); pass get_task(config)")
+        return self.get_task()
+
+
+#: One member per preset and trainable family (``CellularAntsTask.PAPER_RECT``, ``.TRAPS``, ...).
+CellularAntsTask = _Tasks("CellularAntsTask", {name: None for name in TASK_SCENARIOS})

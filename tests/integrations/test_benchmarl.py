@@ -1,0 +1,65 @@
+"""BenchMARL's MAPPO on a cellular-ants task (BenchMARL lives in a virtualenv of its own: see
+``.ci/run``; skipped where it is not installed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("benchmarl")
+
+import torch
+
+from cellular_ants_env.integrations.benchmarl import TASK_SCENARIOS, CellularAntsTask
+
+
+def test_every_preset_and_trainable_family_is_a_task() -> None:
+    from cellular_ants_env.scenarios import FAMILIES, PRESETS
+
+    assert set(TASK_SCENARIOS.values()) == set(PRESETS) | {n for n, f in FAMILIES.items() if f.trainable}
+    task = CellularAntsTask.TRAPS.get_task({"slot_swaps": False})
+    assert task.name == "TRAPS" and task.config == {"slot_swaps": False}
+    with pytest.raises(ValueError, match="read no YAML file"):
+        CellularAntsTask.TRAPS.get_from_yaml("x.yaml")
+
+
+def test_mappo_trains_a_few_iterations_and_acts_among_allowed_moves(tmp_path: Path) -> None:
+    from benchmarl.algorithms import MappoConfig
+    from benchmarl.experiment import Experiment, ExperimentConfig
+    from benchmarl.models.mlp import MlpConfig
+
+    torch.set_num_threads(1)
+    config = ExperimentConfig.get_from_yaml()
+    config.max_n_iters = 2
+    config.max_n_frames = None
+    config.on_policy_collected_frames_per_batch = 200
+    config.on_policy_n_envs_per_worker = 2
+    config.on_policy_n_minibatch_iters = 2
+    config.on_policy_minibatch_size = 100
+    config.evaluation = False
+    config.render = False
+    config.loggers = []
+    config.create_json = False
+    config.checkpoint_interval = 0
+    config.save_folder = str(tmp_path)
+    task = CellularAntsTask.PAPER_RECT.get_task()
+    experiment = Experiment(
+        task=task,
+        algorithm_config=MappoConfig.get_from_yaml(),
+        model_config=MlpConfig.get_from_yaml(),
+        critic_model_config=MlpConfig.get_from_yaml(),
+        seed=0,
+        config=config,
+    )
+    experiment.run()
+    assert experiment.n_iters_performed == 2
+    assert experiment.total_frames == 400
+
+    env = task.get_env_fun(1, False, 0, "cpu")()
+    with torch.no_grad():
+        rollout = env.rollout(max_steps=60, policy=experiment.policy, break_when_any_done=True)
+    actions = rollout["robot", "action"]
+    masks = rollout["robot", "action_mask"]
+    forbidden = (~masks.gather(-1, actions.unsqueeze(-1)).squeeze(-1)).sum()
+    assert int(forbidden) == 0  # every move chosen is one its own observation allows
