@@ -20,6 +20,7 @@ from typing import Any
 
 import cellular_ants_env as ca
 from cellular_ants_env.evaluation.episode import policy_factory
+from cellular_ants_env.evaluation.log import open_text
 from cellular_ants_env.evaluation.protocol import ON_ARRIVAL
 from cellular_ants_env.files import write_text
 from cellular_ants_env.render.png import save_png
@@ -34,7 +35,7 @@ def worst_episodes(log: Path) -> dict[str, dict[str, Any]]:
     refused moves (ties: the first scenario by name)."""
     worst: dict[str, dict[str, Any]] = {}
     kinds = set(KIND_FAMILIES) | set(OOD_FAMILIES)
-    with open(log) as handle:
+    with open_text(log) as handle:  # the log, or its packed copy
         for line in handle:
             r = json.loads(line)
             if r.get("policy") != POLICY or r.get("protocol") != "4" or r.get("suite") not in kinds:

@@ -16,18 +16,26 @@ Guarantees:
 * **Bad input is refused before any episode runs**: a path that is no regular file, a folder
   that cannot be written, a line that is no record (not JSON, not an object, no metrics, a
   string where a number belongs) is a ``LogError`` naming the file and the line.
+* **Packed beside, unpacked on use.** A log may be kept as ``<log>.xz`` (the committed results
+  are: 45 MB of JSON lines pack into about 1 MB). Opening a log whose file is missing but whose
+  ``.xz`` is there unpacks it first (atomically, at most ``MAX_UNPACKED_BYTES``); ``pack``
+  writes the ``.xz`` from the log (atomically), and the leaderboard repacks a log it extended
+  when a packed copy is there, so the two never disagree for long.
 """
 
 from __future__ import annotations
 
 import fcntl
 import json
+import lzma
 import math
 import os
 import time
 from numbers import Real
 from pathlib import Path
 from typing import IO, Any
+
+from cellular_ants_env.files import atomic_path
 
 #: The fields that identify an episode across reruns.
 KEY_FIELDS = ("protocol", "policy", "checkpoint", "suite", "scenario", "seed", "backend")
@@ -37,6 +45,55 @@ LOCK_TIMEOUT = 10.0
 
 class LogError(ValueError):
     """An episode log that cannot be read or written as it is (the message names the file)."""
+
+
+#: The largest log ``unpack`` writes (a packed file that inflates beyond it is refused).
+MAX_UNPACKED_BYTES = 4 * 2**30
+
+
+def packed(path: str | Path) -> Path:
+    """Where the packed copy of log ``path`` is kept: ``<log>.xz``."""
+    path = Path(path)
+    return path.with_name(path.name + ".xz")
+
+
+def unpack(path: str | Path, limit: int = MAX_UNPACKED_BYTES) -> bool:
+    """Write log ``path`` from its packed copy when the log is missing and the copy is there
+    (True then); the log appears whole or not at all."""
+    path = Path(path)
+    source = packed(path)
+    if path.exists() or not source.is_file():
+        return False
+    written = 0
+    try:
+        with lzma.open(source, "rb") as inp, atomic_path(path) as tmp, open(tmp, "wb") as out:
+            while chunk := inp.read(2**20):
+                written += len(chunk)
+                if written > limit:
+                    raise LogError(f"packed log {str(source)!r} inflates to more than {limit:,} bytes; not unpacked")
+                out.write(chunk)
+    except (lzma.LZMAError, EOFError) as err:
+        raise LogError(f"packed log {str(source)!r} cannot be read ({err})") from None
+    return True
+
+
+def open_text(path: str | Path) -> IO[str]:
+    """Log ``path`` opened for reading as text: the file, or its packed copy when only that is
+    there (nothing is written)."""
+    path = Path(path)
+    if not path.exists() and packed(path).is_file():
+        return lzma.open(packed(path), "rt")
+    return open(path)
+
+
+def pack(path: str | Path) -> Path:
+    """Write the packed copy of log ``path`` (atomically) and return it."""
+    path = Path(path)
+    target = packed(path)
+    with open(path, "rb") as inp, atomic_path(target) as tmp, lzma.open(tmp, "wb", preset=6) as out:
+        while chunk := inp.read(2**20):
+            out.write(chunk)
+    return target
 
 
 def record_key(record: dict[str, Any]) -> tuple[Any, ...]:
@@ -118,6 +175,7 @@ class EpisodeLog:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_file():
             raise LogError(f"episode log {str(self.path)!r} is not a regular file")
+        unpack(self.path)  # a packed log alone (a fresh clone's committed results)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._handle: IO[bytes] | None = open(self.path, "a+b")

@@ -15,6 +15,7 @@ import pytest
 
 import cellular_ants_env as ca
 from cellular_ants_env.core.assignment import bottleneck_assignment, has_perfect_matching
+from cellular_ants_env.evaluation.log import open_text
 
 RESULTS = Path(__file__).resolve().parents[2] / "benchmarks" / "results"
 LOGS = ("episodes.jsonl", "learned_episodes.jsonl")
@@ -68,7 +69,7 @@ def _scenario(name: str) -> ca.Scenario:
 def _records() -> list[dict[str, object]]:
     out = []
     for log in LOGS:
-        with open(RESULTS / log) as handle:
+        with open_text(RESULTS / log) as handle:  # the log, or its packed copy
             out += [json.loads(line) for line in handle if line.strip()]
     return out
 
