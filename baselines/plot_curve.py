@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     ax.plot(steps, [r["success"] for r in rows], marker="s", label="episodes with every robot home")
     ax.set_xlabel("agent-steps (millions)")
     ax.set_ylim(0, 1)
-    ax.set_title("PPO on held-out mixed maps (deterministic policy)")
+    ax.set_title(f"{Path(args[0]).parent.name or 'run'}: validation maps (deterministic policy)")
     ax.legend(fontsize=8)
     with atomic_path(args[1]) as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")

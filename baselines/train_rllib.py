@@ -10,7 +10,11 @@ deterministic policy on ``--val-maps`` validation maps (the family's seeds 2,000
 which no evaluation suite holds) every ``--val-every`` iterations, and saves the algorithm to
 ``--out`` with ``save_to_path(..., use_msgpack=True)`` plus ``cellular_ants.json`` (the policy id,
 activation and observation layout): ``cellular-ants evaluate --checkpoint OUT`` and ``leaderboard
---checkpoint OUT`` read the weights from it without unpickling anything. ``--resume`` continues
+--checkpoint OUT`` read the weights from it without unpickling anything. Each iteration's
+statistics (agent-steps, mean return, seconds, validation scores when run) go to
+``OUT_logs/progress.csv`` and, when ``tensorboard`` is installed (the ``[train]`` extra), to
+TensorBoard event files in ``OUT_logs``; the validations to ``OUT_curve.jsonl``, plotted at the
+end as ``OUT_curve.png`` (with matplotlib, the ``[bench]`` extra). ``--resume`` continues
 from ``--out`` with RLlib's own loader, which unpickles the checkpoint's classes: resume only
 your own runs. Needs the ``[ray]`` and ``[train]`` extras; torch uses one thread per process.
 """
@@ -84,6 +88,57 @@ def save(algo: Any, out: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
+class TrainingLog:
+    """One row per iteration to ``progress.csv`` (a header when the file is new; appended and
+    flushed row by row, so a killed run keeps every finished iteration) and to TensorBoard."""
+
+    FIELDS = ("iteration", "agent_steps", "mean_return", "seconds", "success", "robots_home", "collisions")
+
+    def __init__(self, folder: Path) -> None:
+        import csv
+        import importlib.util
+
+        folder.mkdir(parents=True, exist_ok=True)
+        self.path = folder / "progress.csv"
+        new = not self.path.exists()
+        self._file = self.path.open("a", newline="")
+        self._csv = csv.DictWriter(self._file, fieldnames=self.FIELDS)
+        if new:
+            self._csv.writeheader()
+        self._board: Any = None
+        if importlib.util.find_spec("tensorboard") is not None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._board = SummaryWriter(str(folder))
+
+    def write(self, row: dict[str, Any]) -> None:
+        self._csv.writerow({k: row.get(k, "") for k in self.FIELDS})
+        self._file.flush()
+        if self._board is not None:
+            for key, value in row.items():
+                if key not in ("iteration", "agent_steps") and isinstance(value, (int, float)):
+                    self._board.add_scalar(f"train/{key}", value, global_step=int(row["agent_steps"]))
+
+    def close(self) -> None:
+        self._file.close()
+        if self._board is not None:
+            self._board.close()
+
+
+def plot(curve: Path) -> Path | None:
+    """``curve``'s validation points as a PNG beside it (None without points or matplotlib)."""
+    import importlib.util
+
+    if not curve.is_file() or not curve.read_text().strip() or importlib.util.find_spec("matplotlib") is None:
+        return None
+    sys.path.insert(0, str(Path(__file__).parent))
+    import plot_curve
+
+    png = curve.with_suffix(".png")
+    plot_curve.main([str(curve), str(png)])
+    return png
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default="mixed", help="a family of one size to train on (default mixed)")
@@ -121,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.resume:
             algo.restore_from_path(str(args.out.resolve()))
         curve = args.out.with_name(args.out.name + "_curve.jsonl")
+        training_log = TrainingLog(args.out.with_name(args.out.name + "_logs"))
         for i in range(1, args.iterations + 1):
             start = time.perf_counter()
             result = algo.train()
@@ -130,17 +186,24 @@ def main(argv: list[str] | None = None) -> int:
             ret = runners.get("agent_episode_returns_mean", {}) or {}
             mean_return = float(sum(ret.values()) / len(ret)) if ret else float("nan")
             save(algo, args.out)
+            seconds = time.perf_counter() - start
             line = f"iteration {i}/{args.iterations}: {steps:,} agent-steps, mean return {mean_return:.2f}, "
-            line += f"{time.perf_counter() - start:.1f} s"
+            line += f"{seconds:.1f} s"
+            row: dict[str, Any] = {"iteration": i, "agent_steps": steps, "mean_return": mean_return, "seconds": seconds}
             if args.val_maps and (i % args.val_every == 0 or i == args.iterations):
                 found = validate(args.out, args.scenario, args.val_maps)
                 line += f", validation {found}"
-                with curve.open("a") as log:
-                    log.write(json.dumps({"iteration": i, "agent_steps": steps, **found}) + "\n")
+                row.update(found)
+                with curve.open("a") as log:  # "steps" as in train_ppo.py's curves (plot_curve.py reads it)
+                    log.write(json.dumps({"iteration": i, "agent_steps": steps, "steps": steps, **found}) + "\n")
+            training_log.write(row)
             print(line, flush=True)
+        training_log.close()
         algo.stop()
     finally:
         ray.shutdown()
+    written = [args.out, training_log.path, curve, plot(curve)]
+    print("wrote " + ", ".join(str(p) for p in written if p is not None and p.exists()))
     return 0
 
 

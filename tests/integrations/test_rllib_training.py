@@ -98,3 +98,21 @@ def test_nothing_pickled_is_opened_and_bad_weights_are_refused(checkpoint: Path,
     (copy / "cellular_ants.json").unlink()
     with pytest.raises(CheckpointError, match="has no cellular_ants.json"):
         read_rllib_checkpoint(copy)
+
+
+@pytest.mark.slow
+def test_the_run_logs_every_iteration_and_plots_its_curve(checkpoint: Path) -> None:
+    import csv
+    import importlib.util
+
+    logs = checkpoint.with_name(checkpoint.name + "_logs")
+    with open(logs / "progress.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [r["iteration"] for r in rows] == ["1"] and int(rows[0]["agent_steps"]) > 0
+    assert rows[0]["success"] != ""  # the validation of the last iteration is in the row
+    curve = checkpoint.with_name(checkpoint.name + "_curve.jsonl")
+    assert json.loads(curve.read_text().splitlines()[0])["steps"] == int(rows[0]["agent_steps"])
+    if importlib.util.find_spec("tensorboard") is not None:
+        assert any(p.name.startswith("events.out.tfevents") for p in logs.iterdir())
+    if importlib.util.find_spec("matplotlib") is not None:
+        assert curve.with_suffix(".png").stat().st_size > 0
