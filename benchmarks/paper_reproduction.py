@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import lzma
 import os
 import statistics
 import sys
@@ -39,7 +40,7 @@ from typing import Any
 
 import cellular_ants_env as ca
 from cellular_ants_env.evaluation.stats import wilson
-from cellular_ants_env.files import write_text
+from cellular_ants_env.files import write_bytes, write_text
 from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.render.png import save_png
 from cellular_ants_env.rollout import EpisodeRecord, rollout
@@ -210,7 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     drawn = "".join(f"\nDrawn failure ({family}): {name}\n" for family, name in failures.items())
     write_text(args.out / "paper_reproduction.json", json.dumps(paper_rows, indent=1))
     write_text(args.out / "paper_reproduction.md", paper_md + "\n")
-    write_text(args.out / "heldout.json", json.dumps(heldout_rows, indent=1))
+    # every held-out episode's record, packed (9 MB of JSON as about 0.3 MB): `xz -dk` to read it
+    write_bytes(args.out / "heldout.json.xz", lzma.compress(json.dumps(heldout_rows, indent=1).encode()))
     write_text(args.out / "heldout.md", heldout_md + "\n" + drawn)
     print(paper_md)
     print()
