@@ -17,7 +17,7 @@ Guarantees:
   that cannot be written, a line that is no record (not JSON, not an object, no metrics, a
   string where a number belongs) is a ``LogError`` naming the file and the line.
 * **Packed beside, unpacked on use.** A log may be kept as ``<log>.xz`` (the committed results
-  are: 45 MB of JSON lines pack into about 1 MB). Opening a log whose file is missing but whose
+  are: 53 MB of JSON lines pack into 1.9 MB). Opening a log whose file is missing but whose
   ``.xz`` is there unpacks it first (atomically, at most ``MAX_UNPACKED_BYTES``); ``pack``
   writes the ``.xz`` from the log (atomically), and the leaderboard repacks a log it extended
   when a packed copy is there, so the two never disagree for long.
