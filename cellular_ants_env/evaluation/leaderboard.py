@@ -2,7 +2,7 @@
 
 ``run_leaderboard`` appends the episodes it has not logged yet to ``episodes.jsonl`` (so a
 killed run resumes where it stopped; a folder with ``episodes.jsonl.xz`` alone is unpacked
-first, and the ``.xz`` is rewritten afterwards), then writes ``LEADERBOARD.md`` and ``LEADERBOARD.csv``
+first, and the ``.xz`` is rewritten when the run appended to it), then writes ``LEADERBOARD.md`` and ``LEADERBOARD.csv``
 (per policy and suite: IQM and mean with 95% stratified bootstrap intervals, and success
 normalised to the CA rules) and the plots, all from the log.
 """
@@ -20,7 +20,7 @@ from typing import Any
 from cellular_ants_env.errors import check_choice
 from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
 from cellular_ants_env.evaluation.export import EXPORT_FORMATS, marl_eval
-from cellular_ants_env.evaluation.log import EpisodeLog, pack, packed, record_key
+from cellular_ants_env.evaluation.log import EpisodeLog, pack, record_key, stale
 from cellular_ants_env.evaluation.protocol import (
     PROTOCOL_VERSION,
     PROTOCOL_VERSIONS,
@@ -104,7 +104,7 @@ def run_leaderboard(
             notes.append(f"{log.duplicates} duplicate record(s) in episodes.jsonl were counted once.")
         if log.set_aside:
             notes.append(f"{log.set_aside} torn line(s) were set aside in episodes.jsonl.corrupt.")
-        if packed(log.path).is_file():  # the folder keeps its log packed (the committed results)
+        if stale(log.path):  # the folder keeps its log packed (the committed results): refresh it
             pack(log.path)
     rows = table_rows(records, version)
     stem = table_stem(quick, version)

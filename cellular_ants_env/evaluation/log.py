@@ -19,8 +19,8 @@ Guarantees:
 * **Packed beside, unpacked on use.** A log may be kept as ``<log>.xz`` (the committed results
   are: 53 MB of JSON lines pack into 1.9 MB). Opening a log whose file is missing but whose
   ``.xz`` is there unpacks it first (atomically, at most ``MAX_UNPACKED_BYTES``); ``pack``
-  writes the ``.xz`` from the log (atomically), and the leaderboard repacks a log it extended
-  when a packed copy is there, so the two never disagree for long.
+  writes the ``.xz`` from the log (atomically), and the leaderboard repacks a log whose packed
+  copy is older than it (``stale``), so the two never disagree for long.
 """
 
 from __future__ import annotations
@@ -74,7 +74,17 @@ def unpack(path: str | Path, limit: int = MAX_UNPACKED_BYTES) -> bool:
                 out.write(chunk)
     except (lzma.LZMAError, EOFError) as err:
         raise LogError(f"packed log {str(source)!r} cannot be read ({err})") from None
+    stamp = source.stat()  # the log is as new as its packed copy: not changed since (``stale``)
+    os.utime(path, ns=(stamp.st_atime_ns, stamp.st_mtime_ns))
     return True
+
+
+def stale(path: str | Path) -> bool:
+    """Whether log ``path`` has a packed copy older than itself (appended to since it was
+    packed or unpacked)."""
+    path = Path(path)
+    source = packed(path)
+    return source.is_file() and path.is_file() and path.stat().st_mtime_ns > source.stat().st_mtime_ns
 
 
 def open_text(path: str | Path) -> IO[str]:

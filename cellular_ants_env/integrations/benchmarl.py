@@ -26,7 +26,8 @@ import copy
 from collections.abc import Callable
 from typing import Any
 
-from benchmarl.environments.common import Task, TaskClass
+from benchmarl.environments.common import Task
+from benchmarl.environments.pettingzoo.common import PettingZooClass
 from torchrl.envs import EnvBase, PettingZooWrapper
 
 import cellular_ants_env
@@ -47,8 +48,10 @@ def _max_steps(scenario: str) -> int:
     return int(get_scenario(scenario).max_steps)
 
 
-class CellularAntsTaskClass(TaskClass):
-    """A BenchMARL task class over ``cellular_ants_env.parallel_env`` (see the module docstring)."""
+class CellularAntsTaskClass(PettingZooClass):
+    """A BenchMARL task class over ``cellular_ants_env.parallel_env`` (see the module docstring).
+    The specs (observation, action mask, info, action, group map) are BenchMARL's own PettingZoo
+    ones; only how the env is made, its actions and its episode limit are ours."""
 
     def _scenario(self) -> tuple[str, dict[str, Any]]:
         config = copy.deepcopy(self.config)
@@ -72,39 +75,14 @@ class CellularAntsTaskClass(TaskClass):
     def supports_discrete_actions(self) -> bool:
         return True
 
+    def has_state(self) -> bool:
+        return False  # the critic of MAPPO reads every robot's observation
+
     def has_render(self, env: EnvBase) -> bool:
         return False
 
     def max_steps(self, env: EnvBase) -> int:
         return _max_steps(self._scenario()[0])
-
-    def group_map(self, env: EnvBase) -> dict[str, list[str]]:
-        return dict(env.group_map)
-
-    def _only(self, env: EnvBase, key: str) -> Any:
-        spec = env.observation_spec.clone()
-        for group in self.group_map(env):
-            for name in list(spec[group].keys()):
-                if name != key:
-                    del spec[group][name]
-            if spec[group].is_empty():
-                del spec[group]
-        return None if spec.is_empty() else spec
-
-    def observation_spec(self, env: EnvBase) -> Any:
-        return self._only(env, "observation")
-
-    def action_mask_spec(self, env: EnvBase) -> Any:
-        return self._only(env, "action_mask")
-
-    def info_spec(self, env: EnvBase) -> Any:
-        return self._only(env, "info")
-
-    def state_spec(self, env: EnvBase) -> Any:
-        return None  # the critic of MAPPO reads every robot's observation
-
-    def action_spec(self, env: EnvBase) -> Any:
-        return env.full_action_spec
 
     @staticmethod
     def env_name() -> str:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from cellular_ants_env.cli import main as cli
-from cellular_ants_env.evaluation.log import EpisodeLog, LogError, open_text, pack, packed, unpack
+from cellular_ants_env.evaluation.log import EpisodeLog, LogError, open_text, pack, packed, stale, unpack
 
 
 def _lines(n: int) -> bytes:
@@ -64,3 +64,17 @@ def test_the_leaderboard_resumes_from_a_packed_log_and_repacks_it(tmp_path: Path
     assert cli(argv) == 0  # a new policy: its episodes appended, the packed copy refreshed
     assert lzma.decompress(packed(log).read_bytes()) == log.read_bytes() != first
     assert log.read_bytes().startswith(first)
+
+
+def test_a_run_that_appends_nothing_leaves_the_packed_copy_alone(tmp_path: Path) -> None:
+    out = tmp_path / "lb"
+    argv = ["leaderboard", "--quick", "--protocol", "1", "--policies", "greedy", "--workers", "1"]
+    argv += ["--out", str(out), "--no-progress", "--no-plots"]
+    assert cli(argv) == 0
+    log = out / "episodes.jsonl"
+    pack(log)
+    log.unlink()
+    assert unpack(log) and not stale(log)  # unpacked: as new as its packed copy
+    before = packed(log).stat().st_mtime_ns
+    assert cli(argv) == 0  # every episode logged: nothing appended, nothing repacked
+    assert packed(log).stat().st_mtime_ns == before
