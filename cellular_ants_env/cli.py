@@ -171,6 +171,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         version=args.protocol,
         announce=lambda: print(line, file=sys.stderr, flush=True),
         export=None if args.export is None else (args.export[0], Path(args.export[1])),
+        improvement=args.improvement,
         **ray_options(args),
     )
     print((Path(args.out) / f"{table_stem(args.quick, args.protocol)}.md").read_text())
@@ -357,6 +358,12 @@ def _add_leaderboard(sub: Any, policies: str) -> None:
         nargs=2,
         metavar=("FORMAT", "FILE"),
         help="also write the table's episodes to FILE; FORMAT: marl-eval (raw-data JSON for marl-eval, rliable)",
+    )
+    lb.add_argument(
+        "--improvement",
+        action="store_true",
+        help="also write LEADERBOARD_improvement.md: each policy's probability of improvement over the CA rules "
+        "per suite (rliable; about a second per policy and suite)",
     )
     lb.add_argument(
         "--protocol",

@@ -51,13 +51,16 @@ def run_leaderboard(
     ray_address: str | None = None,
     announce: Callable[[], None] | None = None,
     export: tuple[str, str | Path] | None = None,
+    improvement: bool = False,
 ) -> list[dict[str, Any]]:
     """Evaluate ``policies`` (and checkpoints, each loaded by ``load_checkpoint``) on the protocol.
 
     Returns the aggregated rows. Episodes already in ``out/episodes.jsonl`` are not run again.
     ``announce`` is called once everything is checked and the log is open, before any episode.
     ``export=("marl-eval", FILE)`` also writes the table's episodes to ``FILE`` in marl-eval's
-    JSON shape (:mod:`cellular_ants_env.evaluation.export`).
+    JSON shape (:mod:`cellular_ants_env.evaluation.export`). ``improvement=True`` also writes
+    ``<table>_improvement.md``: each row's probability of improvement over the CA rules per suite
+    (rliable, :mod:`cellular_ants_env.evaluation.improvement`; about a second per cell).
     """
     out = Path(out)
     check_choice("protocol version", version, PROTOCOL_VERSIONS)
@@ -66,6 +69,14 @@ def run_leaderboard(
         check_choice("export format", export[0], EXPORT_FORMATS)
         if not Path(export[1]).parent.is_dir():
             raise ValueError(f"export file {str(export[1])!r}: its folder does not exist")
+    if plots:  # what the plots and the improvement table import is installed, before anything runs
+        from cellular_ants_env.evaluation.plots import require
+
+        require()
+    elif improvement:
+        from cellular_ants_env.evaluation.improvement import rliable
+
+        rliable()
     entries = _entries(policies, checkpoints, version)
     wanted: set[tuple[Any, ...]] = set()
     session: contextlib.AbstractContextManager[Any] = contextlib.nullcontext()
@@ -115,6 +126,11 @@ def run_leaderboard(
         print(note)
     if export is not None:
         write_text(Path(export[1]), json.dumps(marl_eval(records), indent=1, sort_keys=True) + "\n")
+    if improvement:
+        from cellular_ants_env.evaluation.improvement import improvement_table, probability_of_improvement
+
+        title = f"Protocol {version}{QUICK_TITLE if quick else ''}. "
+        write_text(out / f"{stem}_improvement.md", title + improvement_table(probability_of_improvement(records)))
     if plots:
         from cellular_ants_env.evaluation.plots import write_plots
 

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from cellular_ants_env.evaluation.improvement import interval_estimates, rliable
 from cellular_ants_env.evaluation.stats import label
 from cellular_ants_env.files import atomic_path
 
@@ -21,6 +22,27 @@ def _matplotlib() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def require() -> None:
+    """Raise ImportError (naming the extra) unless matplotlib and rliable are installed."""
+    _matplotlib()
+    rliable()
+
+
+def performance_profile(
+    scores: np.ndarray, taus: np.ndarray, reps: int = 1000, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The share of ``scores`` above each of ``taus`` and its 95% bootstrap band ``(2, taus)``
+    (rliable's score distribution and interval estimate, seeded)."""
+    library, _ = rliable()
+    point, band = interval_estimates(
+        {"p": np.asarray(scores, dtype=np.float64).reshape(-1, 1)},
+        lambda s: library.score_distributions(s, taus),
+        reps,
+        seed,
+    )
+    return np.asarray(point["p"], dtype=np.float64), np.asarray(band["p"], dtype=np.float64)
 
 
 def _save(fig: Any, path: Path) -> None:
@@ -62,16 +84,19 @@ def write_plots(rows: list[dict[str, Any]], records: list[dict[str, Any]], out: 
         _save(fig, out / name)
         plt.close(fig)
         written.append(out / name)
-    # performance profile: share of episodes whose robot success rate is at least tau
+    # performance profile: share of episodes whose share of robots home exceeds tau, with
+    # rliable's bootstrap band (the episodes of every suite pooled: one task)
     fig, ax = plt.subplots(figsize=(4.5, 3.2))
     taus = np.linspace(0, 1, 101)
     for policy in policies:
         scores = np.array([r["metrics"]["success_rate"] for r in records if label(r) == policy])
         if len(scores):
-            ax.plot(taus, [(scores >= t).mean() for t in taus], label=policy)
-    ax.set_xlabel("robots home, at least (share)")
-    ax.set_ylabel("share of episodes")
-    ax.set_title("performance profile (all suites)")
+            profile, band = performance_profile(scores, taus)
+            (line,) = ax.plot(taus, profile, label=policy)
+            ax.fill_between(taus, band[0], band[1], color=line.get_color(), alpha=0.2, linewidth=0)
+    ax.set_xlabel("tau (share of robots home)")
+    ax.set_ylabel("episodes with more than tau home")
+    ax.set_title("performance profile (all suites, 95% CI)")
     ax.legend(fontsize=8)
     _save(fig, out / f"profile{suffix}.png")
     plt.close(fig)
