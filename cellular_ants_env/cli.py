@@ -219,20 +219,68 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_replay(args: argparse.Namespace) -> int:
+    from cellular_ants_env.render.replay import ReplayRecorder
+    from cellular_ants_env.rollout import rollout
+
+    if Path(args.out).suffix.lower() not in (".html", ".htm"):
+        raise ValueError(f"--out {str(args.out)!r}: a replay is an .html file")
+    scenario, policy, seed, backend = args.scenario, args.policy or "ca_rules", args.seed, args.backend
+    logged: dict[str, Any] | None = None
+    if args.log is not None:
+        scenario, named, seed, backend = logged_episode(args.log, args.index)
+        logged = logged_record(args.log, args.index)  # a dict: logged_episode checked it
+        if args.policy is None:
+            policy = named
+    env = cellular_ants_env.parallel_env(scenario, backend=backend)
+    recorder = ReplayRecorder(env, title=f"{scenario}, {policy}, seed {seed} ({backend})")
+    infos: list[dict[str, dict[str, Any]]] = []
+    record = rollout(
+        env,
+        policy_factory(policy)(env, seed=seed),
+        seed,
+        on_step=lambda _env: recorder.capture(infos[-1]),
+        on_infos=infos.append,
+    )
+    path = recorder.save(args.out, record.metrics)
+    print(f"{scenario} with {policy}, seed {seed}: {recorder.frames} frames -> {path} ({path.stat().st_size:,} bytes)")
+    if logged is not None and isinstance(logged.get("metrics"), dict):
+        differ = sorted(k for k, v in logged["metrics"].items() if k in record.metrics and record.metrics[k] != v)
+        if differ:
+            print(f"warning: the replayed episode differs from the logged one in {', '.join(differ)}", file=sys.stderr)
+        else:
+            print("the replayed episode has the logged metrics")
+    return 0
+
+
+def logged_record(log: Path, index: int) -> Any:
+    """Record ``index`` of a JSON-lines log (plain, or packed as ``<log>.xz`` alone), parsed."""
+    from cellular_ants_env.evaluation.log import open_text, packed
+
+    if not (Path(log).is_file() or (not Path(log).exists() and packed(log).is_file())):
+        raise ValueError(f"episode log {str(log)!r} is not a regular file")
+    if index < 0:
+        raise ValueError(f"--index must be 0 or more, got {index}")
+    count = 0
+    with open_text(log) as handle:
+        for line in handle:
+            if not line.strip():
+                continue
+            if count == index:
+                try:
+                    return json.loads(line)
+                except json.JSONDecodeError as err:
+                    raise ValueError(f"{log}: record {index} is not JSON ({err.msg})") from None
+            count += 1
+    raise ValueError(f"--index must be in 0..{count - 1} for {log}, got {index}")
+
+
 def logged_episode(log: Path, index: int) -> tuple[str, str, int, str]:
     """``(scenario, policy, seed, backend)`` of record ``index`` of a JSON-lines episode log.
 
     A log is data from anyone: a record may name only a built-in policy (``POLICIES``), and
     nothing in it is imported; any other policy must be given on the command line."""
-    if not Path(log).is_file():
-        raise ValueError(f"--episode {str(log)!r} is not a regular file")
-    lines = [x for x in Path(log).read_text().splitlines() if x.strip()]
-    if not 0 <= index < len(lines):
-        raise ValueError(f"--index must be in 0..{len(lines) - 1} for {log}, got {index}")
-    try:
-        record = json.loads(lines[index])
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{log}: record {index} is not JSON ({err.msg})") from None
+    record = logged_record(log, index)
     fields = {"scenario": str, "policy": str, "seed": int}
     if not isinstance(record, dict) or any(not isinstance(record.get(k), t) for k, t in fields.items()):
         raise ValueError(f"{log}: record {index} needs scenario (text), policy (text) and seed (integer)")
@@ -285,6 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_leaderboard(sub, policies)
     _add_bench(sub)
     _add_render(sub, policies)
+    _add_replay(sub, policies)
     return parser
 
 
@@ -395,6 +444,24 @@ def _add_render(sub: Any, policies: str) -> None:
     render.add_argument("--out", type=animation_path, default=Path("episode.gif"), help="output (.gif or .mp4)")
     render.add_argument("--fps", type=positive_int, default=5, help="frames per second (default 5)")
     render.set_defaults(func=cmd_render)
+
+
+def _add_replay(sub: Any, policies: str) -> None:
+    replay = sub.add_parser(
+        "replay", help="play an episode (or a logged one) into one self-contained HTML page: play, pause, scrub"
+    )
+    replay.add_argument(
+        "log", nargs="?", type=Path, help="a JSON-lines episode log (or its .xz): replay record --index"
+    )
+    replay.add_argument("--index", type=int, default=0, help="record number in LOG (default 0)")
+    replay.add_argument("--scenario", default="paper_rect", help="scenario without LOG (default paper_rect)")
+    replay.add_argument(
+        "--policy", default=None, help=f"policy: {policies} (default ca_rules, or the logged one with LOG)"
+    )
+    replay.add_argument("--seed", type=int, default=0, help="seed without LOG (default 0)")
+    replay.add_argument("--backend", choices=BACKEND_NAMES, default="grid", help="backend without LOG (default grid)")
+    replay.add_argument("--out", type=Path, default=Path("replay.html"), help="output .html (default replay.html)")
+    replay.set_defaults(func=cmd_replay)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -59,10 +59,14 @@ def rollout(
     policy: BasePolicy,
     seed: int,
     on_step: Callable[[CellularAntsEnv], None] | None = None,
+    on_infos: Callable[[dict[str, dict[str, Any]]], None] | None = None,
 ) -> EpisodeRecord:
     """Play one episode from ``env.reset(seed=seed)`` with ``policy`` (reset first);
-    ``on_step(env)`` is called after the reset and after every step (e.g. to draw frames)."""
+    ``on_step(env)`` is called after the reset and after every step (e.g. to draw frames),
+    ``on_infos(infos)`` just before it with the reset's or the step's infos."""
     observations, infos = env.reset(seed=seed)
+    if on_infos is not None:
+        on_infos(infos)
     policy.reset()
     scenario = env.scenario
     n_groups, size = scenario.n_groups, scenario.group_size
@@ -86,6 +90,8 @@ def rollout(
                 group.moves += 1
                 group.moves_onto_pheromone += bool(live[agent][pheromone][MOORE_OF_ACTION[action]] > 0)
         observations, _, _, _, step_infos = env.step(actions)
+        if on_infos is not None:
+            on_infos(step_infos)
         infos.update(step_infos)
         for group, deviation in zip(groups, env.formation_deviation()):
             group.formation.append(deviation)
