@@ -1,10 +1,11 @@
 """Replay pages: their size and how fast a browser draws them.
 
 ``python benchmarks/replay.py`` plays episodes into HTML replays (``cellular_ants_env.render.replay``)
-and, when headless Chromium is installed (Debian's ``chromium``), opens each page and has it
-draw every frame once as fast as it can (``render.browser.Page``): frames a second, median of 3. Writes
-``benchmarks/results/replay.json`` and prints a table. Targets: a 1,000-robot, 500-step episode
-under 10 MB, drawn at 30 frames a second or more.
+and, when headless Chromium is installed (Debian's ``chromium``), opens each page and has it draw
+every frame once as fast as it can (``render.browser.Page``): frames a second, median of 3.
+Writes ``benchmarks/results/replay.json`` and prints its table (``markdown``; the docs make theirs
+from the JSON). Targets: a 1,000-robot, 500-step episode under 10 MB, drawn at 30 frames a
+second or more.
 """
 
 from __future__ import annotations
@@ -81,6 +82,22 @@ def measure(scenario: str, policy: str, seed: int, chrome: str | None, folder: P
     }
 
 
+def markdown(result: dict[str, Any]) -> str:
+    """The table of ``replay.json``'s rows."""
+    lines = [
+        f"Replay pages ({result['machine']['browser'] or 'no browser'}, load {result['machine']['load']:.1f}):",
+        "",
+        "| scenario | policy | robots | frames | MB | browser frames/s |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for r in result["replays"]:
+        fps = "-" if r["browser_fps"] is None else f"{r['browser_fps']:.0f}"
+        lines.append(
+            f"| {r['scenario']} | {r['policy']} | {r['robots']} | {r['frames']} | {r['bytes'] / 1e6:.2f} | {fps} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
@@ -107,11 +124,7 @@ def main() -> None:
         "replays": rows,
     }
     write_text(RESULTS / "replay.json", json.dumps(result, indent=1) + "\n")
-    print("| scenario | policy | robots | frames | MB | browser frames/s |")
-    print("|---|---|---:|---:|---:|---:|")
-    for r in rows:
-        fps = "-" if r["browser_fps"] is None else f"{r['browser_fps']:.0f}"
-        print(f"| {r['scenario']} | {r['policy']} | {r['robots']} | {r['frames']} | {r['bytes'] / 1e6:.2f} | {fps} |")
+    print(markdown(result), end="")
     if chrome is None:
         print("no headless Chromium found (apt-get install chromium): frames a second not measured")
 

@@ -29,7 +29,7 @@ ActionDict = dict[str, Any]
 class CellularAntsEnv(ParallelEnv):
     """Cellular robotic ants crossing an unknown area in formation.
 
-    **Spec card** (version ``v3``)
+    **Spec card** (version ``v4``, the registered ids' ``-v4``)
 
     * *Description*: ``n_groups`` subgroups of robots in a straight-line formation cross a
       grid with static and moving obstacles to their nests. Each robot sees its Moore

@@ -125,7 +125,9 @@ def evaluate(
 
     Args:
         policy: a name of ``POLICIES`` or ``"package.module:factory"``.
-        scenarios, seeds: the episodes are their product (ignored when ``episodes`` is given).
+        scenarios: scenario names; the episodes are every (scenario, seed) pair (ignored when
+            ``episodes`` is given).
+        seeds: the seeds of those pairs.
         backend: ``"grid"`` or ``"physics"``.
         workers: worker processes (1 runs in this process).
         suite: suite name stored in the records.
