@@ -167,6 +167,32 @@ def fit(model: Any, data: dict[str, Any], train: dict[str, Any], seed: int) -> d
     return {"loss": loss_sum / len(y), "accuracy": hits / len(y)}
 
 
+def validation_score(entry: dict[str, Any]) -> tuple[float, float, float]:
+    """How a round's validation entry ranks (the best is saved as ``best.zip``, the shipped
+    checkpoint): robots home, then all home, then fewer refused moves."""
+    return (entry["robots_home"], entry["success"], -entry["collisions"])
+
+
+def rounds_table(curves: dict[int, list[dict[str, Any]]]) -> str:
+    """Each training seed's rounds (``curve.jsonl`` entries), the shipped one in bold; minutes
+    since the run started (the docs make theirs from ``benchmarks/results/imitation_curves``)."""
+    lines = [
+        "| seed | round (beta) | samples | train accuracy | validation all home | robots home "
+        "| refused moves | minutes |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for seed, entries in sorted(curves.items()):
+        best = max(range(len(entries)), key=lambda k: validation_score(entries[k]))
+        for k, e in enumerate(entries):
+            name = f"{e['round']} ({e['beta']})"
+            shown = f"**{name}, shipped**" if k == best else name
+            lines.append(
+                f"| {seed} | {shown} | {e['samples'] / 1e6:.2f}M | {e['accuracy']:.2f} | {e['success']:.2f} "
+                f"| {e['robots_home']:.2f} | {e['collisions']:.1f} | {e['seconds'] / 60:.1f} |"
+            )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", type=Path, default=Path(__file__).with_name("imitation_config.json"))
@@ -243,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
             **provenance(),
         }
         save_model(model, args.out / "checkpoint.zip", meta)
-        score = (entry["robots_home"], entry["success"], -entry["collisions"])
+        score = validation_score(entry)
         if best is None or score > best:  # chosen on validation maps, which no suite holds
             best = score
             save_model(model, args.out / "best.zip", {**meta, "eval": scores})

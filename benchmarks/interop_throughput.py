@@ -164,13 +164,19 @@ def main() -> None:
     }
     write_text(args.out, json.dumps(result, indent=2))
     print(f"{SCENARIO}, {ROBOTS} robots, random actions, median of {repeats}:\n")
-    print("| route | env-steps/s | agent-steps/s |\n|---|---:|---:|")
-    for row in rows:
-        if "missing" in row:
-            print(f"| {row['route']} | not installed ({row['missing']}) | |")
-        else:
-            print(f"| {row['route']} | {row['env_steps_per_s']:,.0f} | {row['agent_steps_per_s']:,.0f} |")
+    print(table(result))
     print(f"\nwritten to {args.out}")
+
+
+def table(result: dict[str, Any]) -> str:
+    """The table of an ``interop_throughput.json`` (the docs make theirs from the JSON with this)."""
+    lines = ["| route | env-steps/s | agent-steps/s |", "|---|---:|---:|"]
+    for row in result["rows"]:
+        if "missing" in row:
+            lines.append(f"| {row['route']} | not installed ({row['missing']}) | |")
+        else:
+            lines.append(f"| {row['route']} | {row['env_steps_per_s']:,.0f} | {row['agent_steps_per_s']:,.0f} |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

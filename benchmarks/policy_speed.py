@@ -43,6 +43,16 @@ def recorded_observations() -> tuple[ca.CellularAntsEnv, np.ndarray]:
     return env, np.stack(rows)
 
 
+def table(result: dict[str, Any]) -> str:
+    """The table of a ``policy_speed.json`` (the docs make theirs from the JSON with this)."""
+    lines = ["| robots per call | time per call | decisions/s |", "|---:|---:|---:|"]
+    lines += [
+        f"| {r['robots']:,} | {r['seconds_per_call'] * 1e3:.3f} ms | {r['decisions_per_s']:,.0f} |"
+        for r in result["results"]
+    ]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
@@ -73,11 +83,9 @@ def main(argv: list[str] | None = None) -> int:
                 "families": dict(zip(FAMILY_NAMES, fired.tolist())),
             }
         )
-    write_text(args.out, json.dumps({"repeats": repeats, "observation_pool": len(pool), "results": rows}, indent=2))
-    print("| robots per call | time per call | decisions/s |")
-    print("|---:|---:|---:|")
-    for r in rows:
-        print(f"| {r['robots']:,} | {r['seconds_per_call'] * 1e3:.3f} ms | {r['decisions_per_s']:,.0f} |")
+    result = {"repeats": repeats, "observation_pool": len(pool), "results": rows}
+    write_text(args.out, json.dumps(result, indent=2))
+    print(table(result))
     print(f"\nwritten to {args.out}")
     return 0
 

@@ -91,13 +91,25 @@ def main() -> int:
         "projection_seconds_for_nodes_of_2_cpus": projection,
     }
     write_text(RESULTS, json.dumps(out, indent=1) + "\n")
-    print(f"{episodes} episodes of {POLICY} (the quick protocol 3); ray.init: {startup:.1f} s\n")
-    print("| run | wall time (s) | vs local pool, 2 workers |")
-    print("|---|---:|---:|")
-    for r in rows:
-        print(f"| {r['run']} | {r['seconds']:.1f} | {r['seconds'] / two:.2f} |")
-    print("\nprojection (not measured): " + ", ".join(f"{n} nodes x 2 CPUs: {s:.1f} s" for n, s in projection.items()))
+    print(table(out))
     return 0
+
+
+def table(out: dict[str, Any]) -> str:
+    """The table of a ``ray_evaluation.json`` (the docs make theirs from the JSON with this)."""
+    two = next(r["seconds"] for r in out["runs"] if r["run"] == "local pool, 2 workers")
+    lines = [
+        f"{out['episodes']} episodes of {out['policy']} (the quick protocol 3); "
+        f"ray.init: {out['ray_init_seconds']:.1f} s",
+        "",
+        "| run | wall time (s) | vs local pool, 2 workers |",
+        "|---|---:|---:|",
+        *(f"| {r['run']} | {r['seconds']:.1f} | {r['seconds'] / two:.2f} |" for r in out["runs"]),
+        "",
+        "projection (not measured): "
+        + ", ".join(f"{n} nodes x 2 CPUs: {s:.1f} s" for n, s in out["projection_seconds_for_nodes_of_2_cpus"].items()),
+    ]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -93,12 +93,17 @@ def main() -> int:
         row["agent_steps_per_s"] = float(row["env_steps_per_s"]) * ROBOTS
     from cellular_ants_env.files import write_text
 
-    write_text(RESULTS, json.dumps({"scenario": "paper_rect / mixed maps", "robots": ROBOTS, "rows": rows}, indent=1))
-    print("| run | env-steps/s | agent-steps/s |")
-    print("|---|---:|---:|")
-    for row in rows:
-        print(f"| {row['run']} | {row['env_steps_per_s']:,.0f} | {row['agent_steps_per_s']:,.0f} |")
+    result = {"scenario": "paper_rect / mixed maps", "robots": ROBOTS, "rows": rows}
+    write_text(RESULTS, json.dumps(result, indent=1))
+    print(table(result))
     return 0
+
+
+def table(result: dict[str, Any]) -> str:
+    """The table of an ``rllib_throughput.json`` (the docs make theirs from the JSON with this)."""
+    lines = ["| run | env-steps/s | agent-steps/s |", "|---|---:|---:|"]
+    lines += [f"| {r['run']} | {r['env_steps_per_s']:,.0f} | {r['agent_steps_per_s']:,.0f} |" for r in result["rows"]]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -79,6 +79,50 @@ def steps_for(n_robots: int, budget: int) -> int:
     return max(50, budget // max(n_robots, 100))
 
 
+def tables(payload: dict[str, Any]) -> str:
+    """The tables of a ``throughput.json`` (the docs make theirs from the JSON with this): against
+    POGEMA (when it ran), the API and raw step with and without slot swaps, the raw step by size."""
+    rows, scaling = payload["throughput"], payload["scaling"]
+    peer, numpy_path = payload["pogema"]["env_steps_per_s"], payload["numpy_path_api_env_steps_per_s"]
+    out: list[str] = []
+    if peer:
+        out += [
+            "against POGEMA's PettingZoo wrapper, same run (env-steps/s, slot swaps on):",
+            "| our scenario | robots | ours | ours, numpy path | POGEMA case | POGEMA | ratio | ratio, numpy path |",
+            "|---|---:|---:|---:|---|---:|---:|---:|",
+        ]
+        for ours, theirs in PEER_CASES.items():
+            r = next(row for row in rows if row["scenario"] == ours)
+            mine, slow = r["api_env_steps_per_s"], numpy_path.get(ours, float("nan"))
+            out.append(
+                f"| {ours} | {r['robots']:,} | {mine:,.0f} | {slow:,.0f} | {theirs} | {peer[theirs]:,.0f} "
+                f"| {mine / peer[theirs]:.1f}x | {slow / peer[theirs]:.1f}x |"
+            )
+        out.append("")
+    for suffix, title in (("", "default (slot swaps on)"), ("_no_swaps", "slot_swaps=False")):
+        out += [
+            f"{title}, {payload['kernels']}:",
+            "| scenario | robots | API env-steps/s | API agent-steps/s | raw env-steps/s | raw agent-steps/s |",
+            "|---|---:|---:|---:|---:|---:|",
+        ]
+        for r in rows:
+            out.append(
+                f"| {r['scenario']} | {r['robots']} | {r['api_env_steps_per_s' + suffix]:,.0f} "
+                f"| {r['api_agent_steps_per_s' + suffix]:,.0f} | {r['raw_env_steps_per_s' + suffix]:,.0f} "
+                f"| {r['raw_agent_steps_per_s' + suffix]:,.0f} |"
+            )
+        out.append("")
+    out += ["| scenario (no swaps) | cells | robots | raw step (us) |", "|---|---:|---:|---:|"]
+    out += [f"| {r['scenario']} | {r['cells']:,} | {r['robots']:,} | {r['raw_us_per_step']:,.1f} |" for r in scaling]
+    first = payload.get("first_step_seconds") or {}
+    if first:
+        out.append(
+            f"\nnew process, import to first step done: {first['empty_cache']:.2f} s with an empty kernel cache, "
+            f"{first['warm_cache']:.2f} s warm, {first['numpy_path']:.2f} s on the numpy path"
+        )
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="short run (a few seconds)")
@@ -142,38 +186,7 @@ def main(argv: list[str] | None = None) -> int:
         "first_step_seconds": first,
     }
     write_text(args.out, json.dumps(payload, indent=2))
-    for suffix, title in (("", "default (slot swaps on)"), ("_no_swaps", "slot_swaps=False")):
-        print(f"{title}:")
-        print("| scenario | robots | API env-steps/s | API agent-steps/s | raw env-steps/s | raw agent-steps/s |")
-        print("|---|---:|---:|---:|---:|---:|")
-        for r in rows:
-            print(
-                f"| {r['scenario']} | {r['robots']} | {r['api_env_steps_per_s' + suffix]:,.0f} "
-                f"| {r['api_agent_steps_per_s' + suffix]:,.0f} | {r['raw_env_steps_per_s' + suffix]:,.0f} "
-                f"| {r['raw_agent_steps_per_s' + suffix]:,.0f} |"
-            )
-        print()
-    print()
-    print("| scenario (no swaps) | cells | robots | raw step (us) |")
-    print("|---|---:|---:|---:|")
-    for r in scaling:
-        print(f"| {r['scenario']} | {r['cells']:,} | {r['robots']:,} | {r['raw_us_per_step']:,.1f} |")
-    if peer:
-        print("\nagainst POGEMA's PettingZoo wrapper, same run (env-steps/s, slot swaps on):")
-        print("| our scenario | ours | ours, numpy path | POGEMA case | POGEMA | ratio | ratio, numpy path |")
-        print("|---|---:|---:|---|---:|---:|---:|")
-        for ours, theirs in PEER_CASES.items():
-            r = next(row for row in rows if row["scenario"] == ours)
-            mine, slow = r["api_env_steps_per_s"], numpy_path.get(ours, float("nan"))
-            print(
-                f"| {ours} | {mine:,.0f} | {slow:,.0f} | {theirs} | {peer[theirs]:,.0f} "
-                f"| {mine / peer[theirs]:.1f}x | {slow / peer[theirs]:.1f}x |"
-            )
-    if first:
-        print(
-            f"\nnew process, import to first step done: {first['empty_cache']:.2f} s with an empty kernel cache, "
-            f"{first['warm_cache']:.2f} s warm, {first['numpy_path']:.2f} s on the numpy path"
-        )
+    print(tables(payload))
     print(f"\nwritten to {args.out}")
     return 0
 

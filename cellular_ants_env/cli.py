@@ -1,4 +1,4 @@
-"""The ``cellular-ants`` command line: ``demo``, ``evaluate``, ``leaderboard``, ``bench``, ``render``.
+"""The ``cellular-ants`` command line: ``demo``, ``evaluate``, ``leaderboard``, ``bench``, ``render``, ``replay``.
 
 Run ``cellular-ants COMMAND --help`` for each command's options.
 """

@@ -29,26 +29,50 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 #: Results pages the site serves as they are (under ``results/``).
 RESULT_PAGES = ("LEADERBOARD.md", "LEADERBOARD_v3.md", "LEADERBOARD_improvement.md")
-MARKER = re.compile(r"<!-- table: (benchmarks/results/[\w.\-]+\.(?:md|json))(?: (\d+))? -->")
+MARKER = re.compile(
+    r"<!-- table: (benchmarks/results/(?:[\w.\-]+\.(?:md|json)|imitation_curves|LEADERBOARD\.csv))(?: (\w+))? -->"
+)
 #: A JSON result -> (the benchmark script, its function that makes the table from the JSON).
-JSON_TABLES = {"physics_speed.json": ("physics", "speed_table"), "replay.json": ("replay", "markdown")}
+JSON_TABLES = {
+    "physics_speed.json": ("physics", "speed_table"),
+    "replay.json": ("replay", "markdown"),
+    "throughput.json": ("throughput", "tables"),
+    "ray_evaluation.json": ("ray_evaluation", "table"),
+    "rllib_throughput.json": ("rllib_throughput", "table"),
+    "interop_throughput.json": ("interop_throughput", "table"),
+    "policy_speed.json": ("policy_speed", "table"),
+}
 
 
 def benchmark_module(name: str) -> Any:
     """``benchmarks/NAME.py`` as a module (its table functions are pure)."""
     import importlib.util
+    import sys
 
-    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", ROOT / "benchmarks" / f"{name}.py")
+    script = (ROOT / "benchmarks" / f"{name}.py").resolve()
+    folder = str(script.parent)
+    spec = importlib.util.spec_from_file_location(f"benchmark_{script.stem}", script)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    sys.path.insert(0, folder)  # a script imports its sibling modules (throughput: pogema_peer)
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(folder)
     return module
 
 
 def result_text(path: Path) -> str:
-    """A results file as text: a markdown file as it is, a JSON file as its table."""
+    """A results file as text: a markdown file as it is, a JSON file as its table (the imitation
+    runs' curves as their rounds' table)."""
     if path.suffix == ".md":
         return path.read_text()
+    if path.name == "imitation_curves":
+        curves = {
+            int(p.stem.removeprefix("seed")): [json.loads(x) for x in p.read_text().splitlines() if x.strip()]
+            for p in sorted(path.glob("seed*.jsonl"))
+        }
+        return str(benchmark_module("../baselines/train_imitation").rounds_table(curves))
     if path.name not in JSON_TABLES:
         raise ValueError(f"no table is made from {path.name}; known: {', '.join(JSON_TABLES)}")
     script, function = JSON_TABLES[path.name]
@@ -76,8 +100,15 @@ def include_tables(markdown: str, depth: int = 0) -> str:
 
     def replace(match: re.Match[str]) -> str:
         path = ROOT / match.group(1)
-        if not path.is_file():
+        if not path.exists():
             raise ValueError(f"table marker {match.group(0)!r}: no file {path}")
+        if path.name == "LEADERBOARD.csv":  # a table made of the leaderboard's rows, by name
+            name = match.group(2) or ""
+            if name not in LEADERBOARD_TABLES:
+                raise ValueError(
+                    f"table marker {match.group(0)!r}: tables of LEADERBOARD.csv: {', '.join(LEADERBOARD_TABLES)}"
+                )
+            return LEADERBOARD_TABLES[name](_leaderboard_rows())
         found = tables(result_text(path))
         index = int(match.group(2) or 1)
         if not 1 <= index <= len(found):
@@ -101,6 +132,33 @@ def _suites_holding(name: str) -> list[str]:
     from cellular_ants_env.evaluation.protocol import suites
 
     return [s.name for s in suites(False) if any(sc.split("/")[0] == name for sc, _ in s.episodes)]
+
+
+def imitation_versus(rows: list[dict[str, str]]) -> str:
+    """Every grid suite of protocol 4: the CA rules' all home / refused moves, imitation's all
+    home [interval] (each seed's) / refused moves, MaskablePPO's all home."""
+    from cellular_ants_env.evaluation.protocol import suites
+
+    by = {(r["policy"], r["suite"]): r for r in rows}
+    lines = ["| suite | CA rules | imitation | MaskablePPO |", "|---|---|---|---|"]
+    for suite in suites(False):
+        ca, imitation, masked = (by.get((p, suite.name)) for p in ("ca_rules", "imitation", "maskable_ppo"))
+        if suite.backend != "grid" or ca is None or imitation is None:
+            continue
+        seeds = ", ".join(f"{float(v):.2f}" for v in imitation["success_rate_by_seed"].split())
+        name = f"{suite.name} (ood)" if suite.ood else suite.name
+        shown = f"{float(masked['success_rate']):.2f}" if masked else "-"
+        lines.append(
+            f"| {name} | {float(ca['success_rate']):.2f} / {float(ca['collisions_mean']):.1f} "
+            f"| {float(imitation['success_rate']):.2f} [{float(imitation['success_low']):.2f}-"
+            f"{float(imitation['success_high']):.2f}] ({seeds}) / {float(imitation['collisions_mean']):.1f} "
+            f"| {shown} |"
+        )
+    return "\n".join(lines)
+
+
+#: Tables made of LEADERBOARD.csv's rows, by the name a marker gives.
+LEADERBOARD_TABLES = {"imitation": imitation_versus}
 
 
 def card_names() -> list[str]:

@@ -68,14 +68,19 @@ def test_no_page_holds_a_typed_copy_of_a_results_table(generate: ModuleType) -> 
     readme = (ROOT / "README.md").read_text()
     readme = re.sub(r"<!-- leaderboard-summary -->.*?<!-- /leaderboard-summary -->", "", readme, flags=re.S)
     texts = {p.name: p.read_text() for p in pages()} | {"README.md": readme}
-    sources = [p for p in RESULTS.glob("*.md")] + [RESULTS / name for name in generate.JSON_TABLES]
-    for source in sources:
-        for table in generate.tables(generate.result_text(source)):
+    sources = {p.name: generate.result_text(p) for p in RESULTS.glob("*.md")}
+    sources |= {name: generate.result_text(RESULTS / name) for name in [*generate.JSON_TABLES, "imitation_curves"]}
+    sources |= {
+        f"LEADERBOARD.csv {name}": make(generate._leaderboard_rows())
+        for name, make in generate.LEADERBOARD_TABLES.items()
+    }
+    for source, made in sources.items():
+        for table in generate.tables(made):
             body = [row.replace("](", "](results/") for row in table[2:]] or table[:1]
             plain = table[2:] or table[:1]
             for name, text in texts.items():
                 copied = all(row in text for row in plain) or all(row in text for row in body)
-                assert not copied, f"{name} holds a typed copy of a table of {source.name}: use a table marker"
+                assert not copied, f"{name} holds a typed copy of a table of {source}: use a table marker"
 
 
 def test_the_pictures_a_table_links_point_into_the_sites_results(generate: ModuleType) -> None:
