@@ -47,6 +47,7 @@ nav:
       - Watch an episode (replay): tutorials/replay.md
       - Rank a policy: tutorials/rank_checkpoint.md
       - Train a tiny PPO: tutorials/tiny_ppo.md
+      - Roll out in TorchRL: tutorials/torchrl_loop.md
   - The environment:
       - Scenarios: scenarios.md
       - The environment: environment.md
