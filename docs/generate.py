@@ -108,7 +108,7 @@ def include_tables(markdown: str, depth: int = 0) -> str:
                 raise ValueError(
                     f"table marker {match.group(0)!r}: tables of LEADERBOARD.csv: {', '.join(LEADERBOARD_TABLES)}"
                 )
-            return LEADERBOARD_TABLES[name](_leaderboard_rows())
+            return "\n" + LEADERBOARD_TABLES[name](_leaderboard_rows()) + "\n"
         found = tables(result_text(path))
         index = int(match.group(2) or 1)
         if not 1 <= index <= len(found):
@@ -118,7 +118,7 @@ def include_tables(markdown: str, depth: int = 0) -> str:
             re.sub(r"\]\((?!https?:|/|\.\./|results/)([\w.\-]+\.(?:png|md|html))\)", rf"]({prefix}\1)", x)
             for x in found[index - 1]
         ]
-        return "\n".join(lines)
+        return "\n" + "\n".join(lines) + "\n"  # a table needs a blank line above it in Markdown
 
     return MARKER.sub(replace, markdown)
 

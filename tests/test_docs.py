@@ -222,3 +222,14 @@ def test_the_spec_card_names_the_registered_version() -> None:
     from cellular_ants_env.registration import VERSION
 
     assert f"**Spec card** (version ``v{VERSION}``" in (CellularAntsEnv.__doc__ or "")
+
+
+def test_every_table_has_a_blank_line_above_it(generate: ModuleType) -> None:
+    """Python-Markdown (MkDocs) reads a table glued to the line above as text (GitHub does not)."""
+    for page in pages():
+        lines = generate.include_tables(page.read_text()).splitlines()
+        fence = False
+        for above, line in zip(["", *lines], lines):
+            fence ^= line.startswith("```")
+            if not fence and line.startswith("|") and above.strip() and not above.startswith("|"):
+                raise AssertionError(f"{page.name}: a table right below {above!r}")
