@@ -104,14 +104,101 @@ def collect(
     return out
 
 
+#: How the docs' tables name the rows of ``learned_baselines.json`` (in this order) and its suites.
+ROW_NAMES = {
+    "ca_rules": "CA rules",
+    "ppo": "PPO",
+    "maskable_ppo": "MaskablePPO",
+    "ablation_formation015_seed0": "MaskablePPO, formation 0.15 (seed 0)",
+}
+SUITE_NAMES = {
+    "large": "large (not trained on)",
+    "teams": "teams (not trained on)",
+    "webots_grid": "Webots lattice, on the grid",
+}
+GRID_SUITES = (
+    "paper",
+    "rects",
+    "ellipses",
+    "mixed",
+    "moving",
+    "traps",
+    "corridors",
+    "mazes",
+    "dense",
+    "large",
+    "teams",
+)
+
+
 def met(row: dict[str, Any], ca: dict[str, Any]) -> str:
     """Which of the three targets a learned row meets against the CA rules on the same suite."""
     marks = [
-        row["success"]["mean"].value >= ca["success"]["mean"].value,
-        row["collisions"]["mean"].value <= ca["collisions"]["mean"].value + 1,
-        row["formation_error"]["mean"].value <= 2 * ca["formation_error"]["mean"].value,
+        row["success"]["value"] >= ca["success"]["value"],
+        row["collisions"]["value"] <= ca["collisions"]["value"] + 1,
+        row["formation_error"]["value"] <= 2 * ca["formation_error"]["value"],
     ]
     return "".join("y" if m else "n" for m in marks)
+
+
+def grid_table(results: dict[str, Any]) -> str:
+    """All home (mean over seeds [lowest-highest seed]) / refused moves / formation error on the
+    grid suites, and the targets met against the CA rules, for the CA rules, PPO and MaskablePPO
+    (the docs make theirs from ``learned_baselines.json`` with this)."""
+    rows = results["rows"]
+    order = [*(n for n in ROW_NAMES if n in rows), *(n for n in rows if n not in ROW_NAMES)]
+    shown = [n for n in order if not n.startswith("ablation")]  # the ablations: in the transfer table
+    head = {n: f"{ROW_NAMES.get(n, n)}, 3 seeds" for n in shown} | {"ca_rules": "CA rules (extended)"}
+    lines = ["| suite | " + " | ".join(head[n] for n in shown) + " |", "|---|" + "---|" * len(shown)]
+    for suite in (*GRID_SUITES, "webots_grid"):
+        cells = []
+        for name in shown:
+            found = rows[name].get(suite)
+            if found is None:
+                cells.append("-")
+                continue
+            span = f" [{min(found['by_seed']):.2f}-{max(found['by_seed']):.2f}]" if found["seeds"] > 1 else ""
+            mark = "" if name == "ca_rules" else f" ({met(found, rows['ca_rules'][suite])})"
+            cells.append(
+                f"{found['success']['value']:.2f}{span} / {found['collisions']['value']:.1f} / "
+                f"{found['formation_error']['value']:.2f}{mark}"
+            )
+        lines.append(f"| {SUITE_NAMES.get(suite, suite)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def transfer_table(results: dict[str, Any]) -> str:
+    """Each physics suite beside the same maps on the grid: all home and refused moves (grid) /
+    contacts (bodies), every row of ``learned_baselines.json``."""
+    rows = results["rows"]
+    lines = [
+        "| suite (episodes per seed) | policy | all home, grid | all home, bodies | refused moves, grid "
+        "| contacts per episode, bodies |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for physics, on_grid in TRANSFER.items():
+        for name in [*(n for n in ROW_NAMES if n in rows), *(n for n in rows if n not in ROW_NAMES)]:
+            body, flat = rows[name].get(physics), rows[name].get(on_grid)
+            if body is None or flat is None:
+                continue
+            lines.append(
+                f"| {physics} ({body['episodes'] // body['seeds']}) | {ROW_NAMES.get(name, name)} "
+                f"| {flat['success']['value']:.2f} "
+                f"| {body['success']['value']:.2f} | {flat['collisions']['value']:.1f} "
+                f"| {body['collisions']['value']:.1f} |"
+            )
+    return "\n".join(lines)
+
+
+def tables(results: dict[str, Any]) -> str:
+    """Both tables of a ``learned_baselines.json`` (the docs make theirs from it with this)."""
+    return (
+        "Grid: all robots home (mean over seeds [lowest-highest seed]) / refused moves per episode / "
+        "formation error; targets met against the CA rules (home, refused, formation: y/n)\n"
+        + grid_table(results)
+        + "\n\nTransfer to bodies: all robots home, grid -> bodies, and refused moves (grid) / contacts (bodies)\n"
+        + transfer_table(results)
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -148,8 +235,6 @@ def main(argv: list[str] | None = None) -> int:
     with EpisodeLog(args.episodes) as log:
         records = collect(entries, wanted, leaderboard, log, args.workers)
     rows = {(names[r["policy"]], r["suite"]): r for r in aggregate(records)}
-    grid = [s.name for s in wanted if s.backend == "grid" and s.name != "hard_grid"]
-    shown = list(names.values())
     results: dict[str, Any] = {"quick": args.quick, "protocol": PROTOCOL_VERSION, "rows": {}}
     for (name, suite), row in rows.items():
         results["rows"].setdefault(name, {})[suite] = {
@@ -163,39 +248,7 @@ def main(argv: list[str] | None = None) -> int:
             },
         }
     write_text(args.out, json.dumps(results, indent=2))
-    print(
-        "Grid: all robots home (mean over seeds [lowest-highest seed]) / refused moves per episode / "
-        "formation error; targets met against the CA rules (home, refused, formation: y/n)"
-    )
-    print("| suite | " + " | ".join(shown) + " |")
-    print("|---|" + "---|" * len(shown))
-    for suite in grid:
-        cells = []
-        for name in shown:
-            found = rows.get((name, suite))
-            if found is None:
-                cells.append("-")
-                continue
-            span = f" [{min(found['by_seed']):.2f}-{max(found['by_seed']):.2f}]" if found["seeds"] > 1 else ""
-            mark = "" if name == "ca_rules" else f" ({met(found, rows[('ca_rules', suite)])})"
-            cells.append(
-                f"{found['success']['mean'].value:.2f}{span} / {found['collisions']['mean'].value:.1f} / "
-                f"{found['formation_error']['mean'].value:.2f}{mark}"
-            )
-        print(f"| {suite} | " + " | ".join(cells) + " |")
-    print("\nTransfer to bodies: all robots home, grid -> bodies, and refused moves (grid) / contacts (bodies)")
-    print("| suite (episodes) | policy | all home, grid | all home, bodies | refused moves, grid | contacts, bodies |")
-    print("|---|---|---:|---:|---:|---:|")
-    for physics, on_grid in TRANSFER.items():
-        for name in shown:
-            body, flat = rows.get((name, physics)), rows.get((name, on_grid))
-            if body is None or flat is None:
-                continue
-            print(
-                f"| {physics} ({body['episodes'] // body['seeds']}) | {name} | {flat['success']['mean'].value:.2f} "
-                f"| {body['success']['mean'].value:.2f} | {flat['collisions']['mean'].value:.1f} "
-                f"| {body['collisions']['mean'].value:.1f} |"
-            )
+    print(tables(results))
     print(f"\nwritten to {args.out}")
     return 0
 

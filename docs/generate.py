@@ -41,6 +41,7 @@ JSON_TABLES = {
     "rllib_throughput.json": ("rllib_throughput", "table"),
     "interop_throughput.json": ("interop_throughput", "table"),
     "policy_speed.json": ("policy_speed", "table"),
+    "learned_baselines.json": ("learned_baselines", "tables"),
 }
 
 
