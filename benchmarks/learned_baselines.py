@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
-from cellular_ants_env.evaluation.log import EpisodeLog, record_key
+from cellular_ants_env.evaluation.log import EpisodeLog, pack, record_key, stale
 from cellular_ants_env.evaluation.protocol import Suite, suites
 from cellular_ants_env.evaluation.runner import evaluate
 from cellular_ants_env.evaluation.stats import aggregate, label
@@ -232,8 +232,10 @@ def main(argv: list[str] | None = None) -> int:
         with EpisodeLog(args.log) as board:
             leaderboard = {record_key(r): r for r in board.records}
     wanted = all_suites(args.quick)
-    with EpisodeLog(args.episodes) as log:
+    with EpisodeLog(args.episodes) as log:  # unpacks the committed learned_episodes.jsonl.xz first
         records = collect(entries, wanted, leaderboard, log, args.workers)
+        if stale(log.path):  # appended to: refresh the packed copy
+            pack(log.path)
     rows = {(names[r["policy"]], r["suite"]): r for r in aggregate(records)}
     results: dict[str, Any] = {"quick": args.quick, "protocol": PROTOCOL_VERSION, "rows": {}}
     for (name, suite), row in rows.items():
