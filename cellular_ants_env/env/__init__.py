@@ -4,10 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from pettingzoo import AECEnv
-from pettingzoo.utils import conversions, wrappers
-
 from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.env.aec import CellularAntsAECEnv
 from cellular_ants_env.env.parallel import CellularAntsEnv
 
 
@@ -37,12 +35,12 @@ def env(
     max_cycles: int | None = None,
     render_mode: str | None = None,
     **overrides: Any,
-) -> AECEnv:
-    """The AEC form of :func:`parallel_env` (wrapped in PettingZoo's order enforcing)."""
-    aec = conversions.parallel_to_aec(
+) -> CellularAntsAECEnv:
+    """The AEC form of :func:`parallel_env`: a native AEC env over the ParallelEnv, turn by turn
+    the same as PettingZoo's ``OrderEnforcingWrapper(parallel_to_aec(...))`` of it."""
+    return CellularAntsAECEnv(
         parallel_env(scenario, backend=backend, max_cycles=max_cycles, render_mode=render_mode, **overrides)
     )
-    return wrappers.OrderEnforcingWrapper(aec)
 
 
-__all__ = ["CellularAntsEnv", "env", "parallel_env"]
+__all__ = ["CellularAntsAECEnv", "CellularAntsEnv", "env", "parallel_env"]
