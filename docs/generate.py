@@ -42,6 +42,7 @@ JSON_TABLES = {
     "interop_throughput.json": ("interop_throughput", "table"),
     "policy_speed.json": ("policy_speed", "table"),
     "learned_baselines.json": ("learned_baselines", "tables"),
+    "aec_throughput.json": ("aec_throughput", "table"),
 }
 
 

@@ -272,9 +272,16 @@ class CellularAntsEnv(ParallelEnv):
         if actions.keys() != self._agent_set:
             self._check_keys(actions, agents)
         values = list(map(actions.__getitem__, agents))
-        if set(map(type, values)) == {int} and min(values) >= 0 and max(values) < N_ACTIONS:  # the common case
-            array = np.array(values, dtype=np.int64)
-        else:
+        kinds = set(map(type, values))
+        array = None
+        if kinds == {int}:  # the common cases: Python ints, or numpy integers (a space's sample())
+            if min(values) >= 0 and max(values) < N_ACTIONS:
+                array = np.array(values, dtype=np.int64)
+        elif all(issubclass(k, (int, np.integer)) and not issubclass(k, (bool, np.bool_)) for k in kinds):
+            taken = np.array(values)
+            if taken.dtype.kind in "iu" and taken.min() >= 0 and taken.max() < N_ACTIONS:
+                array = taken.astype(np.int64)
+        if array is None:  # anything else: one by one, the first bad value named
             array = np.array([_as_action(name, value) for name, value in zip(agents, values)], dtype=np.int64)
         if len(array) == self.simulation.n_robots:  # everyone is live
             return array

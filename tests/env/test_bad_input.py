@@ -120,3 +120,21 @@ def test_step_before_reset_and_after_the_end() -> None:
 def test_bad_configuration(kwargs: dict[str, Any], message: str) -> None:
     with pytest.raises((ValueError, TypeError), match=message):
         ca.parallel_env(**kwargs)
+
+
+@pytest.mark.parametrize("bad", [np.int64(-1), np.int64(9), np.uint8(9), np.int16(12)])
+def test_numpy_actions_out_of_range_are_refused_by_name(env: ca.CellularAntsEnv, bad: Any) -> None:
+    actions: dict[str, Any] = {a: np.int64(1) for a in env.agents}  # a space's sample() gives these
+    actions["robot_3"] = bad
+    with pytest.raises(ValueError, match=r"actions\['robot_3'\] must be an integer in 0..8"):
+        env.step(actions)
+
+
+def test_numpy_actions_move_as_python_ints_do() -> None:
+    moved = []
+    for kind in (int, np.int64, np.uint8):
+        env = ca.parallel_env("paper_rect")
+        env.reset(seed=0)
+        _, _, _, _, infos = env.step({a: kind(5) for a in env.agents})
+        moved.append([infos[a]["cell"].tolist() for a in env.agents])
+    assert moved[0] == moved[1] == moved[2]
