@@ -46,7 +46,7 @@ nav:
       - A CA episode: tutorials/ca_episode.md
       - Watch an episode (replay): tutorials/replay.md
       - Rank a policy: tutorials/rank_checkpoint.md
-      - Train a tiny PPO: tutorials/tiny_ppo.md
+      - Train a tiny PPO and rank it: tutorials/tiny_ppo.md
       - Roll out in TorchRL: tutorials/torchrl_loop.md
   - The environment:
       - Scenarios: scenarios.md
