@@ -1,8 +1,10 @@
 """The policies known by name: the one registry the CLI, the demo and evaluation read.
 
 A name maps to a factory ``factory(env, seed=...)`` returning a policy of the project's
-protocol: ``random``, ``greedy``, ``ca_rules``, ``pibt`` (decentralised), the centralised ``planner`` (it reads the
-env's state, not observations: ``CENTRALISED``) and the shipped learned baselines with their
+protocol: ``random``, ``greedy``, ``ca_rules`` (the extended rules), ``ca_rules_paper`` (the
+chapter's rules alone, ``CARulePolicy(rules="paper")``), ``pibt`` (decentralised), the
+centralised ``planner`` (it reads the env's state, not observations: ``CENTRALISED``) and the
+shipped learned baselines with their
 members (:mod:`cellular_ants_env.training.shipped`). The learned ones need torch (the
 ``[train]`` extra), imported only when one is built.
 """
@@ -32,6 +34,7 @@ def _registry() -> dict[str, Callable[..., BasePolicy]]:
         "random": RandomPolicy,
         "greedy": GreedyPolicy,
         "ca_rules": CARulePolicy,
+        "ca_rules_paper": partial(CARulePolicy, rules="paper"),  # the chapter's rules alone
         "pibt": PIBTPolicy,
         "planner": PlannerPolicy,
     }

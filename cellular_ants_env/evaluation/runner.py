@@ -31,9 +31,10 @@ from cellular_ants_env.training.shipped import LEARNED, shipped_checkpoint
 
 
 def default_policies() -> tuple[str, ...]:
-    """random, greedy, the CA rules, the planners (``pibt``, ``planner``) and each learned
-    baseline whose shipped checkpoints are all there, when torch (the ``[train]`` extra) is installed."""
-    base = ("random", "greedy", "ca_rules", "pibt", "planner")
+    """random, greedy, the CA rules (extended, and the paper's alone), the planners (``pibt``,
+    ``planner``) and each learned baseline whose shipped checkpoints are all there, when torch
+    (the ``[train]`` extra) is installed."""
+    base = ("random", "greedy", "ca_rules", "ca_rules_paper", "pibt", "planner")
     if importlib.util.find_spec("torch") is None:
         return base
     learned = [

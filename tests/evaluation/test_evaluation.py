@@ -355,5 +355,5 @@ def test_the_default_policies_say_when_the_learned_baselines_are_left_out(monkey
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "torch" else real(name, *a))
     defaults = runner.default_policies()
-    assert defaults == ("random", "greedy", "ca_rules", "pibt", "planner")
+    assert defaults == ("random", "greedy", "ca_rules", "ca_rules_paper", "pibt", "planner")
     assert runner.left_out(defaults) == "the learned baselines are left out: torch (the [train] extra) is not installed"
