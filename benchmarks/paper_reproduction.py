@@ -29,6 +29,7 @@ pictures; prints the Markdown tables.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import lzma
 import os
@@ -212,7 +213,10 @@ def main(argv: list[str] | None = None) -> int:
     write_text(args.out / "paper_reproduction.json", json.dumps(paper_rows, indent=1))
     write_text(args.out / "paper_reproduction.md", paper_md + "\n")
     # every held-out episode's record, packed (9 MB of JSON as about 0.3 MB): `xz -dk` to read it
-    write_bytes(args.out / "heldout.json.xz", lzma.compress(json.dumps(heldout_rows, indent=1).encode()))
+    heldout_json = json.dumps(heldout_rows, indent=1).encode()
+    write_bytes(args.out / "heldout.json.xz", lzma.compress(heldout_json))
+    # its hash, as sha256sum writes it: `xz -dk heldout.json.xz && sha256sum -c heldout.json.sha256`
+    write_text(args.out / "heldout.json.sha256", f"{hashlib.sha256(heldout_json).hexdigest()}  heldout.json\n")
     write_text(args.out / "heldout.md", heldout_md + "\n" + drawn)
     print(paper_md)
     print()

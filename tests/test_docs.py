@@ -233,3 +233,15 @@ def test_every_table_has_a_blank_line_above_it(generate: ModuleType) -> None:
             fence ^= line.startswith("```")
             if not fence and line.startswith("|") and above.strip() and not above.startswith("|"):
                 raise AssertionError(f"{page.name}: a table right below {above!r}")
+
+
+def test_the_committed_packed_records_are_the_ones_their_hashes_name() -> None:
+    """Every packed record of the results folder has its SHA-256 beside it, and holds it."""
+    import hashlib
+
+    packs = sorted(RESULTS.glob("*.xz"))
+    assert {p.name for p in packs} >= {"episodes.jsonl.xz", "learned_episodes.jsonl.xz", "heldout.json.xz"}
+    for pack in packs:
+        digest, name = (RESULTS / f"{pack.stem}.sha256").read_text().split()
+        assert name == pack.stem
+        assert hashlib.sha256(lzma.decompress(pack.read_bytes())).hexdigest() == digest, pack.name

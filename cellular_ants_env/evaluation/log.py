@@ -18,14 +18,16 @@ Guarantees:
   string where a number belongs) is a ``LogError`` naming the file and the line.
 * **Packed beside, unpacked on use.** A log may be kept as ``<log>.xz`` (the committed results
   are: 53 MB of JSON lines pack into 1.9 MB). Opening a log whose file is missing but whose
-  ``.xz`` is there unpacks it first (atomically, at most ``MAX_UNPACKED_BYTES``); ``pack``
-  writes the ``.xz`` from the log (atomically), and the leaderboard repacks a log whose packed
-  copy is older than it (``stale``), so the two never disagree for long.
+  ``.xz`` is there unpacks it first (atomically, at most ``MAX_UNPACKED_BYTES``, and only if it
+  has the SHA-256 recorded in ``<log>.sha256``, when there is one); ``pack`` writes the ``.xz``
+  from the log (atomically) and records the log's hash, and the leaderboard repacks a log whose
+  packed copy is older than it (``stale``), so the two never disagree for long.
 """
 
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import lzma
 import math
@@ -35,7 +37,7 @@ from numbers import Real
 from pathlib import Path
 from typing import IO, Any
 
-from cellular_ants_env.files import atomic_path
+from cellular_ants_env.files import atomic_path, write_text
 
 #: The fields that identify an episode across reruns.
 KEY_FIELDS = ("protocol", "policy", "checkpoint", "suite", "scenario", "seed", "backend")
@@ -57,21 +59,48 @@ def packed(path: str | Path) -> Path:
     return path.with_name(path.name + ".xz")
 
 
+def recorded_hash(path: str | Path) -> Path:
+    """Where the SHA-256 of log ``path`` is recorded when it is packed: ``<log>.sha256``, in
+    ``sha256sum``'s format (``sha256sum -c`` checks the unpacked log)."""
+    path = Path(path)
+    return path.with_name(path.name + ".sha256")
+
+
+def _recorded(path: Path) -> str | None:
+    """The digest recorded for log ``path``, if there is a record."""
+    record = recorded_hash(path)
+    if not record.is_file():
+        return None
+    fields = record.read_text().split()
+    if len(fields) != 2 or len(fields[0]) != 64 or fields[1] != path.name:
+        raise LogError(f"{str(record)!r}: not a sha256sum line for {path.name}")
+    return fields[0]
+
+
 def unpack(path: str | Path, limit: int = MAX_UNPACKED_BYTES) -> bool:
     """Write log ``path`` from its packed copy when the log is missing and the copy is there
-    (True then); the log appears whole or not at all."""
+    (True then); the log appears whole or not at all, and only if it has the SHA-256 recorded
+    beside it (``recorded_hash``) when one is."""
     path = Path(path)
     source = packed(path)
     if path.exists() or not source.is_file():
         return False
+    expected = _recorded(path)
     written = 0
+    digest = hashlib.sha256()
     try:
         with lzma.open(source, "rb") as inp, atomic_path(path) as tmp, open(tmp, "wb") as out:
             while chunk := inp.read(2**20):
                 written += len(chunk)
                 if written > limit:
                     raise LogError(f"packed log {str(source)!r} inflates to more than {limit:,} bytes; not unpacked")
+                digest.update(chunk)
                 out.write(chunk)
+            if expected is not None and digest.hexdigest() != expected:
+                raise LogError(
+                    f"packed log {str(source)!r} does not hold the log recorded in {recorded_hash(path).name} "
+                    f"(sha256 {digest.hexdigest()[:12]}..., recorded {expected[:12]}...); not unpacked"
+                )
     except (lzma.LZMAError, EOFError) as err:
         raise LogError(f"packed log {str(source)!r} cannot be read ({err})") from None
     stamp = source.stat()  # the log is as new as its packed copy: not changed since (``stale``)
@@ -97,12 +126,17 @@ def open_text(path: str | Path) -> IO[str]:
 
 
 def pack(path: str | Path) -> Path:
-    """Write the packed copy of log ``path`` (atomically) and return it."""
+    """Write the packed copy of log ``path`` (atomically), then the log's SHA-256 beside it
+    (``recorded_hash``), and return the packed copy. (Killed between the two, the next
+    ``unpack`` refuses the pair rather than trust it.)"""
     path = Path(path)
     target = packed(path)
+    digest = hashlib.sha256()
     with open(path, "rb") as inp, atomic_path(target) as tmp, lzma.open(tmp, "wb", preset=6) as out:
         while chunk := inp.read(2**20):
+            digest.update(chunk)
             out.write(chunk)
+    write_text(recorded_hash(path), f"{digest.hexdigest()}  {path.name}\n")
     return target
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import lzma
 from pathlib import Path
@@ -9,7 +10,16 @@ from pathlib import Path
 import pytest
 
 from cellular_ants_env.cli import main as cli
-from cellular_ants_env.evaluation.log import EpisodeLog, LogError, open_text, pack, packed, stale, unpack
+from cellular_ants_env.evaluation.log import (
+    EpisodeLog,
+    LogError,
+    open_text,
+    pack,
+    packed,
+    recorded_hash,
+    stale,
+    unpack,
+)
 
 
 def _lines(n: int) -> bytes:
@@ -24,7 +34,32 @@ def test_pack_then_unpack_gives_the_same_bytes(tmp_path: Path) -> None:
     assert not unpack(log)  # the log is there: nothing to do
     log.unlink()
     assert unpack(log) and log.read_bytes() == _lines(500)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["episodes.jsonl", "episodes.jsonl.xz"]  # no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == [  # no temporary left
+        "episodes.jsonl",
+        "episodes.jsonl.sha256",
+        "episodes.jsonl.xz",
+    ]
+
+
+def test_pack_records_the_logs_hash_and_unpack_holds_the_copy_to_it(tmp_path: Path) -> None:
+    log = tmp_path / "episodes.jsonl"
+    log.write_bytes(_lines(40))
+    pack(log)
+    # sha256sum's line, for `xz -dk` then `sha256sum -c episodes.jsonl.sha256`
+    assert recorded_hash(log).read_text() == f"{hashlib.sha256(_lines(40)).hexdigest()}  episodes.jsonl\n"
+    log.unlink()
+    packed(log).write_bytes(lzma.compress(_lines(39)))  # a copy that is not the recorded log
+    with pytest.raises(LogError, match=r"does not hold the log recorded in episodes.jsonl.sha256"):
+        unpack(log)
+    assert not log.exists() and sorted(p.name for p in tmp_path.iterdir()) == [
+        "episodes.jsonl.sha256",
+        "episodes.jsonl.xz",
+    ]
+    recorded_hash(log).write_text("not a hash line\n")
+    with pytest.raises(LogError, match="not a sha256sum line for episodes.jsonl"):
+        unpack(log)
+    recorded_hash(log).unlink()  # a copy packed before hashes were recorded still unpacks
+    assert unpack(log) and log.read_bytes() == _lines(39)
 
 
 def test_open_text_reads_the_packed_copy_without_writing(tmp_path: Path) -> None:
