@@ -26,8 +26,7 @@ import cellular_ants_env
 from cellular_ants_env.evaluation.episode import policy_factory
 from cellular_ants_env.files import write_text
 from cellular_ants_env.render.browser import Page, find_chromium
-from cellular_ants_env.render.replay import ReplayRecorder
-from cellular_ants_env.rollout import rollout
+from cellular_ants_env.rollout import replay_episode
 
 RESULTS = Path(__file__).resolve().parent / "results"
 CASES = (("paper_dynamic", "ca_rules"), ("open_256x256_r1000", "ca_rules"), ("open_256x256_r1000", "random"))
@@ -54,16 +53,8 @@ def page_fps(chrome: str, page: Path, repeats: int = 3) -> float:
 
 def measure(scenario: str, policy: str, seed: int, chrome: str | None, folder: Path) -> dict[str, Any]:
     env = cellular_ants_env.parallel_env(scenario)
-    recorder = ReplayRecorder(env)
-    infos: list[dict[str, Any]] = []
     start = time.perf_counter()
-    record = rollout(
-        env,
-        policy_factory(policy)(env, seed=seed),
-        seed,
-        on_step=lambda _e: recorder.capture(infos[-1]),
-        on_infos=infos.append,
-    )
+    recorder, record = replay_episode(env, policy_factory(policy)(env, seed=seed), seed)
     played = time.perf_counter() - start
     start = time.perf_counter()
     page = recorder.save(folder / f"{scenario}_{policy}.html", record.metrics)

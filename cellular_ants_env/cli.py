@@ -220,8 +220,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from cellular_ants_env.render.replay import ReplayRecorder
-    from cellular_ants_env.rollout import rollout
+    from cellular_ants_env.rollout import replay_episode
 
     if Path(args.out).suffix.lower() not in (".html", ".htm"):
         raise ValueError(f"--out {str(args.out)!r}: a replay is an .html file")
@@ -233,15 +232,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         if args.policy is None:
             policy = named
     env = cellular_ants_env.parallel_env(scenario, backend=backend)
-    recorder = ReplayRecorder(env, title=f"{scenario}, {policy}, seed {seed} ({backend})")
-    infos: list[dict[str, dict[str, Any]]] = []
-    record = rollout(
-        env,
-        policy_factory(policy)(env, seed=seed),
-        seed,
-        on_step=lambda _env: recorder.capture(infos[-1]),
-        on_infos=infos.append,
-    )
+    title = f"{scenario}, {policy}, seed {seed} ({backend})"
+    recorder, record = replay_episode(env, policy_factory(policy)(env, seed=seed), seed, title)
     path = recorder.save(args.out, record.metrics)
     print(f"{scenario} with {policy}, seed {seed}: {recorder.frames} frames -> {path} ({path.stat().st_size:,} bytes)")
     if logged is not None and isinstance(logged.get("metrics"), dict):

@@ -16,6 +16,7 @@ from typing import Any
 from cellular_ants_env.env.parallel import CellularAntsEnv
 from cellular_ants_env.policies.base import BasePolicy, ReportsRuleFamilies
 from cellular_ants_env.policies.rules import FAMILY_NAMES
+from cellular_ants_env.render.replay import ReplayRecorder
 from cellular_ants_env.types import MOORE_OF_ACTION
 
 
@@ -102,3 +103,15 @@ def rollout(
     for g, group in enumerate(groups):
         group.arrival_steps = arrivals[g * size : (g + 1) * size]
     return EpisodeRecord(scenario.name, seed, metrics, groups)
+
+
+def replay_episode(
+    env: CellularAntsEnv, policy: BasePolicy, seed: int, title: str | None = None
+) -> tuple[ReplayRecorder, EpisodeRecord]:
+    """Play one episode as :func:`rollout` does, keeping every frame for an HTML replay; returns
+    the ``render.replay.ReplayRecorder`` (``save(path, record.metrics)`` writes the page) and
+    the record."""
+    recorder = ReplayRecorder(env, title=title)
+    infos: list[dict[str, dict[str, Any]]] = []
+    record = rollout(env, policy, seed, on_step=lambda _env: recorder.capture(infos[-1]), on_infos=infos.append)
+    return recorder, record
