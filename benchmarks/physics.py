@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import cellular_ants_env as ca
+from cellular_ants_env.config import DRIVES
 from cellular_ants_env.files import write_text
 from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.rollout import rollout
@@ -91,6 +92,49 @@ def acceptance_table(rows: list[dict[str, Any]], names: tuple[str, ...]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def run_drive(job: tuple[str, int, str]) -> dict[str, Any]:
+    """One CA-rule episode on bodies with ``drive`` (``PhysicsOptions.drive``)."""
+    scenario, seed, drive = job
+    env = ca.parallel_env(scenario, backend="physics", drive=drive)
+    record = rollout(env, CARulePolicy(env, seed=seed), seed)
+    return {"scenario": scenario, "seed": seed, "drive": drive, "metrics": record.metrics}
+
+
+def drive_table(rows: list[dict[str, Any]]) -> str:
+    """The two drives side by side on the same episodes (the docs make theirs from
+    ``physics_drive.json`` with this): all home, contacts, makespan, path length, and how many
+    episodes end exactly as with the dynamic drive."""
+    lines = [
+        "| scenario | drive | episodes | all home | robot-obstacle contacts | robot-robot contacts | makespan (steps) "
+        "| path length (cells, mean) | same end as dynamic |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    dynamic = {(r["scenario"], r["seed"]): r["metrics"] for r in rows if r["drive"] == "dynamic"}
+    for name in dict.fromkeys(r["scenario"] for r in rows):
+        for drive in DRIVES:
+            eps = [r for r in rows if r["scenario"] == name and r["drive"] == drive]
+            if not eps:
+                continue
+            m = [e["metrics"] for e in eps]
+            spans = [x["makespan"] for x in m]
+            same = sum(
+                all(e["metrics"][k] == dynamic[(name, e["seed"])][k] for k in ("success", "makespan", "steps"))
+                for e in eps
+            )
+            lines.append(
+                f"| {name} | {drive} | {len(m)} | {sum(x['success'] for x in m)}/{len(m)} "
+                f"| {sum(x['obstacle_contacts'] for x in m)} | {sum(x['robot_contacts'] for x in m)} "
+                f"| {min(spans)}-{max(spans)} | {statistics.mean(x['path_length'] for x in m):.1f} "
+                f"| {same}/{len(m)} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def drive_tables(result: dict[str, Any]) -> str:
+    """The tables of ``physics_drive.json``: the episodes, then the speed (the same run)."""
+    return drive_table(result["episodes"]) + "\n" + speed_table(result["speed"])
+
+
 def run_family(job: tuple[str, str]) -> dict[str, Any]:
     scenario, backend = job
     env = ca.parallel_env(scenario, backend=backend)
@@ -121,9 +165,9 @@ def family_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def speed_run(scenario: str, steps: int, truth: bool) -> dict[str, float]:
+def speed_run(scenario: str, steps: int, truth: bool, drive: str = "dynamic") -> dict[str, float]:
     """One timed run of ``steps`` CA steps (the episode ends earlier if every robot is home)."""
-    env = ca.parallel_env(scenario, backend="physics", max_cycles=steps, physics={"sensor_truth": truth})
+    env = ca.parallel_env(scenario, backend="physics", max_cycles=steps, sensor_truth=truth, drive=drive)
     policy = CARulePolicy(env, seed=0)
     observations, _ = env.reset(seed=0)
     sim: Any = env.simulation
@@ -153,23 +197,35 @@ def speed(repeats: int, quick: bool) -> list[dict[str, Any]]:
     rows = []
     for label, scenario, robots in SPEED_RUNS:
         steps = {10: 120, 100: 40, 1000: 20}[robots] // (2 if quick else 1)
-        for truth in (False, True):
-            runs = [speed_run(scenario, steps, truth) for _ in range(repeats)]
+        for drive, truth in (("dynamic", False), ("dynamic", True), ("kinematic", False)):
+            runs: list[dict[str, float]] = []
+            for _ in range(repeats):
+                runs.append(speed_run(scenario, steps, truth, drive))
             median = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-            rows.append({"label": label, "scenario": scenario, "robots": robots, "sensor_truth": truth, **median})
+            rows.append(
+                {
+                    "label": label,
+                    "scenario": scenario,
+                    "robots": robots,
+                    "sensor_truth": truth,
+                    "drive": drive,
+                    **median,
+                }
+            )
     return rows
 
 
 def speed_table(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| e-pucks | scenario | truth | real-time factor | CA steps/s | physics s / sim s | sensors s / sim s "
+        "| e-pucks | scenario | drive | truth | real-time factor | CA steps/s | physics s / sim s | sensors s / sim s "
         "| truth s / sim s | rest s / sim s |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|",
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         per = r["sim_s"]
         lines.append(
-            f"| {r['robots']:,} | {r['scenario']} | {'on' if r['sensor_truth'] else 'off'} | {r['rtf']:.1f} "
+            f"| {r['robots']:,} | {r['scenario']} | {r.get('drive', 'dynamic')} "
+            f"| {'on' if r['sensor_truth'] else 'off'} | {r['rtf']:.1f} "
             f"| {r['ca_steps_per_s']:.1f} | {r['physics_s'] / per:.4f} | {r['sensors_s'] / per:.4f} "
             f"| {r['truth_s'] / per:.4f} | {r['rest_s'] / per:.4f} |"
         )
@@ -184,10 +240,27 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=None, help="speed repeats (default 5, quick 1)")
     parser.add_argument("--skip-speed", action="store_true", help="acceptance runs only")
     parser.add_argument("--skip-acceptance", action="store_true", help="speed runs only")
+    parser.add_argument(
+        "--drives",
+        action="store_true",
+        help="only the drives compared: the acceptance episodes and the speed runs with both (physics_drive.json)",
+    )
     args = parser.parse_args()
     webots_seeds, paper_seeds = (2, 1) if args.quick else (10, 5)
     jobs = [(n, s) for n in WEBOTS for s in range(webots_seeds)] + [(n, s) for n in PAPER for s in range(paper_seeds)]
     RESULTS.mkdir(parents=True, exist_ok=True)
+    if args.drives:  # the two drives on the same episodes, and their speed in the same run
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            drive_rows = list(pool.map(run_drive, [(n, s, d) for n, s in jobs for d in DRIVES]))
+        result = {
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "load": os.getloadavg()[0],
+            "episodes": drive_rows,
+            "speed": speed(args.repeats or (1 if args.quick else 5), args.quick),
+        }
+        write_text(RESULTS / "physics_drive.json", json.dumps(result, indent=1) + "\n")
+        print(drive_tables(result))
+        return
     if not args.skip_acceptance:
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
             rows = list(pool.map(run_one, jobs))

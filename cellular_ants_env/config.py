@@ -36,6 +36,10 @@ def _bounded(name: str, value: object, minimum: float, maximum: float) -> float:
     return number
 
 
+#: The physics backend's drive models (``PhysicsOptions.drive``).
+DRIVES: Final[tuple[str, ...]] = ("dynamic", "kinematic")
+
+
 @dataclass(frozen=True)
 class PhysicsOptions:
     """Options of the physics backend (e-puck bodies in pymunk; lengths in mm, times in s).
@@ -64,6 +68,11 @@ class PhysicsOptions:
         sensor_truth: compute the true Moore states (a swept-body test per direction) every
             step for ``infos`` and the sensor error rate.
         render_rays: draw the IR rays in ``rgb_array`` frames.
+        drive: ``"dynamic"`` (the default: each body is pulled by a kinematic control body through
+            a pivot and a gear joint of the e-puck's traction and torque, so a push slows it) or
+            ``"kinematic"`` (the wheel speeds set each body's velocity directly at every control
+            update, as Webots' 2-D kinematic mode does: no joints, unlimited traction; contacts
+            still stop bodies between updates). A modelling choice, see the physics page.
     """
 
     cell_mm: float | None = None
@@ -77,6 +86,7 @@ class PhysicsOptions:
     body_gap_mm: float = 4.0
     sensor_truth: bool = True
     render_rays: bool = False
+    drive: str = "dynamic"
 
     def __post_init__(self) -> None:
         if self.cell_mm is not None:
@@ -98,6 +108,7 @@ class PhysicsOptions:
             self.substeps(MAX_CELL_MM)  # a set step length: its substeps are known now
         for name in ("ir_noise", "ground_noise", "sensor_truth", "render_rays"):
             object.__setattr__(self, name, check_flag(f"physics.{name}", getattr(self, name)))
+        check_choice("physics.drive", self.drive, DRIVES)
 
     def seconds_per_step(self, cell_mm: float) -> float:
         """Simulated seconds of one CA step on cells of ``cell_mm``."""

@@ -89,8 +89,13 @@ class Arena:
         n_robots: int,
         cell: float,
         ellipses: FloatArr | None = None,
+        drive: str = "dynamic",
     ) -> None:
         self.cell = cell
+        #: ``"dynamic"``: each body follows a kinematic control body through a pivot and a gear
+        #: joint (the e-puck's traction and torque); ``"kinematic"``: no joints, the drive sets
+        #: the body's own velocity (``drive_inside``).
+        self.drive = drive
         self.height, self.width = static_mask.shape
         space = self.space = pymunk.Space()
         space.iterations = 10
@@ -107,12 +112,16 @@ class Arena:
             shape.friction, shape.elasticity = 0.5, 0.0
             shape.collision_type = ROBOT_TYPE
             shape.filter = pymunk.ShapeFilter(group=i + 1, categories=CAT_ROBOT)
+            self.robots.append(body)
+            if drive == "kinematic":  # the drive sets the body's velocity itself
+                self.controls.append(body)
+                self._robot_parts.append((body, shape))
+                continue
             control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
             pivot = pymunk.PivotJoint(control, body, (0, 0), (0, 0))
             gear = pymunk.GearJoint(control, body, 0.0, 1.0)
             for joint, force in ((pivot, TRACTION), (gear, TORQUE)):
                 joint.max_bias, joint.max_force = 0.0, force
-            self.robots.append(body)
             self.controls.append(control)
             self._robot_parts.append((body, shape, control, pivot, gear))
         self.shape_robot = {parts[1]: i for i, parts in enumerate(self._robot_parts)}
@@ -192,10 +201,11 @@ class Arena:
     def add_robots(self, robots: npt.NDArray[np.int64], points: FloatArr, angles: FloatArr) -> None:
         """Put robots ``robots`` (not in the space yet) at ``points`` ``(K, 2)`` mm, ``angles``."""
         for i, (x, y), angle in zip(robots.tolist(), points.tolist(), angles.tolist()):
-            body, shape, control, pivot, gear = self._robot_parts[i]
-            body.position = control.position = (x, y)
-            body.angle = control.angle = angle
-            self.space.add(body, shape, control, pivot, gear)
+            parts = self._robot_parts[i]
+            for body in (parts[0], *parts[2:3]):  # the robot's body, and its control body with the dynamic drive
+                body.position = (x, y)
+                body.angle = angle
+            self.space.add(*parts)
             self.in_space[i] = True
         self._rows = None
 
@@ -244,8 +254,8 @@ class Arena:
 
     def drive_inside(self, vx: FloatArr, vy: FloatArr, angular: FloatArr) -> None:
         """Set the control bodies' velocities (mm/s) and angular velocities of the robots in
-        the space, ``(K,)`` arrays in ``inside`` order; other bodies keep the velocities of
-        the last read."""
+        the space (with the kinematic drive, the robot bodies' own), ``(K,)`` arrays in
+        ``inside`` order; other bodies keep the velocities of the last read."""
         records = self._velocity_records
         target = self._control_rows
         records[target, VEL_AT] = vx

@@ -128,7 +128,7 @@ class PhysicsBackend(CABackend):
             footprint[cells[0, :, 0], cells[0, :, 1]] = True
             movers.append((track, footprint))
         boxes, self.ellipses = static_geometry(scenario, self.cell)
-        self.arena = Arena(boxes, movers, world.n_robots, self.cell, self.ellipses)
+        self.arena = Arena(boxes, movers, world.n_robots, self.cell, self.ellipses, drive=pc.drive)
         frame = np.ones((world.padded_height, world.padded_width), dtype=bool)
         frame[1:-1, 1:-1] = boxes
         self._boxes = frame.reshape(-1)  # (Hp * Wp,) cells the IR rays meet as boxes
