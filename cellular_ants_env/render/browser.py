@@ -8,9 +8,11 @@ Debian's ``chromium`` (``apt-get install chromium``) or any Chrome on ``PATH``.
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -54,7 +56,7 @@ class Page:
         self.errors: list[str] = []
         #: every console message, as ``(level, text)``
         self.console: list[tuple[str, str]] = []
-        self._profile = tempfile.TemporaryDirectory(prefix="cellular-ants-chromium-")
+        self._profile = tempfile.TemporaryDirectory(prefix="cellular-ants-chromium-", ignore_cleanup_errors=True)
         to_browser_r, self._to_browser = os.pipe()
         self._from_browser, from_browser_w = os.pipe()
         # Chromium reads fd 3 and writes fd 4: dup the pipe ends to those numbers in the child
@@ -70,6 +72,7 @@ class Page:
             args,
             pass_fds=(3, 4),
             preexec_fn=child_fds,  # the fds must be 3 and 4 in Chromium
+            start_new_session=True,  # its helper processes in one group: close() stops them all
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
@@ -99,19 +102,25 @@ class Page:
         self.close()
 
     def close(self) -> None:
-        """Stop Chromium and remove its profile."""
-        if self._process.poll() is None:
-            self._process.terminate()
+        """Stop Chromium and its helper processes, and remove its profile."""
+        group = self._process.pid  # its own session: the group id is its pid
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(group, sig)
             try:
                 self._process.wait(10)
+                break
             except subprocess.TimeoutExpired:
-                self._process.kill()
-                self._process.wait()
+                continue
         for fd in (self._to_browser, self._from_browser):
-            try:
+            with contextlib.suppress(OSError):
                 os.close(fd)
-            except OSError:
-                pass
+        # a helper that has not exited yet may still write into the profile: try a few times
+        for _ in range(20):
+            shutil.rmtree(self._profile.name, ignore_errors=True)
+            if not os.path.exists(self._profile.name):
+                break
+            time.sleep(0.1)
         self._profile.cleanup()
 
     # -- the protocol

@@ -198,3 +198,13 @@ def test_a_broken_replay_says_so_in_the_page_and_the_console(tmp_path: Path) -> 
         page.wait_for("document.getElementById('status').textContent !== ''", timeout=20)
         assert "cannot play this replay" in page.evaluate("document.getElementById('status').textContent")
         assert page.errors  # the test above would see this
+
+
+def test_a_closed_page_leaves_no_chromium_process_or_profile() -> None:
+    with Page(chromium=chromium()) as page:
+        page.open("about:blank")
+        group, profile = page._process.pid, page._profile.name
+        assert Path(profile).is_dir()
+    assert not Path(profile).exists()
+    with pytest.raises(ProcessLookupError):  # the whole process group is gone
+        os.killpg(group, 0)
