@@ -104,14 +104,15 @@ class Page:
     def close(self) -> None:
         """Stop Chromium and its helper processes, and remove its profile."""
         group = self._process.pid  # its own session: the group id is its pid
-        for sig in (signal.SIGTERM, signal.SIGKILL):
-            with contextlib.suppress(ProcessLookupError, PermissionError):
-                os.killpg(group, sig)
-            try:
-                self._process.wait(10)
-                break
-            except subprocess.TimeoutExpired:
-                continue
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(group, signal.SIGTERM)
+        try:
+            self._process.wait(10)
+        except subprocess.TimeoutExpired:
+            pass
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(group, signal.SIGKILL)  # whatever of the group is left, the main process or a helper
+        self._process.wait()
         for fd in (self._to_browser, self._from_browser):
             with contextlib.suppress(OSError):
                 os.close(fd)

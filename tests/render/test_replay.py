@@ -206,5 +206,17 @@ def test_a_closed_page_leaves_no_chromium_process_or_profile() -> None:
         group, profile = page._process.pid, page._profile.name
         assert Path(profile).is_dir()
     assert not Path(profile).exists()
-    with pytest.raises(ProcessLookupError):  # the whole process group is gone
-        os.killpg(group, 0)
+    assert live_in_group(group) == []  # helpers gone too (a zombie left to init is not alive)
+
+
+def live_in_group(group: int) -> list[int]:
+    """Processes of process group ``group`` that are not zombies (from /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == group and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
