@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 import cellular_ants_env as ca
+from cellular_ants_env.evaluation.log import record_hash
 from cellular_ants_env.evaluation.stats import wilson
 from cellular_ants_env.files import write_bytes, write_text
 from cellular_ants_env.policies import CARulePolicy
@@ -216,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     heldout_json = json.dumps(heldout_rows, indent=1).encode()
     write_bytes(args.out / "heldout.json.xz", lzma.compress(heldout_json))
     # its hash, as sha256sum writes it: `xz -dk heldout.json.xz && sha256sum -c heldout.json.sha256`
-    write_text(args.out / "heldout.json.sha256", f"{hashlib.sha256(heldout_json).hexdigest()}  heldout.json\n")
+    record_hash(args.out / "heldout.json", hashlib.sha256(heldout_json).hexdigest())
     write_text(args.out / "heldout.md", heldout_md + "\n" + drawn)
     print(paper_md)
     print()

@@ -227,8 +227,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     scenario, policy, seed, backend = args.scenario, args.policy or "ca_rules", args.seed, args.backend
     logged: dict[str, Any] | None = None
     if args.log is not None:
-        scenario, named, seed, backend = logged_episode(args.log, args.index)
-        logged = logged_record(args.log, args.index)  # a dict: logged_episode checked it
+        logged = logged_record(args.log, args.index)
+        scenario, named, seed, backend = episode_of(logged, args.log, args.index)
         if args.policy is None:
             policy = named
     env = cellular_ants_env.parallel_env(scenario, backend=backend)
@@ -268,11 +268,15 @@ def logged_record(log: Path, index: int) -> Any:
 
 
 def logged_episode(log: Path, index: int) -> tuple[str, str, int, str]:
-    """``(scenario, policy, seed, backend)`` of record ``index`` of a JSON-lines episode log.
+    """``(scenario, policy, seed, backend)`` of record ``index`` of a JSON-lines episode log."""
+    return episode_of(logged_record(log, index), log, index)
+
+
+def episode_of(record: Any, log: Path, index: int) -> tuple[str, str, int, str]:
+    """``(scenario, policy, seed, backend)`` of ``record`` (record ``index`` of ``log``), checked.
 
     A log is data from anyone: a record may name only a built-in policy (``POLICIES``), and
     nothing in it is imported; any other policy must be given on the command line."""
-    record = logged_record(log, index)
     fields = {"scenario": str, "policy": str, "seed": int}
     if not isinstance(record, dict) or any(not isinstance(record.get(k), t) for k, t in fields.items()):
         raise ValueError(f"{log}: record {index} needs scenario (text), policy (text) and seed (integer)")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import io
 import json
 import re
@@ -47,6 +48,7 @@ JSON_TABLES = {
 }
 
 
+@functools.cache
 def benchmark_module(name: str) -> Any:
     """``benchmarks/NAME.py`` as a module (its table functions are pure)."""
     import importlib.util
@@ -171,11 +173,10 @@ def card_names() -> list[str]:
     return [*ca.PRESETS, *ca.FAMILIES]
 
 
-def _picture(scenario: Any) -> bytes:
-    import cellular_ants_env as ca
+def _picture(env: Any) -> bytes:
+    """The env's map after ``reset(seed=0)``, as PNG bytes."""
     from cellular_ants_env.render.png import png_bytes
 
-    env = ca.parallel_env(scenario, render_mode="rgb_array")
     env.reset(seed=0)
     frame = env.render()
     assert isinstance(frame, np.ndarray)
@@ -190,7 +191,7 @@ def env_card(name: str) -> tuple[str, bytes]:
     family = ca.FAMILIES.get(name)
     seed = None if family is None else (TRAIN_SEEDS.start if family.trainable else family.heldout_seeds.start)
     scenario_name = name if family is None else f"{name}/{seed}"
-    env = ca.parallel_env(scenario_name)
+    env = ca.parallel_env(scenario_name, render_mode="rgb_array")
     scenario = env.scenario
     space = env.observation_space(env.possible_agents[0])
     low, high = np.asarray(space.low), np.asarray(space.high)
@@ -278,7 +279,7 @@ def env_card(name: str) -> tuple[str, bytes]:
         "[the changelog](../changelog.md).",
         "",
     ]
-    return "\n".join(lines), _picture(scenario)
+    return "\n".join(lines), _picture(env)
 
 
 def tutorial_page(script: Path, output: str, seconds: float) -> str:

@@ -89,19 +89,15 @@ def test_the_pictures_a_table_links_point_into_the_sites_results(generate: Modul
     assert links and all(link.startswith("../results/failure_kind_") for link in links)
 
 
-def benchmark(name: str) -> ModuleType:
-    return load(ROOT / "benchmarks" / f"{name}.py")
-
-
-def test_the_committed_result_tables_are_what_their_json_makes() -> None:
+def test_the_committed_result_tables_are_what_their_json_makes(generate: ModuleType) -> None:
     """Each committed markdown table is its script's table of the committed JSON: a rerun whose
     JSON was committed without its table (or a table mended by hand) fails here."""
-    reproduction = benchmark("paper_reproduction")
+    reproduction = generate.benchmark_module("paper_reproduction")
     rows = json.loads((RESULTS / "paper_reproduction.json").read_text())
     assert (RESULTS / "paper_reproduction.md").read_text() == reproduction.paper_table(rows) + "\n"
     heldout = json.loads(lzma.decompress((RESULTS / "heldout.json.xz").read_bytes()))
     assert (RESULTS / "heldout.md").read_text().startswith(reproduction.heldout_table(heldout) + "\n")
-    physics = benchmark("physics")
+    physics = generate.benchmark_module("physics")
     rows = json.loads((RESULTS / "physics_acceptance.json").read_text())
     presets = [r for r in rows if "backend" not in r]
     families = [r for r in rows if "backend" in r]

@@ -66,6 +66,13 @@ def recorded_hash(path: str | Path) -> Path:
     return path.with_name(path.name + ".sha256")
 
 
+def record_hash(path: str | Path, digest: str) -> Path:
+    """Write ``digest`` (the SHA-256 of file ``path``, hex) to ``recorded_hash(path)`` as
+    ``sha256sum`` writes it; returns that file."""
+    path = Path(path)
+    return write_text(recorded_hash(path), f"{digest}  {path.name}\n")
+
+
 def _recorded(path: Path) -> str | None:
     """The digest recorded for log ``path``, if there is a record."""
     record = recorded_hash(path)
@@ -136,7 +143,7 @@ def pack(path: str | Path) -> Path:
         while chunk := inp.read(2**20):
             digest.update(chunk)
             out.write(chunk)
-    write_text(recorded_hash(path), f"{digest.hexdigest()}  {path.name}\n")
+    record_hash(path, digest.hexdigest())
     return target
 
 

@@ -35,7 +35,7 @@ import numpy.typing as npt
 from cellular_ants_env.core.world import MOVER, WALL, World
 from cellular_ants_env.core.world import NEST as NEST_BIT
 from cellular_ants_env.files import write_text
-from cellular_ants_env.render.frames import GROUP_COLOURS, MOVING, NEST, OBSTACLE, PHEROMONE_HIGH, PHEROMONE_LOW
+from cellular_ants_env.render.frames import GROUP_COLOURS, MOVING, NEST, OBSTACLE, pheromone_colour
 from cellular_ants_env.types import MOVES
 
 #: Cell codes of the static layer.
@@ -135,8 +135,8 @@ class ReplayRecorder:
                 "wall": list(OBSTACLE),
                 "mover": list(MOVING),
                 "nest": list(NEST),
-                "pheromone_low": PHEROMONE_LOW.tolist(),
-                "pheromone_high": PHEROMONE_HIGH.tolist(),
+                # the frames' own colour of each stored level (0 is free: white)
+                "pheromone": pheromone_colour(np.arange(min(self.levels, 127) + 1), self.levels).tolist(),
             },
             "metrics": {str(k): _plain(v) for k, v in (metrics or {}).items()},
             "static": _pack(self._static),
@@ -268,12 +268,7 @@ async function main() {
   const ctx = canvas.getContext("2d");
   const base = document.createElement("canvas"); base.width = W; base.height = H;
   const bctx = base.getContext("2d"), image = bctx.createImageData(W, H);
-  const C = D.colours, lo = C.pheromone_low, hi = C.pheromone_high;
-  const lut = [];
-  for (let v = 0; v <= 127; v++) {
-    const f = Math.min(v, D.levels) / Math.max(D.levels, 1);
-    lut.push(v === 0 ? [255, 255, 255] : [0, 1, 2].map(j => Math.round(lo[j] + (hi[j] - lo[j]) * f)));
-  }
+  const C = D.colours, lut = C.pheromone;  // lut[level]: the colour render_rgb gives that level
   const groupColour = C.groups.map(rgb);
   const scrub = document.getElementById("scrub"), stepLabel = document.getElementById("step");
   const live = document.getElementById("live"), ids = document.getElementById("ids");

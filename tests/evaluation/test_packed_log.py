@@ -84,10 +84,15 @@ def test_a_packed_log_that_inflates_too_far_or_is_broken_is_refused_whole(tmp_pa
     assert not log.exists() or log.read_bytes() == b""
 
 
+def quick_greedy_leaderboard(out: Path) -> list[str]:
+    """The command line of a quick protocol-1 leaderboard of ``greedy`` into ``out``."""
+    argv = ["leaderboard", "--quick", "--protocol", "1", "--policies", "greedy", "--workers", "1"]
+    return [*argv, "--out", str(out), "--no-progress", "--no-plots"]
+
+
 def test_the_leaderboard_resumes_from_a_packed_log_and_repacks_it(tmp_path: Path) -> None:
     out = tmp_path / "lb"
-    argv = ["leaderboard", "--quick", "--protocol", "1", "--policies", "greedy", "--workers", "1"]
-    argv += ["--out", str(out), "--no-progress", "--no-plots"]
+    argv = quick_greedy_leaderboard(out)
     assert cli(argv) == 0
     log = out / "episodes.jsonl"
     first = log.read_bytes()
@@ -103,8 +108,7 @@ def test_the_leaderboard_resumes_from_a_packed_log_and_repacks_it(tmp_path: Path
 
 def test_a_run_that_appends_nothing_leaves_the_packed_copy_alone(tmp_path: Path) -> None:
     out = tmp_path / "lb"
-    argv = ["leaderboard", "--quick", "--protocol", "1", "--policies", "greedy", "--workers", "1"]
-    argv += ["--out", str(out), "--no-progress", "--no-plots"]
+    argv = quick_greedy_leaderboard(out)
     assert cli(argv) == 0
     log = out / "episodes.jsonl"
     pack(log)
