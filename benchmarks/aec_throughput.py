@@ -14,8 +14,6 @@ import argparse
 import contextlib
 import io
 import json
-import os
-import platform
 import re
 import statistics
 import time
@@ -27,6 +25,7 @@ from pettingzoo.utils import conversions, wrappers
 
 import cellular_ants_env as ca
 from cellular_ants_env.files import write_text
+from cellular_ants_env.speed import machine
 
 RESULTS = Path(__file__).resolve().parent / "results" / "aec_throughput.json"
 SCENARIOS = ("paper_rect", "open_256x256_r100")
@@ -45,14 +44,6 @@ def measure(make: Any, scenario: str) -> tuple[float, float]:
     turns = float(re.search(r"([0-9.eE+]+) turns per second", text).group(1))  # type: ignore[union-attr]
     cycles = float(re.search(r"([0-9.eE+]+) cycles per second", text).group(1))  # type: ignore[union-attr]
     return turns, cycles
-
-
-def cpu_model() -> str:
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor()
 
 
 def table(result: dict[str, Any]) -> str:
@@ -90,13 +81,7 @@ def main() -> None:
             }
         rows.append(row)
     result = {
-        "machine": {
-            "python": platform.python_version(),
-            "platform": platform.platform(),
-            "cpu": cpu_model(),
-            "cpus": os.cpu_count(),
-            "load": os.getloadavg()[0],
-        },
+        "machine": machine(),
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "repeats": args.repeats,
         "rows": rows,

@@ -19,7 +19,6 @@ import argparse
 import importlib.util
 import json
 import os
-import platform
 import statistics
 import time
 from collections.abc import Callable
@@ -30,7 +29,7 @@ import numpy as np
 
 import cellular_ants_env as ca
 from cellular_ants_env.files import write_text
-from cellular_ants_env.speed import api_seconds_per_step
+from cellular_ants_env.speed import api_seconds_per_step, machine
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 RESULTS = Path(__file__).resolve().parent / "results" / "interop_throughput.json"
@@ -159,7 +158,7 @@ def main() -> None:
         "steps": steps,
         "repeats": repeats,
         "torch_threads": 1,
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
+        "machine": machine(),
         "rows": rows,
     }
     write_text(args.out, json.dumps(result, indent=2))

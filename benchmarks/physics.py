@@ -42,6 +42,7 @@ from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.rollout import rollout
 from cellular_ants_env.scenarios import FAMILIES
 from cellular_ants_env.scenarios.procedural import PAPER_FAMILIES
+from cellular_ants_env.speed import machine
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from paper_reproduction import summarise
@@ -255,6 +256,7 @@ def main() -> None:
         result = {
             "date": time.strftime("%Y-%m-%d %H:%M:%S"),
             "load": os.getloadavg()[0],
+            "machine": machine(),
             "episodes": drive_rows,
             "speed": speed(args.repeats or (1 if args.quick else 5), args.quick),
         }

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import subprocess
 import tempfile
 import time
@@ -27,6 +25,7 @@ from cellular_ants_env.evaluation.episode import policy_factory
 from cellular_ants_env.files import write_text
 from cellular_ants_env.render.browser import Page, find_chromium
 from cellular_ants_env.rollout import replay_episode
+from cellular_ants_env.speed import machine
 
 RESULTS = Path(__file__).resolve().parent / "results"
 CASES = (("paper_dynamic", "ca_rules"), ("open_256x256_r1000", "ca_rules"), ("open_256x256_r1000", "random"))
@@ -103,14 +102,7 @@ def main() -> None:
     if chrome:
         version = subprocess.run([chrome, "--version"], capture_output=True, text=True, check=False).stdout.strip()
     result = {
-        "machine": {
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-            "load": os.getloadavg()[0],
-            "browser": version,
-        },
+        "machine": {**machine(), "browser": version},
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "replays": rows,
     }

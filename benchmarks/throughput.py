@@ -18,9 +18,9 @@ Markdown tables.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -29,13 +29,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pogema_peer
 
 import cellular_ants_env as ca
 from cellular_ants_env.core import jit
 from cellular_ants_env.files import write_text
-from cellular_ants_env.speed import api_seconds_per_step, raw_seconds_per_step
+from cellular_ants_env.speed import api_seconds_per_step, describe_machine, machine, raw_seconds_per_step
 
 API_CASES = ("paper_rect", "open_70x70_r10", "open_256x256_r100", "open_256x256_r1000")
 AREA_CASES = ("open_32x32_r100", "open_64x64_r100", "open_128x128_r100", "open_256x256_r100", "open_512x512_r100")
@@ -84,7 +83,7 @@ def tables(payload: dict[str, Any]) -> str:
     POGEMA (when it ran), the API and raw step with and without slot swaps, the raw step by size."""
     rows, scaling = payload["throughput"], payload["scaling"]
     peer, numpy_path = payload["pogema"]["env_steps_per_s"], payload["numpy_path_api_env_steps_per_s"]
-    out: list[str] = []
+    out: list[str] = [describe_machine(payload["machine"]), ""] if describe_machine(payload["machine"]) else []
     if peer:
         out += [
             "against POGEMA's PettingZoo wrapper, same run (env-steps/s, slot swaps on):",
@@ -98,6 +97,16 @@ def tables(payload: dict[str, Any]) -> str:
                 f"| {ours} | {r['robots']:,} | {mine:,.0f} | {slow:,.0f} | {theirs} | {peer[theirs]:,.0f} "
                 f"| {mine / peer[theirs]:.1f}x | {slow / peer[theirs]:.1f}x |"
             )
+        out.append("")
+    if all("api_agent_steps_per_s_in_place" in r for r in rows):
+        out += [
+            'infos="in_place" (one info dict per robot, updated; slot swaps on), API agent-steps/s:',
+            '| scenario | robots | infos="fresh" (default) | infos="in_place" | ratio |',
+            "|---|---:|---:|---:|---:|",
+        ]
+        for r in rows:
+            fresh, shared = r["api_agent_steps_per_s"], r["api_agent_steps_per_s_in_place"]
+            out.append(f"| {r['scenario']} | {r['robots']:,} | {fresh:,.0f} | {shared:,.0f} | {shared / fresh:.2f}x |")
         out.append("")
     for suffix, title in (("", "default (slot swaps on)"), ("_no_swaps", "slot_swaps=False")):
         out += [
@@ -139,6 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         n = ca.get_scenario(name).n_robots
         steps = steps_for(n, budget)
         row: dict[str, Any] = {"scenario": name, "robots": n, "steps": steps}
+        in_place = median_time(functools.partial(time_api, infos="in_place"), name, steps, repeats)
+        row["api_agent_steps_per_s_in_place"] = n / in_place
         for swaps, suffix in ((True, ""), (False, "_no_swaps")):
             api = median_time(time_api, name, steps, repeats, swaps)
             raw = median_time(time_raw, name, steps, repeats, swaps)
@@ -170,12 +181,7 @@ def main(argv: list[str] | None = None) -> int:
 
     first = first_step_seconds() if jit.AVAILABLE else {}
     payload = {
-        "machine": {
-            "python": sys.version.split()[0],
-            "numpy": np.__version__,
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-        },
+        "machine": machine(),
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "repeats": repeats,
         "kernels": "numba" if jit.AVAILABLE else "numpy",

@@ -21,12 +21,14 @@ import numpy as np
 
 from cellular_ants_env.core import jit
 from cellular_ants_env.files import write_text
-from cellular_ants_env.training.vec_env import CellularAntsVecEnv
+from cellular_ants_env.speed import describe_machine, machine
 
 RESULTS = Path(__file__).resolve().parent / "results" / "vec_throughput.json"
 
 
 def agent_steps_per_s(n_envs: int, swaps: bool, steps: int, seed: int, kernels: str = "auto") -> float:
+    from cellular_ants_env.training.vec_env import CellularAntsVecEnv  # the [train] extra; the table needs none
+
     env = CellularAntsVecEnv("paper_rect", n_envs=n_envs, seed=seed, slot_swaps=swaps, kernels=kernels)
     env.reset()
     pool = np.random.default_rng(seed).integers(0, 9, size=(16, env.num_envs))
@@ -36,6 +38,16 @@ def agent_steps_per_s(n_envs: int, swaps: bool, steps: int, seed: int, kernels: 
     for k in range(steps):
         env.step(pool[k % 16])
     return steps * env.num_envs / (time.perf_counter() - start)
+
+
+def table(result: dict[str, Any]) -> str:
+    """The table of a ``vec_throughput.json`` (the docs make theirs from the JSON with this)."""
+    lines = [describe_machine(result.get("machine", {})), ""] if describe_machine(result.get("machine", {})) else []
+    lines += ["| environments | slots | slot swaps | kernels | agent-steps/s |", "|---:|---:|---|---|---:|"]
+    for r in result["results"]:
+        shown = "on" if r["slot_swaps"] else "off"
+        lines.append(f"| {r['n_envs']} | {r['slots']:,} | {shown} | {r['kernels']} | {r['agent_steps_per_s']:,.0f} |")
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,12 +66,10 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(
             {"n_envs": n_envs, "slots": n_envs * 10, "slot_swaps": swaps, "kernels": kernels, "agent_steps_per_s": rate}
         )
-    write_text(args.out, json.dumps({"repeats": repeats, "steps": steps, "results": rows}, indent=2))
-    print("| environments | slots | slot swaps | kernels | agent-steps/s |")
-    print("|---:|---:|---|---|---:|")
-    for r in rows:
-        shown = "on" if r["slot_swaps"] else "off"
-        print(f"| {r['n_envs']} | {r['slots']:,} | {shown} | {r['kernels']} | {r['agent_steps_per_s']:,.0f} |")
+    write_text(
+        args.out, json.dumps({"machine": machine(), "repeats": repeats, "steps": steps, "results": rows}, indent=2)
+    )
+    print(table(json.loads(args.out.read_text())))
     print(f"\nwritten to {args.out}")
     return 0
 

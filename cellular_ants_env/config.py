@@ -213,6 +213,8 @@ OPTION_TYPES: Final[tuple[type, ...]] = tuple(entry.options for entry in BACKEND
 ON_ARRIVAL: tuple[str, ...] = ("stay", "leave")
 #: How the PettingZoo envs give each robot its observation (``EnvConfig.observation_format``).
 OBSERVATION_FORMATS: tuple[str, ...] = ("box", "dict")
+#: How the PettingZoo envs hand out each robot's info dict (``EnvConfig.infos``).
+INFO_MODES: tuple[str, ...] = ("fresh", "in_place")
 
 
 @dataclass(frozen=True)
@@ -252,6 +254,13 @@ class EnvConfig:
             "action_mask": (9,) int8}``, as PettingZoo's classic envs give it (the mask is the
             infos' ``action_mask``), for libraries that read masks from the observation only
             (Tianshou's ``PettingZooEnv``, PettingZoo's SB3 action-mask recipe).
+        infos: ``"fresh"`` (the default): every step returns new info dicts, safe to keep;
+            ``"in_place"``: each robot has one info dict that every step updates in place (the
+            outer dict is new each step), about 100 ns a robot a step cheaper (10% of a step at
+            1,000 robots). Under ``"in_place"`` an info is valid until the next ``step()`` or
+            ``reset()``: copy it (``dict(info)``) to keep it. The dicts are replaced by new ones
+            when a robot is released or arrives and at a reset; a key written into one by a
+            wrapper stays until then. The values are the same in both modes.
         memory_budget: GiB the simulation's arrays may take (``backends.base.estimate_bytes``);
             a bigger scenario is refused before anything is allocated.
     """
@@ -267,6 +276,7 @@ class EnvConfig:
     on_arrival: Literal["stay", "leave"] = "stay"
     info_metrics: bool = False
     observation_format: Literal["box", "dict"] = "box"
+    infos: Literal["fresh", "in_place"] = "fresh"
     memory_budget: float = 4.0
 
     def __post_init__(self) -> None:
@@ -291,6 +301,7 @@ class EnvConfig:
         check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)
         object.__setattr__(self, "info_metrics", check_flag("info_metrics", self.info_metrics))
         check_choice("observation_format", self.observation_format, OBSERVATION_FORMATS)
+        check_choice("infos", self.infos, INFO_MODES)
 
     def options_of(self, kind: type[T]) -> T:
         """The backend options as ``kind`` (a backend reads its own options through this)."""

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import platform
 import time
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -23,10 +28,12 @@ def api_seconds_per_step(
     swaps: bool = True,
     kernels: str = "auto",
     progress: Callable[[int], None] | None = None,
+    infos: str = "fresh",
 ) -> float:
     """Seconds per env step through the ParallelEnv API (random actions, resets included);
-    ``progress(k)`` is called after every ``PROGRESS_EVERY`` steps (its time is not counted)."""
-    env = ca.parallel_env(scenario, slot_swaps=swaps, kernels=kernels)
+    ``progress(k)`` is called after every ``PROGRESS_EVERY`` steps (its time is not counted);
+    ``infos``: ``EnvConfig.infos``."""
+    env = ca.parallel_env(scenario, slot_swaps=swaps, kernels=kernels, infos=infos)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     pool = [
@@ -57,3 +64,48 @@ def raw_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = Tru
     for k in range(steps):
         sim.step(pool[k % 64])
     return (time.perf_counter() - start) / steps
+
+
+def machine() -> dict[str, Any]:
+    """What a timing depends on, for a results file: Python, numpy, the platform, the CPU model
+    and its caches (per core, from ``/sys``), the number of CPUs and the 1-minute load now.
+    Figures from machines whose entries differ are not to be mixed."""
+    return {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+        "cpu": cpu_model(),
+        "caches": cpu_caches(),
+        "cpus": os.cpu_count(),
+        "load": os.getloadavg()[0],
+    }
+
+
+def describe_machine(facts: dict[str, Any]) -> str:
+    """One line of a :func:`machine` record, for a results table ("" for an older record
+    without the CPU model)."""
+    if "cpu" not in facts:
+        return ""
+    caches = ", ".join(f"{k} {v}" for k, v in facts.get("caches", {}).items() if k in ("L2", "L3"))
+    return f"machine: {facts['cpu']}{f' ({caches})' if caches else ''}, {facts['cpus']} CPUs, load {facts['load']:.1f}"
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; elsewhere ``platform.processor()``)."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor()
+
+
+def cpu_caches(root: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> dict[str, str]:
+    """The caches of CPU 0, e.g. ``{"L1d": "32K", "L1i": "32K", "L2": "512K", "L3": "16384K"}``
+    (empty where ``/sys`` does not say)."""
+    caches: dict[str, str] = {}
+    with contextlib.suppress(OSError):
+        for index in sorted(root.glob("index*")):
+            level, kind = (index / "level").read_text().strip(), (index / "type").read_text().strip()
+            suffix = {"Data": "d", "Instruction": "i"}.get(kind, "")
+            caches[f"L{level}{suffix}"] = (index / "size").read_text().strip()
+    return caches

@@ -44,6 +44,7 @@ JSON_TABLES = {
     "policy_speed.json": ("policy_speed", "table"),
     "learned_baselines.json": ("learned_baselines", "tables"),
     "aec_throughput.json": ("aec_throughput", "table"),
+    "vec_throughput.json": ("vec_throughput", "table"),
     "physics_drive.json": ("physics", "drive_tables"),
 }
 

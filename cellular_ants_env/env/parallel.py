@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from functools import cached_property
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -68,7 +69,9 @@ class CellularAntsEnv(ParallelEnv):
       moves the robot's own observation allows (``ObservationLayout.action_masks``). The
       episode's metrics (``cellular_ants_env.EPISODE_METRICS``) come from
       ``env.episode_metrics()``; ``info_metrics=True`` also puts them in
-      ``infos[agent]["cellular_ants"]`` on the last step.
+      ``infos[agent]["cellular_ants"]`` on the last step. ``infos="in_place"``
+      (``EnvConfig.infos``) hands out one info dict per robot that each step updates in place
+      (the same values; valid until the next ``step()`` or ``reset()``).
     * *State*: ``state()`` is the ``(H, W)`` int16 grid in the paper's cell codes
       (``cellular_ants_env.types.paper_cell_codes``).
     * *Backends* (``cellular_ants_env.config.BACKENDS``): ``"grid"`` (the CA, the default)
@@ -131,11 +134,13 @@ class CellularAntsEnv(ParallelEnv):
         n = self.scenario.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(n)]
         self.agents: list[str] = []
+        self._set_agents([])
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
         self.layout: ObservationLayout = self.simulation.layout
         low, high = self.layout.bounds()
         box = spaces.Box(low, high, dtype=np.float32)
         self._dict_observations = self.config.observation_format == "dict"
+        self._infos_in_place = self.config.infos == "in_place"
         self.observation_spaces: dict[str, spaces.Space[Any]] = {
             a: spaces.Dict({"observation": box, "action_mask": spaces.Box(0, 1, (N_ACTIONS,), dtype=np.int8)})
             if self._dict_observations
@@ -147,10 +152,7 @@ class CellularAntsEnv(ParallelEnv):
         self._info_events = -1
         self._info_link_events = -1
         self._info_fixed: list[dict[str, Any]] = []
-        #: read-only (row, col) array of a flat cell of env 0, made when first asked for (``_cell``):
-        #: only the cells robots stood on, not a slot per cell of the map
-        self._padded_width = self.scenario.width + 2
-        self._cell_arrays: dict[int, npt.NDArray[np.int64]] = {}
+        self._cells = CellArrays(self.scenario.height, self.scenario.width)
 
     @property
     def world(self) -> World:
@@ -199,13 +201,12 @@ class CellularAntsEnv(ParallelEnv):
         self.simulation.reseed(self._rng)
         obs = self.simulation.reset([scenario])
         self._reset_done = True
-        self.agents = self.possible_agents[:]
-        self._agent_set = set(self.agents)
+        self._set_agents(self.possible_agents[:])
         self._live = np.arange(len(self.agents))
         infos = self._infos(self.agents, self._live, np.zeros(len(self.agents), dtype=bool), obs[0])
         if self.render_mode == "human":
             self.render()
-        return self._observations(self.agents, obs[0], infos), infos
+        return self._observations(obs[0], infos), infos
 
     def step(self, actions: ActionDict) -> tuple[dict[str, Any], ...]:
         """Apply one action per agent of ``env.agents`` and advance one CA step (see the spec card)."""
@@ -228,42 +229,48 @@ class CellularAntsEnv(ParallelEnv):
                 result.collided[0, live],
             )
             bits = None if bits is None else bits[0, live]
-        rewards = dict(zip(agents, reward_row.tolist()))
+        keyed = self._keyed
+        rewards = keyed.zipped(reward_row.tolist())
         done = bool(result.done[0])
         truncated = bool(result.truncated[0])
-        truncations = dict.fromkeys(agents, truncated)
+        truncations = keyed.filled(truncated)
         arrived_now = None  # with "leave": the robots that arrived this step, who leave
         if self.config.on_arrival == "stay":
             # every robot stays to the end; then all terminate (all home) or all are truncated
-            terminations = dict.fromkeys(agents, done and not truncated)
+            terminations = keyed.filled(done and not truncated)
         elif result.any_arrival:
             arrived_now = result.terminated[0, live]
-            terminations = dict(zip(agents, arrived_now.tolist()))
+            terminations = keyed.zipped(arrived_now.tolist())
         else:
-            terminations = dict.fromkeys(agents, False)
+            terminations = keyed.filled(False)
         infos = self._infos(agents, live, collided, observations, bits)
-        obs = self._observations(agents, observations, infos)
+        obs = self._observations(observations, infos)
         if done:
             if self.config.info_metrics:
                 metrics = self.simulation.episode_metrics(0)
                 for info in infos.values():
                     info["cellular_ants"] = dict(metrics)
-            self.agents, self._live, self._agent_set = [], live[:0], set()
+            self._live = live[:0]
+            self._set_agents([])
         elif arrived_now is not None and arrived_now.any():  # leave: the arrived robots go
             keep = ~arrived_now
             self._live = live[keep]
-            self.agents = [a for a, k in zip(agents, keep.tolist()) if k]
-            self._agent_set = set(self.agents)
+            self._set_agents([a for a, k in zip(agents, keep.tolist()) if k])
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terminations, truncations, infos
 
-    def _observations(self, agents: list[str], rows: npt.NDArray[np.float32], infos: dict[str, Any]) -> dict[str, Any]:
+    def _set_agents(self, agents: list[str]) -> None:
+        self.agents = agents
+        self._agent_set = set(agents)
+        self._keyed = AgentDicts(agents)
+
+    def _observations(self, rows: npt.NDArray[np.float32], infos: dict[str, Any]) -> dict[str, Any]:
         """Each agent's observation row, or with ``observation_format="dict"`` the row and its
         action mask (the infos' array)."""
         if not self._dict_observations:
-            return dict(zip(agents, rows))
-        return {a: {"observation": row, "action_mask": infos[a]["action_mask"]} for a, row in zip(agents, rows)}
+            return self._keyed.zipped(rows)
+        return {a: {"observation": row, "action_mask": infos[a]["action_mask"]} for a, row in zip(self.agents, rows)}
 
     def _actions_array(self, actions: ActionDict, agents: list[str]) -> npt.NDArray[np.int64]:
         """``(N,)`` actions of every robot (0 for those without one) from the ``actions`` dict."""
@@ -275,8 +282,16 @@ class CellularAntsEnv(ParallelEnv):
         kinds = set(map(type, values))
         array = None
         if kinds == {int}:  # the common cases: Python ints, or numpy integers (a space's sample())
-            if min(values) >= 0 and max(values) < N_ACTIONS:
-                array = np.array(values, dtype=np.int64)
+            if len(values) < _NUMPY_BOUNDS_FROM:  # Python's min and max are faster on a few values
+                if min(values) >= 0 and max(values) < N_ACTIONS:
+                    array = np.array(values, dtype=np.int64)
+            else:
+                try:
+                    taken = np.array(values, dtype=np.int64)
+                except OverflowError:  # a Python int past int64: named below
+                    taken = None
+                if taken is not None and taken.min() >= 0 and taken.max() < N_ACTIONS:
+                    array = taken
         elif all(issubclass(k, (int, np.integer)) and not issubclass(k, (bool, np.bool_)) for k in kinds):
             taken = np.array(values)
             if taken.dtype.kind in "iu" and taken.min() >= 0 and taken.max() < N_ACTIONS:
@@ -327,16 +342,21 @@ class CellularAntsEnv(ParallelEnv):
         if bits is None:
             bits = mask_bits(self.layout.action_masks(observations, self.config.corner_cutting))
         everyone = len(live) == sim.n_robots
-        local = (facts.cell if everyone else facts.cell[live]).tolist()  # padded cells of env 0
-        cell_of = self._cell_arrays
-        infos = {}
-        for agent, fixed, flat, hit, mask in zip(agents, self._info_fixed, local, collided.tolist(), bits.tolist()):
-            info = fixed.copy()  # the template has every key already: no resizing
-            cell = cell_of.get(flat)
-            info["cell"] = self._cell(flat) if cell is None else cell
-            info["collided"] = hit
-            info["action_mask"] = MASK_ROWS[mask]
-            infos[agent] = info
+        cells = self._cells.of(facts.cell if everyone else facts.cell[live])
+        masks = _MASK_OBJECTS[bits].tolist()
+        if self._infos_in_place:  # the templates are the infos: updated, not copied
+            for info, cell, hit, mask in zip(self._info_fixed, cells, collided.tolist(), masks):
+                info["cell"] = cell
+                info["collided"] = hit
+                info["action_mask"] = mask
+            infos = self._keyed.zipped(self._info_fixed)
+        else:
+            infos = {}
+            for agent, fixed, cell, hit, mask in zip(agents, self._info_fixed, cells, collided.tolist(), masks):
+                infos[agent] = info = fixed.copy()  # the template has every key already: no resizing
+                info["cell"] = cell
+                info["collided"] = hit
+                info["action_mask"] = mask
         for row in self._waiting_rows:
             infos[agents[row]]["cell"] = _NO_CELL
         if self.simulation.info_keys:
@@ -347,7 +367,7 @@ class CellularAntsEnv(ParallelEnv):
 
     def _cache_info_fields(self, facts: RobotFacts, live: npt.NDArray[np.int64], versions: tuple[int, int]) -> None:
         """Info fields of the live robots that change only on events (release, arrival, swap)."""
-        nests = [self._cell(nest) for nest in facts.nest[live].tolist()]
+        nests = self._cells.of(facts.nest[live])
         arrived = (facts.status[live] == ARRIVED).tolist()
         waiting = (facts.status[live] == WAITING).tolist()
         self._info_fixed = [
@@ -379,21 +399,12 @@ class CellularAntsEnv(ParallelEnv):
             swapped, rows = swapped[rows >= 0], rows[rows >= 0]
         else:
             rows = swapped
-        fixed, cell = self._info_fixed, self._cell
-        for k, slot, nest in zip(rows.tolist(), facts.slot[swapped].tolist(), facts.nest[swapped].tolist()):
-            info = fixed[k]  # a private template: every step's infos are copies of it
+        fixed = self._info_fixed
+        for k, slot, nest in zip(rows.tolist(), facts.slot[swapped].tolist(), self._cells.of(facts.nest[swapped])):
+            info = fixed[k]  # a template (``infos="fresh"``: every step's infos are copies of it)
             info["slot"] = slot
-            info["nest"] = cell(nest)
+            info["nest"] = nest
         self._info_link_events = link_events
-
-    def _cell(self, flat: int) -> npt.NDArray[np.int64]:
-        """The read-only ``(row, col)`` array of flat cell ``flat`` of env 0 (one per cell, shared)."""
-        cell = self._cell_arrays.get(flat)
-        if cell is None:
-            cell = np.array(divmod(flat, self._padded_width), dtype=np.int64) - 1
-            cell.setflags(write=False)
-            self._cell_arrays[flat] = cell
-        return cell
 
     def state(self) -> npt.NDArray[np.int16]:
         if not self._reset_done:
@@ -450,6 +461,12 @@ class CellularAntsEnv(ParallelEnv):
 #: The info keys of every agent on every step, on every backend (a backend adds its ``info_keys``).
 INFO_KEYS: tuple[str, ...] = ("cell", "nest", "group", "slot", "waiting", "arrived", "collided", "action_mask")
 _NO_MASK = MASK_ROWS[0]
+#: from this many actions numpy checks their bounds faster than Python's min and max
+_NUMPY_BOUNDS_FROM = 64
+#: ``MASK_ROWS`` as an object array: every robot's mask in one gather
+_MASK_OBJECTS = np.empty(len(MASK_ROWS), dtype=object)
+for _bits, _row in enumerate(MASK_ROWS):
+    _MASK_OBJECTS[_bits] = _row
 _NO_CELL = np.full(2, -1, dtype=np.int64)
 _NO_CELL.setflags(write=False)
 _ALLOWED_ACTIONS = ", ".join(f"{i} ({name})" for i, name in enumerate(ACTION_NAMES))
@@ -467,3 +484,71 @@ def _as_action(name: str, value: Any) -> int:
         f"actions[{name!r}] must be an integer in 0..{N_ACTIONS - 1} ({_ALLOWED_ACTIONS}); "
         f"got {value!r} ({type(value).__name__})"
     )
+
+
+class AgentDicts:
+    """New dicts keyed by ``agents`` in their order, made by copying a dict that already has
+    every key (a copy costs a tenth of building a dict of 1,000 keys one by one)."""
+
+    def __init__(self, agents: list[str]) -> None:
+        self.agents = agents
+        self._keys: dict[str, Any] = dict.fromkeys(agents)
+        self._filled: dict[bool, dict[str, bool]] = {}
+
+    def filled(self, value: bool) -> dict[str, bool]:
+        """``{agent: value}``: a new dict."""
+        full = self._filled.get(value)
+        if full is None:
+            full = self._filled[value] = dict.fromkeys(self.agents, value)
+        return full.copy()
+
+    def zipped(self, values: Iterable[Any]) -> dict[str, Any]:
+        """``{agent: value}`` pairing ``agents`` with ``values`` in order: a new dict."""
+        out = self._keys.copy()
+        out.update(zip(self.agents, values))
+        return out
+
+
+class CellArrays:
+    """The read-only ``(row, col)`` int64 array of each padded flat cell of an ``height`` x
+    ``width`` map, one shared array per cell, made when a robot first stands on it. A few robots'
+    arrays come from a dict; many robots' in one gather from a table of a pointer per cell
+    (made on the first such look-up: a small team on a large map does not pay for it)."""
+
+    #: below this many robots a dict look-up per robot is faster than numpy's gathers
+    GATHER_FROM: ClassVar[int] = 48
+
+    def __init__(self, height: int, width: int) -> None:
+        self._n_cells = (height + 2) * (width + 2)
+        self._by_cell = _CellDict(width + 2)
+        self._table: npt.NDArray[np.object_] | None = None
+        self._in_table = np.zeros(0, dtype=bool)
+
+    def of(self, flat: npt.NDArray[np.int64]) -> list[npt.NDArray[np.int64]]:
+        """The arrays of flat cells ``flat``, in order."""
+        if len(flat) < self.GATHER_FROM:
+            return list(map(self._by_cell.__getitem__, flat.tolist()))
+        table = self._table
+        if table is None:
+            table = self._table = np.empty(self._n_cells, dtype=object)
+            self._in_table = np.zeros(self._n_cells, dtype=bool)
+        if not self._in_table[flat].all():
+            for cell in np.unique(flat[~self._in_table[flat]]).tolist():
+                table[cell] = self._by_cell[cell]
+            self._in_table[flat] = True
+        gathered: list[npt.NDArray[np.int64]] = table[flat].tolist()
+        return gathered
+
+
+class _CellDict(dict[int, npt.NDArray[np.int64]]):
+    """Flat cell -> its read-only ``(row, col)`` array, made on the first look-up."""
+
+    def __init__(self, padded_width: int) -> None:
+        super().__init__()
+        self._padded_width = padded_width
+
+    def __missing__(self, cell: int) -> npt.NDArray[np.int64]:
+        array = np.array(divmod(cell, self._padded_width), dtype=np.int64) - 1
+        array.setflags(write=False)
+        self[cell] = array
+        return array

@@ -190,8 +190,10 @@ class CellularAntsVecEnv(SlotVecEnv):
         into one step's infos shows in a later step's. A list kept from an earlier step shares
         its still-empty dicts with later lists: copy an info before writing into one you keep."""
         pool = self._empty_infos
-        for i in np.flatnonzero(np.fromiter(map(len, pool), dtype=np.int64, count=len(pool))).tolist():
-            pool[i] = {}
+        if any(pool):  # an empty dict is false: one pass in C, and usually nothing to replace
+            for i, info in enumerate(pool):
+                if info:
+                    pool[i] = {}
         return list(pool)
 
     def close(self) -> None:
