@@ -34,7 +34,13 @@ import pogema_peer
 import cellular_ants_env as ca
 from cellular_ants_env.core import jit
 from cellular_ants_env.files import write_text
-from cellular_ants_env.speed import api_seconds_per_step, describe_machine, machine, raw_seconds_per_step
+from cellular_ants_env.speed import (
+    api_seconds_per_step,
+    describe_machine,
+    floor_seconds_per_step,
+    machine,
+    raw_seconds_per_step,
+)
 
 API_CASES = ("paper_rect", "open_70x70_r10", "open_256x256_r100", "open_256x256_r1000")
 AREA_CASES = ("open_32x32_r100", "open_64x64_r100", "open_128x128_r100", "open_256x256_r100", "open_512x512_r100")
@@ -98,15 +104,21 @@ def tables(payload: dict[str, Any]) -> str:
                 f"| {mine / peer[theirs]:.1f}x | {slow / peer[theirs]:.1f}x |"
             )
         out.append("")
-    if all("api_agent_steps_per_s_in_place" in r for r in rows):
+    if all("floor_env_steps_per_s" in r for r in rows):
         out += [
-            'infos="in_place" (one info dict per robot, updated; slot swaps on), API agent-steps/s:',
-            '| scenario | robots | infos="fresh" (default) | infos="in_place" | ratio |',
-            "|---|---:|---:|---:|---:|",
+            'infos="in_place" (one info dict per robot, updated) and the floor of the dict layer (the five dicts '
+            "and the actions' check, no simulation; `speed.floor_seconds_per_step`), slot swaps on, API env-steps/s:",
+            '| scenario | robots | infos="fresh" (default) | infos="in_place" | in place / fresh | floor '
+            "| floor / fresh |",
+            "|---|---:|---:|---:|---:|---:|---:|",
         ]
         for r in rows:
-            fresh, shared = r["api_agent_steps_per_s"], r["api_agent_steps_per_s_in_place"]
-            out.append(f"| {r['scenario']} | {r['robots']:,} | {fresh:,.0f} | {shared:,.0f} | {shared / fresh:.2f}x |")
+            fresh, n = r["api_env_steps_per_s"], r["robots"]
+            shared, floor = r["api_agent_steps_per_s_in_place"] / n, r["floor_env_steps_per_s"]
+            out.append(
+                f"| {r['scenario']} | {n:,} | {fresh:,.0f} | {shared:,.0f} | {shared / fresh:.2f}x | {floor:,.0f} "
+                f"| {floor / fresh:.2f}x |"
+            )
         out.append("")
     for suffix, title in (("", "default (slot swaps on)"), ("_no_swaps", "slot_swaps=False")):
         out += [
@@ -150,6 +162,9 @@ def main(argv: list[str] | None = None) -> int:
         row: dict[str, Any] = {"scenario": name, "robots": n, "steps": steps}
         in_place = median_time(functools.partial(time_api, infos="in_place"), name, steps, repeats)
         row["api_agent_steps_per_s_in_place"] = n / in_place
+        floor_seconds_per_step(name, max(10, steps // 10), 0)  # warm-up
+        floor = statistics.median(floor_seconds_per_step(name, steps, r) for r in range(repeats))
+        row["floor_env_steps_per_s"] = 1 / floor
         for swaps, suffix in ((True, ""), (False, "_no_swaps")):
             api = median_time(time_api, name, steps, repeats, swaps)
             raw = median_time(time_raw, name, steps, repeats, swaps)

@@ -66,6 +66,44 @@ def raw_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = Tru
     return (time.perf_counter() - start) / steps
 
 
+def floor_seconds_per_step(scenario: str, steps: int, seed: int) -> float:
+    """Seconds per step of a floor for the dict layer: what any ParallelEnv of this team must
+    do at the least, with no simulation at all. It checks the action dict's keys and turns its
+    values into an array (Python ints, bounds checked), and builds the five dicts: a fresh
+    observation row per agent (views of a new array), rewards from a list, terminations and
+    truncations, and a fresh info dict per agent with our info keys (a copy of a template, three
+    values written). The same random actions and agent names as :func:`api_seconds_per_step`."""
+    from cellular_ants_env.env.parallel import INFO_KEYS  # the env layer, for its keys only
+
+    env = ca.parallel_env(scenario)
+    agents, size = env.possible_agents, env.layout.size
+    n = len(agents)
+    rng = np.random.default_rng(seed)
+    pool = [dict(zip(agents, row)) for row in rng.integers(0, 9, size=(64, n)).tolist()]
+    names, keyed, all_false = set(agents), dict.fromkeys(agents), dict.fromkeys(agents, False)
+    templates = [dict.fromkeys(INFO_KEYS, 0) for _ in agents]
+    zeros, cells = [0.0] * n, [np.zeros(2, dtype=np.int64)] * n
+    start = time.perf_counter()
+    for k in range(steps):
+        actions = pool[k % 64]
+        if actions.keys() != names:
+            raise ValueError("actions: wrong agents")
+        values = list(map(actions.__getitem__, agents))
+        if set(map(type, values)) != {int} or min(values) < 0 or max(values) > 8:
+            raise ValueError("actions: not in 0..8")
+        np.array(values, dtype=np.int64)
+        observations = keyed.copy()
+        observations.update(zip(agents, np.empty((n, size), dtype=np.float32)))
+        rewards = keyed.copy()
+        rewards.update(zip(agents, zeros))
+        all_false.copy(), all_false.copy()  # terminations, truncations
+        infos = {}
+        for agent, template, cell in zip(agents, templates, cells):
+            infos[agent] = info = template.copy()
+            info["cell"], info["collided"], info["action_mask"] = cell, False, cell
+    return (time.perf_counter() - start) / steps
+
+
 def machine() -> dict[str, Any]:
     """What a timing depends on, for a results file: Python, numpy, the platform, the CPU model
     and its caches (per core, from ``/sys``), the number of CPUs and the 1-minute load now.
