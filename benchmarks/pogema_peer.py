@@ -5,7 +5,9 @@ environment: this script makes a virtualenv for it (once, by default under
 ``~/.cache/cellular-ants/pogema-venv``), installs ``pogema`` there and times its
 ``pogema.integrations.pettingzoo.parallel_env`` with random actions in a subprocess: the same
 loop as ours (a dict of actions in, five dicts out, a reset when every agent is gone).
-``benchmarks/throughput.py`` calls :func:`measure` so both are measured in one run.
+``benchmarks/throughput.py`` calls :func:`measure` so both are measured in one run. With
+``loop="fresh"`` the loop is one a user writes instead: a new action dict drawn with
+``rng.integers`` every step, an episode long enough that no reset falls inside it.
 
     python benchmarks/pogema_peer.py             # prints a table and the JSON
 
@@ -42,18 +44,26 @@ from pogema import GridConfig
 from pogema.integrations.pettingzoo import parallel_env
 
 spec = json.loads(sys.argv[1])
+fresh = spec.get("loop", "pool") == "fresh"
 out = {}
 for name, fields in spec["cases"].items():
     steps = spec["steps"][name]
-    env = parallel_env(GridConfig(obs_radius=1, max_episode_steps=256, seed=0, on_target="nothing", **fields))
+    length = 2 * steps + 2 if fresh else 256  # fresh: no reset inside the timed steps
+    env = parallel_env(GridConfig(obs_radius=1, max_episode_steps=length, seed=0, on_target="nothing", **fields))
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    rows = rng.integers(0, 5, size=(64, len(env.possible_agents))).tolist()
-    pool = [dict(zip(env.possible_agents, row)) for row in rows]
+    agents = env.possible_agents
+    rows = rng.integers(0, 5, size=(64, len(agents))).tolist()
+    pool = [dict(zip(agents, row)) for row in rows]
     times = []
     for r in range(spec["repeats"] + 1):  # the first is a warm-up
+        if fresh:
+            env.reset(seed=r)
         start = time.perf_counter()
         for k in range(steps):
+            if fresh:
+                env.step(dict(zip(agents, rng.integers(0, 5, len(agents)).tolist())))
+                continue
             if not env.agents:
                 env.reset()
             env.step(pool[k % 64])
@@ -75,13 +85,19 @@ def ensure_venv(path: Path = DEFAULT_VENV) -> Path:
     return python
 
 
-def measure(steps: dict[str, int], repeats: int, path: Path = DEFAULT_VENV) -> dict[str, list[float]]:
-    """Seconds per env step of POGEMA for each case of ``steps`` (case -> steps per repeat)."""
+def measure(
+    steps: dict[str, int], repeats: int, path: Path = DEFAULT_VENV, loop: str = "pool"
+) -> dict[str, list[float]]:
+    """Seconds per env step of POGEMA for each case of ``steps`` (case -> steps per repeat);
+    ``loop``: ``"pool"`` (the loop of ``speed.api_seconds_per_step``) or ``"fresh"`` (that of
+    ``speed.user_loop_seconds_per_step``)."""
+    if loop not in ("pool", "fresh"):
+        raise ValueError(f"loop must be one of 'pool', 'fresh'; got {loop!r}")
     unknown = set(steps) - set(CASES)
     if unknown:
         raise ValueError(f"unknown POGEMA case(s) {sorted(unknown)}; allowed: {', '.join(CASES)}")
     python = ensure_venv(path)
-    spec = {"cases": {k: CASES[k] for k in steps}, "steps": steps, "repeats": repeats}
+    spec = {"cases": {k: CASES[k] for k in steps}, "steps": steps, "repeats": repeats, "loop": loop}
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}
     done = subprocess.run(
         [str(python), "-c", _TIMER, json.dumps(spec)], capture_output=True, text=True, check=True, env=env

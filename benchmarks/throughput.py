@@ -40,6 +40,7 @@ from cellular_ants_env.speed import (
     floor_seconds_per_step,
     machine,
     raw_seconds_per_step,
+    user_loop_seconds_per_step,
 )
 
 API_CASES = ("paper_rect", "open_70x70_r10", "open_256x256_r100", "open_256x256_r1000")
@@ -78,6 +79,31 @@ def first_step_seconds() -> dict[str, float]:
     done = subprocess.run([sys.executable, "-c", numpy_only], capture_output=True, text=True, check=True)
     out["numpy_path"] = float(done.stdout.strip())
     return out
+
+
+def user_loops(quick: bool, rounds: int, venv: Path) -> dict[str, Any]:
+    """Ours and POGEMA in a loop as a user writes it (a new action dict from ``rng.integers``
+    every step, no resets), alternated ``rounds`` times in this run: median seconds per step."""
+    steps = {
+        ours: (2_000 if quick else 20_000) if ca.get_scenario(ours).n_robots < 100 else (30 if quick else 300)
+        for ours in PEER_CASES
+    }
+    for ours in PEER_CASES:  # warm-up
+        user_loop_seconds_per_step(ours, max(10, steps[ours] // 10), 0)
+    mine: dict[str, list[float]] = {ours: [] for ours in PEER_CASES}
+    theirs: dict[str, list[float]] = {peer: [] for peer in PEER_CASES.values()}
+    for r in range(rounds):
+        for ours in PEER_CASES:
+            mine[ours].append(user_loop_seconds_per_step(ours, steps[ours], r))
+        times = pogema_peer.measure({PEER_CASES[o]: n for o, n in steps.items()}, 1, venv, loop="fresh")
+        for peer, ts in times.items():
+            theirs[peer] += ts
+    return {
+        "rounds": rounds,
+        "steps": steps,
+        "ours_seconds": {k: statistics.median(v) for k, v in mine.items()},
+        "pogema_seconds": {k: statistics.median(v) for k, v in theirs.items()},
+    }
 
 
 def steps_for(n_robots: int, budget: int) -> int:
@@ -119,6 +145,19 @@ def tables(payload: dict[str, Any]) -> str:
                 f"| {r['scenario']} | {n:,} | {fresh:,.0f} | {shared:,.0f} | {shared / fresh:.2f}x | {floor:,.0f} "
                 f"| {floor / fresh:.2f}x |"
             )
+        out.append("")
+    loops = payload.get("user_loop") or {}
+    if loops:
+        out += [
+            f"a loop as a user writes it (a new action dict from `rng.integers` every step, no resets), "
+            f"alternated with POGEMA {loops['rounds']} times in the same run, medians (env-steps/s):",
+            "| our scenario | robots | ours | POGEMA case | POGEMA | ratio |",
+            "|---|---:|---:|---|---:|---:|",
+        ]
+        for ours, theirs in PEER_CASES.items():
+            mine, peer_rate = 1 / loops["ours_seconds"][ours], 1 / loops["pogema_seconds"][theirs]
+            robots = ca.get_scenario(ours).n_robots
+            out.append(f"| {ours} | {robots:,} | {mine:,.0f} | {theirs} | {peer_rate:,.0f} | {mine / peer_rate:.1f}x |")
         out.append("")
     for suffix, title in (("", "default (slot swaps on)"), ("_no_swaps", "slot_swaps=False")):
         out += [
@@ -186,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         }
         times = pogema_peer.measure(peer_steps, repeats, args.pogema_venv)
         peer = {case: 1 / statistics.median(ts) for case, ts in times.items()}  # env-steps/s
+    loops = {} if args.no_peer else user_loops(args.quick, 3, args.pogema_venv)
     scaling = []
     for name in dict.fromkeys(AREA_CASES + ROBOT_CASES):
         s = ca.get_scenario(name)
@@ -203,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         "throughput": rows,
         "numpy_path_api_env_steps_per_s": numpy_path,
         "pogema": {"version": pogema_peer.POGEMA, "cases": pogema_peer.CASES, "env_steps_per_s": peer},
+        "user_loop": loops,
         "scaling": scaling,
         "first_step_seconds": first,
     }

@@ -53,6 +53,22 @@ def api_seconds_per_step(
     return (time.perf_counter() - start - paused) / steps
 
 
+def user_loop_seconds_per_step(scenario: str, steps: int, seed: int, infos: str = "fresh") -> float:
+    """Seconds per env step through the ParallelEnv API in a loop as a user writes it: a new
+    action dict drawn with ``rng.integers`` every step (its cost counted), in one episode long
+    enough that no reset falls inside the timed steps."""
+    env = ca.parallel_env(scenario, max_cycles=steps + 1, infos=infos)
+    env.reset(seed=seed)
+    agents = env.possible_agents
+    rng = np.random.default_rng(seed)
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.step(dict(zip(agents, rng.integers(0, 9, len(agents)).tolist())))
+        if not env.agents:  # every robot home by chance: a reset, counted
+            env.reset()
+    return (time.perf_counter() - start) / steps
+
+
 def raw_seconds_per_step(scenario: str, steps: int, seed: int, swaps: bool = True, kernels: str = "auto") -> float:
     """Seconds per step of the raw simulation on integer arrays (B = 1, no resets)."""
     s = ca.get_scenario(scenario)
@@ -81,7 +97,7 @@ def floor_seconds_per_step(scenario: str, steps: int, seed: int) -> float:
     rng = np.random.default_rng(seed)
     pool = [dict(zip(agents, row)) for row in rng.integers(0, 9, size=(64, n)).tolist()]
     names, keyed, all_false = set(agents), dict.fromkeys(agents), dict.fromkeys(agents, False)
-    templates = [dict.fromkeys(INFO_KEYS, 0) for _ in agents]
+    templates: list[dict[str, Any]] = [dict.fromkeys(INFO_KEYS, 0) for _ in agents]
     zeros, cells = [0.0] * n, [np.zeros(2, dtype=np.int64)] * n
     start = time.perf_counter()
     for k in range(steps):
@@ -97,7 +113,7 @@ def floor_seconds_per_step(scenario: str, steps: int, seed: int) -> float:
         rewards = keyed.copy()
         rewards.update(zip(agents, zeros))
         all_false.copy(), all_false.copy()  # terminations, truncations
-        infos = {}
+        infos: dict[str, dict[str, Any]] = {}
         for agent, template, cell in zip(agents, templates, cells):
             infos[agent] = info = template.copy()
             info["cell"], info["collided"], info["action_mask"] = cell, False, cell

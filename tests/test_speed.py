@@ -14,6 +14,7 @@ from cellular_ants_env.speed import (
     floor_seconds_per_step,
     machine,
     raw_seconds_per_step,
+    user_loop_seconds_per_step,
 )
 
 
@@ -40,10 +41,11 @@ def test_bench_says_what_it_times_before_it_starts(capsys: pytest.CaptureFixture
     assert "env-steps/s" in captured.out
 
 
-def test_the_floor_runs_on_small_and_large_teams() -> None:
+def test_the_floor_and_the_user_loop_run_on_small_and_large_teams() -> None:
     for scenario in ("paper_rect", "open_40x40_r100"):
-        seconds = floor_seconds_per_step(scenario, 50, 0)
-        assert math.isfinite(seconds) and seconds > 0
+        for helper in (floor_seconds_per_step, user_loop_seconds_per_step):
+            seconds = helper(scenario, 150, 0)  # paper_rect's episode is 100 steps: the loop's is longer
+            assert math.isfinite(seconds) and seconds > 0
 
 
 def test_the_machine_record_names_cpu_caches_and_load(tmp_path: Path) -> None:
