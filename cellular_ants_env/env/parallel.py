@@ -281,21 +281,19 @@ class CellularAntsEnv(ParallelEnv):
         values = list(map(actions.__getitem__, agents))
         kinds = set(map(type, values))
         array = None
-        if kinds == {int}:  # the common cases: Python ints, or numpy integers (a space's sample())
-            if len(values) < _NUMPY_BOUNDS_FROM:  # Python's min and max are faster on a few values
-                if min(values) >= 0 and max(values) < N_ACTIONS:
-                    array = np.array(values, dtype=np.int64)
-            else:
-                try:
-                    taken = np.array(values, dtype=np.int64)
-                except OverflowError:  # a Python int past int64: named below
-                    taken = None
-                if taken is not None and taken.min() >= 0 and taken.max() < N_ACTIONS:
-                    array = taken
-        elif all(issubclass(k, (int, np.integer)) and not issubclass(k, (bool, np.bool_)) for k in kinds):
-            taken = np.array(values)
+        integers = kinds == {int} or all(
+            issubclass(k, (int, np.integer)) and not issubclass(k, (bool, np.bool_)) for k in kinds
+        )  # the common cases: Python ints, or numpy integers (a space's sample())
+        if integers and len(values) < _NUMPY_BOUNDS_FROM:  # Python's min and max are faster on a few
+            if min(values) >= 0 and max(values) < N_ACTIONS:
+                array = np.array(values, dtype=np.int64)
+        elif integers:
+            try:
+                taken = np.array(values)  # int64, uint64, or float/object when the kinds do not mix
+            except OverflowError:  # a Python int past any integer dtype: named below
+                taken = np.zeros(0)
             if taken.dtype.kind in "iu" and taken.min() >= 0 and taken.max() < N_ACTIONS:
-                array = taken.astype(np.int64)
+                array = taken.astype(np.int64, copy=False)
         if array is None:  # anything else: one by one, the first bad value named
             array = np.array([_as_action(name, value) for name, value in zip(agents, values)], dtype=np.int64)
         if len(array) == self.simulation.n_robots:  # everyone is live

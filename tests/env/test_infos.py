@@ -127,21 +127,39 @@ def test_agent_dicts_are_new_on_every_call() -> None:
     assert list(keyed.zipped(range(5)).items()) == [(a, i) for i, a in enumerate(agents)]
 
 
+@pytest.mark.parametrize("scenario", ["paper_rect", "open_40x40_r100"])  # Python's bounds, numpy's
 @pytest.mark.parametrize(
     ("value", "message"),
     [
-        (9, r"actions\['robot_70'\] must be an integer in 0..8"),
-        (-1, r"actions\['robot_70'\] must be an integer in 0..8"),
-        (2**63, r"actions\['robot_70'\] must be an integer in 0..8 .*got 9223372036854775808"),
-        (-(2**64), r"actions\['robot_70'\] must be an integer in 0..8"),
-        (True, r"actions\['robot_70'\].*got True"),
+        (9, r"actions\['robot_3'\] must be an integer in 0..8"),
+        (-1, r"actions\['robot_3'\] must be an integer in 0..8"),
+        (2**63, r"actions\['robot_3'\] must be an integer in 0..8 .*got 9223372036854775808"),
+        (-(2**64), r"actions\['robot_3'\] must be an integer in 0..8"),
+        (True, r"actions\['robot_3'\].*got True"),
+        (np.uint64(9), r"actions\['robot_3'\].*got np.uint64\(9\)"),
+        (np.int16(-1), r"actions\['robot_3'\].*got np.int16\(-1\)"),
+        (np.float64(1.0), r"actions\['robot_3'\].*float64"),
     ],
 )
-def test_bad_actions_of_a_large_team_are_named(value: Any, message: str) -> None:
-    """From ``_NUMPY_BOUNDS_FROM`` actions numpy checks the bounds: the same errors."""
-    env = ca.parallel_env("open_40x40_r100")
+@pytest.mark.parametrize("others", [0, np.int64(0)])  # among Python ints or numpy integers
+def test_bad_actions_are_named_for_small_and_large_teams(scenario: str, value: Any, message: str, others: Any) -> None:
+    env = ca.parallel_env(scenario)
     env.reset(seed=0)
-    actions: dict[str, Any] = dict.fromkeys(env.agents, 0)
-    actions["robot_70"] = value
+    actions: dict[str, Any] = dict.fromkeys(env.agents, others)
+    actions["robot_3"] = value
     with pytest.raises(ValueError, match=message):
         env.step(actions)
+
+
+@pytest.mark.parametrize("scenario", ["paper_rect", "open_40x40_r100"])
+def test_mixed_integer_types_are_actions_for_small_and_large_teams(scenario: str) -> None:
+    kinds = [int, np.int64, np.uint64, np.int8, np.uint16, np.int32]
+    plain, mixed = ca.parallel_env(scenario), ca.parallel_env(scenario)
+    plain.reset(seed=0)
+    mixed.reset(seed=0)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        moves = rng.integers(0, 9, len(plain.agents)).tolist()
+        a = plain.step(dict(zip(plain.agents, moves)))
+        b = mixed.step({agent: kinds[i % len(kinds)](m) for i, (agent, m) in enumerate(zip(mixed.agents, moves))})
+        assert a[1] == b[1] and all(np.array_equal(a[0][k], b[0][k]) for k in a[0])
