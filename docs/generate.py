@@ -45,6 +45,8 @@ JSON_TABLES = {
     "learned_baselines.json": ("learned_baselines", "tables"),
     "aec_throughput.json": ("aec_throughput", "table"),
     "vec_throughput.json": ("vec_throughput", "table"),
+    "ca_ablation_training.json": ("ca_ablation", "table"),
+    "ca_ablation_heldout.json": ("ca_ablation", "table"),
     "physics_drive.json": ("physics", "drive_tables"),
 }
 

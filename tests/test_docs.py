@@ -241,3 +241,31 @@ def test_the_committed_packed_records_are_the_ones_their_hashes_name() -> None:
         digest, name = (RESULTS / f"{pack.stem}.sha256").read_text().split()
         assert name == pack.stem
         assert hashlib.sha256(lzma.decompress(pack.read_bytes())).hexdigest() == digest, pack.name
+
+
+def test_the_ablation_runs_every_addition_and_what_needs_it(generate: ModuleType) -> None:
+    """``benchmarks/ca_ablation.py``: a column per addition switched off (taking the additions
+    that need it along, or the policy refuses), each a policy that builds; its table counts the
+    episodes of the JSON."""
+    from cellular_ants_env.policies import CARulePolicy
+    from cellular_ants_env.policies.rules import ADDITIONS, DECLARED
+
+    ablation = generate.benchmark_module("ca_ablation")
+    configs = ablation.configs()
+    assert set(configs) == {"extended", "paper", *(f"-{name}" for name in ADDITIONS)}
+    import cellular_ants_env as ca
+
+    env = ca.parallel_env("paper_rect")
+    for label, options in configs.items():
+        policy = CARulePolicy(env, seed=0, **options)
+        if label.startswith("-"):
+            assert label[1:] not in policy.additions
+            assert all(label[1:] not in a.needs for a in DECLARED if a.name in policy.additions)
+    episodes = [
+        {"family": "rects", "seed": 0, "config": "extended", "success": True, "clean": False},
+        {"family": "rects", "seed": 1, "config": "extended", "success": True, "clean": True},
+        {"family": "rects", "seed": 0, "config": "paper", "success": False, "clean": False},
+    ]
+    result = {"configs": {"extended": {}, "paper": {}}, "maps": 2, "seeds": "training", "episodes": episodes}
+    made = ablation.table(result)
+    assert made.splitlines()[-1] == "| rects | 2 / 1 | 0 / 0 |"
