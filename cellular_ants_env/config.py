@@ -256,8 +256,8 @@ class EnvConfig:
             (Tianshou's ``PettingZooEnv``, PettingZoo's SB3 action-mask recipe).
         infos: ``"fresh"`` (the default): every step returns new info dicts, safe to keep;
             ``"in_place"``: each robot has one info dict that every step updates in place (the
-            outer dict is new each step), about 100 ns a robot a step cheaper (10% of a step at
-            1,000 robots). Under ``"in_place"`` an info is valid until the next ``step()`` or
+            outer dict is new each step), about 130 ns a robot a step cheaper (an eighth of a step
+            at 1,000 robots, nothing at 10). Under ``"in_place"`` an info is valid until the next ``step()`` or
             ``reset()``: copy it (``dict(info)``) to keep it. The dicts are replaced by new ones
             when a robot is released or arrives and at a reset; a key written into one by a
             wrapper stays until then. The values are the same in both modes.
