@@ -16,6 +16,7 @@ import numpy as np
 
 import cellular_ants_env
 from cellular_ants_env.backends import BACKEND_NAMES
+from cellular_ants_env.config import INFO_MODES
 from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
 from cellular_ants_env.evaluation.protocol import (
     PROTOCOL_VERSION,
@@ -193,10 +194,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
             shown[0] = now
             print(f"  {done:,} / {args.steps:,} steps, {now - started:.0f} s", file=sys.stderr, flush=True)
 
-    per_step = api_seconds_per_step(args.scenario, args.steps, args.seed, progress=progress)
+    per_step = api_seconds_per_step(args.scenario, args.steps, args.seed, progress=progress, infos=args.infos)
     print(
         f"{args.scenario}: {1 / per_step:,.0f} env-steps/s, {robots / per_step:,.0f} "
-        f"agent-steps/s ({robots} robots, random actions, ParallelEnv API); "
+        f"agent-steps/s ({robots} robots, random actions, ParallelEnv API, infos={args.infos}); "
         "the full table: python benchmarks/throughput.py"
     )
     return 0
@@ -424,6 +425,12 @@ def _add_bench(sub: Any) -> None:
     bench.add_argument("--scenario", default="paper_rect", help="scenario (default paper_rect)")
     bench.add_argument("--steps", type=positive_int, default=20_000, help="env steps (default 20000)")
     bench.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    bench.add_argument(
+        "--infos",
+        choices=INFO_MODES,
+        default="fresh",
+        help="EnvConfig.infos: new info dicts every step (default fresh) or updated in place",
+    )
     bench.set_defaults(func=cmd_bench)
 
 

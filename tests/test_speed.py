@@ -38,7 +38,17 @@ def test_bench_says_what_it_times_before_it_starts(capsys: pytest.CaptureFixture
     assert main(["bench", "--steps", "50"]) == 0
     captured = capsys.readouterr()
     assert captured.err.startswith("timing 50 steps of paper_rect (10 robots) ...")
-    assert "env-steps/s" in captured.out
+    assert "env-steps/s" in captured.out and "infos=fresh" in captured.out
+
+
+def test_bench_times_in_place_infos_and_refuses_other_modes(capsys: pytest.CaptureFixture[str]) -> None:
+    from cellular_ants_env.cli import main
+
+    assert main(["bench", "--steps", "50", "--infos", "in_place"]) == 0
+    assert "infos=in_place" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["bench", "--infos", "shared"])
+    assert "invalid choice: 'shared' (choose from 'fresh', 'in_place')" in capsys.readouterr().err
 
 
 def test_the_floor_and_the_user_loop_run_on_small_and_large_teams() -> None:
