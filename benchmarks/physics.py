@@ -255,8 +255,7 @@ def main() -> None:
             drive_rows = list(pool.map(run_drive, [(n, s, d) for n, s in jobs for d in DRIVES]))
         result = {
             "date": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "load": os.getloadavg()[0],
-            "machine": machine(),
+            "machine": machine(),  # the load among its entries
             "episodes": drive_rows,
             "speed": speed(args.repeats or (1 if args.quick else 5), args.quick),
         }

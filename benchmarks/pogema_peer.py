@@ -35,6 +35,15 @@ CASES: dict[str, dict[str, Any]] = {
     "open_256x256_r1000": {"width": 256, "height": 256, "num_agents": 1000, "density": 0.0},
 }
 
+#: steps per repeat of each case in a full run (a quick one takes a tenth)
+STEPS: dict[str, int] = {"paper_size": 20_000, "open_256x256_r1000": 300}
+
+
+def steps(quick: bool) -> dict[str, int]:
+    """Steps per repeat of each case: :data:`STEPS`, a tenth of them when ``quick``."""
+    return {case: n // (10 if quick else 1) for case, n in STEPS.items()}
+
+
 # Runs inside POGEMA's virtualenv: reads {"cases": {...}, "steps": {...}, "repeats": R} on argv[1],
 # prints {case: [seconds per env step, one per repeat]}.
 _TIMER = r"""
@@ -112,9 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="fewer steps")
     args = parser.parse_args(argv)
-    scale = 10 if args.quick else 1
-    steps = {"paper_size": 20_000 // scale, "open_256x256_r1000": 300 // scale}
-    times = measure(steps, args.repeats, args.venv)
+    times = measure(steps(args.quick), args.repeats, args.venv)
     print("| case | agents | us per env step (median) | env-steps/s | agent-steps/s |")
     print("|---|---:|---:|---:|---:|")
     for name, ts in times.items():

@@ -84,10 +84,8 @@ def first_step_seconds() -> dict[str, float]:
 def user_loops(quick: bool, rounds: int, venv: Path) -> dict[str, Any]:
     """Ours and POGEMA in a loop as a user writes it (a new action dict from ``rng.integers``
     every step, no resets), alternated ``rounds`` times in this run: median seconds per step."""
-    steps = {
-        ours: (2_000 if quick else 20_000) if ca.get_scenario(ours).n_robots < 100 else (30 if quick else 300)
-        for ours in PEER_CASES
-    }
+    peer_steps = pogema_peer.steps(quick)
+    steps = {ours: peer_steps[theirs] for ours, theirs in PEER_CASES.items()}  # the same as POGEMA's
     for ours in PEER_CASES:  # warm-up
         user_loop_seconds_per_step(ours, max(10, steps[ours] // 10), 0)
     mine: dict[str, list[float]] = {ours: [] for ours in PEER_CASES}
@@ -95,7 +93,7 @@ def user_loops(quick: bool, rounds: int, venv: Path) -> dict[str, Any]:
     for r in range(rounds):
         for ours in PEER_CASES:
             mine[ours].append(user_loop_seconds_per_step(ours, steps[ours], r))
-        times = pogema_peer.measure({PEER_CASES[o]: n for o, n in steps.items()}, 1, venv, loop="fresh")
+        times = pogema_peer.measure(peer_steps, 1, venv, loop="fresh")
         for peer, ts in times.items():
             theirs[peer] += ts
     return {
@@ -115,7 +113,8 @@ def tables(payload: dict[str, Any]) -> str:
     POGEMA (when it ran), the API and raw step with and without slot swaps, the raw step by size."""
     rows, scaling = payload["throughput"], payload["scaling"]
     peer, numpy_path = payload["pogema"]["env_steps_per_s"], payload["numpy_path_api_env_steps_per_s"]
-    out: list[str] = [describe_machine(payload["machine"]), ""] if describe_machine(payload["machine"]) else []
+    line = describe_machine(payload["machine"])
+    out: list[str] = [line, ""] if line else []
     if peer:
         out += [
             "against POGEMA's PettingZoo wrapper, same run (env-steps/s, slot swaps on):",
@@ -219,11 +218,7 @@ def main(argv: list[str] | None = None) -> int:
             numpy_path[name] = 1 / median_time(time_api, name, steps, repeats, True, "numpy")
     peer: dict[str, Any] = {}
     if not args.no_peer:
-        peer_steps = {
-            "paper_size": 20_000 if not args.quick else 2_000,
-            "open_256x256_r1000": 300 if not args.quick else 30,
-        }
-        times = pogema_peer.measure(peer_steps, repeats, args.pogema_venv)
+        times = pogema_peer.measure(pogema_peer.steps(args.quick), repeats, args.pogema_venv)
         peer = {case: 1 / statistics.median(ts) for case, ts in times.items()}  # env-steps/s
     loops = {} if args.no_peer else user_loops(args.quick, 3, args.pogema_venv)
     scaling = []

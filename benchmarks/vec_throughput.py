@@ -42,7 +42,8 @@ def agent_steps_per_s(n_envs: int, swaps: bool, steps: int, seed: int, kernels: 
 
 def table(result: dict[str, Any]) -> str:
     """The table of a ``vec_throughput.json`` (the docs make theirs from the JSON with this)."""
-    lines = [describe_machine(result.get("machine", {})), ""] if describe_machine(result.get("machine", {})) else []
+    line = describe_machine(result.get("machine", {}))
+    lines = [line, ""] if line else []
     lines += ["| environments | slots | slot swaps | kernels | agent-steps/s |", "|---:|---:|---|---|---:|"]
     for r in result["results"]:
         shown = "on" if r["slot_swaps"] else "off"

@@ -133,7 +133,6 @@ class CellularAntsEnv(ParallelEnv):
 
         n = self.scenario.n_robots
         self.possible_agents = [f"robot_{i}" for i in range(n)]
-        self.agents: list[str] = []
         self._set_agents([])
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
         self.layout: ObservationLayout = self.simulation.layout
@@ -281,7 +280,7 @@ class CellularAntsEnv(ParallelEnv):
         values = list(map(actions.__getitem__, agents))
         kinds = set(map(type, values))
         array = None
-        integers = kinds == {int} or all(
+        integers = kinds == {int} or all(  # the first test alone settles the commonest case
             issubclass(k, (int, np.integer)) and not issubclass(k, (bool, np.bool_)) for k in kinds
         )  # the common cases: Python ints, or numpy integers (a space's sample())
         if integers and len(values) < _NUMPY_BOUNDS_FROM:  # Python's min and max are faster on a few
