@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import cellular_ants_env as ca
+from cellular_ants_env.evaluation.stats import PROPORTIONS
 from cellular_ants_env.files import write_text
 from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.policies.rules import ADDITIONS, DECLARED
@@ -46,10 +47,8 @@ def run_one(job: tuple[str, int, str]) -> dict[str, Any]:
     family, seed, label = job
     env = ca.parallel_env(f"{family}/{seed}")
     record = rollout(env, CARulePolicy(env, seed=0, **configs()[label]), seed=0)
-    m = record.metrics
-    success = bool(m["success"])
-    return {"family": family, "seed": seed, "config": label, "success": success,
-            "clean": success and float(m["collisions"]) == 0.0}  # fmt: skip
+    counts = {name: counted(record.metrics) for name, counted in PROPORTIONS.items()}  # success, clean
+    return {"family": family, "seed": seed, "config": label, **counts}
 
 
 def table(result: dict[str, Any]) -> str:
