@@ -14,6 +14,13 @@ with the expert's move, adds the samples to the data set and trains again on all
 is cross-entropy over the moves the mask allows (``MaskablePPO``'s actor network, so the result
 is an SB3 checkpoint that the project's safe loader reads and that acts among allowed moves).
 
+With ``"recurrent": {"hidden": H}`` in the config (``baselines/imitation_gru_config.json``) the
+learner has a memory: an encoder layer, a GRU cell of ``H`` units and an action layer on both
+(:mod:`cellular_ants_env.training.recurrent`). Each robot's samples form one sequence, read from
+a zero memory at its release, as it acts; in the DAgger rounds each robot carries its memory
+through the episode whoever chose its moves. Its checkpoint is a zip of plain arrays with
+``"algorithm": "imitation_gru"`` beside it, which the same safe loader reads.
+
 Only training seeds are played (``FAMILIES[f].train_seeds``, from ``--seed``'s offset); after each
 round the policy is scored on validation maps (seeds 2,000,000 and up: in no evaluation suite),
 appended to ``curve.jsonl``. Writes ``OUT/checkpoint.zip`` and ``checkpoint.json`` (the config,
@@ -34,8 +41,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-#: One episode to play: (scenario name, policy seed, learner weights or None, beta).
-Job = tuple[str, int, "list[tuple[np.ndarray, np.ndarray]] | None", float]
+#: One episode to play: (scenario name, policy seed, learner weights or None, beta); the weights
+#: are an MLP's layers or a recurrent actor's arrays by name.
+Job = tuple[str, int, "list[tuple[np.ndarray, np.ndarray]] | dict[str, np.ndarray] | None", float]
 
 
 def learner_moves(
@@ -55,20 +63,31 @@ def learner_moves(
 
 def play(job: Job, fields: list[tuple[str, int]]) -> dict[str, Any]:
     """One episode of the mixture (``beta`` = 1: the expert alone): every on-grid robot's
-    observation, mask and expert move, and the episode's metrics."""
+    observation, mask and expert move, and the episode's metrics. The samples come robot by
+    robot, each robot's in the order of its steps (``seq``: the robot's index in the episode),
+    so a recurrent learner reads each robot's steps as one sequence. The learner is an MLP
+    (``weights`` a list of layers) or a recurrent actor (a dict of its arrays; each robot keeps
+    its memory through the episode, whoever chose its moves)."""
     import cellular_ants_env
     from cellular_ants_env.evaluation.protocol import ON_ARRIVAL
     from cellular_ants_env.planners import PIBTPolicy
+    from cellular_ants_env.training.policy import RecurrentPolicy
+    from cellular_ants_env.training.recurrent import RecurrentNetwork
 
     scenario, seed, weights, beta = job
     env = cellular_ants_env.parallel_env(scenario, on_arrival=ON_ARRIVAL)
     expert = PIBTPolicy(env, seed=seed)
+    recurrent = None
+    if isinstance(weights, dict):
+        network = RecurrentNetwork("learner", weights, tuple(fields))
+        recurrent = RecurrentPolicy(env, network=network)
     rng = np.random.default_rng(seed)
     columns = env.layout.columns(fields)
     waiting = env.layout.slices["waiting"]
+    index = {a: k for k, a in enumerate(env.possible_agents)}
     observations, infos = env.reset(seed=0)
     expert.reset()
-    xs, masks, labels = [], [], []
+    xs, masks, labels, seqs = [], [], [], []
     while env.agents:
         agents = list(env.agents)
         labelled = expert.act({a: observations[a] for a in agents})
@@ -79,16 +98,25 @@ def play(job: Job, fields: list[tuple[str, int]]) -> dict[str, Any]:
         xs.append(obs[on_grid][:, columns])
         masks.append(mask[on_grid])
         labels.append(label[on_grid])
+        seqs.append(np.array([index[a] for a in agents], dtype=np.int64)[on_grid])
         moves = label
-        if weights is not None and beta < 1.0:
+        if recurrent is not None:
+            chosen = recurrent.act({a: observations[a] for a in agents})  # every step: the memories move on
+            if beta < 1.0:
+                own = np.array([chosen[a] for a in agents], dtype=np.int64)
+                moves = np.where(rng.random(len(agents)) < beta, label, own)
+        elif weights is not None and beta < 1.0:
             own = learner_moves(weights, obs[:, columns], mask)
             moves = np.where(rng.random(len(agents)) < beta, label, own)
         observations, _, _, _, infos = env.step(dict(zip(agents, moves.tolist())))
     metrics = env.episode_metrics()
+    seq = np.concatenate(seqs)
+    order = np.argsort(seq, kind="stable")  # robot by robot, each in step order
     return {
-        "x": np.concatenate(xs).astype(np.float32),
-        "mask": np.concatenate(masks),
-        "label": np.concatenate(labels),
+        "x": np.concatenate(xs).astype(np.float32)[order],
+        "mask": np.concatenate(masks)[order],
+        "label": np.concatenate(labels)[order],
+        "seq": seq[order],
         "success": float(metrics["success"]),
     }
 
@@ -106,10 +134,12 @@ def gather(jobs: list[Job], fields: list[tuple[str, int]], workers: int) -> dict
             played = pool.map(_play, tasks, chunksize=4)
     else:
         played = [_play(t) for t in tasks]
+    offsets = np.cumsum([0] + [int(p["seq"].max()) + 1 if len(p["seq"]) else 0 for p in played])
     return {
         "x": np.concatenate([p["x"] for p in played]),
         "mask": np.concatenate([p["mask"] for p in played]),
         "label": np.concatenate([p["label"] for p in played]),
+        "seq": np.concatenate([p["seq"] + offsets[k] for k, p in enumerate(played)]),  # one id per robot and episode
         "success": float(np.mean([p["success"] for p in played])),
     }
 
@@ -167,6 +197,95 @@ def fit(model: Any, data: dict[str, Any], train: dict[str, Any], seed: int) -> d
     return {"loss": loss_sum / len(y), "accuracy": hits / len(y)}
 
 
+def gru_actor(inputs: int, hidden: int) -> Any:
+    """The recurrent learner as a torch module: ``forward`` maps ``(B, T, inputs)`` observation
+    sequences to ``(B, T, moves)`` logits, the network of
+    :class:`~cellular_ants_env.training.recurrent.RecurrentNetwork` (encoder, GRU, action layer
+    on the encoding and the memory); ``arrays()`` gives its weights by that class's names."""
+    import torch
+
+    from cellular_ants_env.types import N_ACTIONS
+
+    class GRUActor(torch.nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.encoder = torch.nn.Linear(inputs, hidden)
+            self.gru = torch.nn.GRU(hidden, hidden, batch_first=True)
+            self.action = torch.nn.Linear(2 * hidden, N_ACTIONS)
+
+        def forward(self, x: Any) -> Any:
+            e = torch.tanh(self.encoder(x))
+            h, _ = self.gru(e)
+            return self.action(torch.cat([e, h], dim=-1))
+
+        def arrays(self) -> dict[str, npt.NDArray[np.float32]]:
+            named = {
+                "encoder_weight": self.encoder.weight,
+                "encoder_bias": self.encoder.bias,
+                "gru_weight_ih": self.gru.weight_ih_l0,
+                "gru_weight_hh": self.gru.weight_hh_l0,
+                "gru_bias_ih": self.gru.bias_ih_l0,
+                "gru_bias_hh": self.gru.bias_hh_l0,
+                "action_weight": self.action.weight,
+                "action_bias": self.action.bias,
+            }
+            return {k: v.detach().numpy().astype(np.float32).copy() for k, v in named.items()}
+
+    return GRUActor()
+
+
+def sequence_batches(seq: npt.NDArray[np.int64], budget: int) -> list[npt.NDArray[np.int64]]:
+    """The robots' sequences (runs of one ``seq`` id) in batches of about ``budget`` padded steps:
+    sorted by length, so a batch pads little; each batch an array of (start, length) rows."""
+    starts = np.flatnonzero(np.r_[True, seq[1:] != seq[:-1]])
+    lengths = np.diff(np.r_[starts, len(seq)])
+    order = np.argsort(lengths, kind="stable")
+    batches, current = [], []
+    for k in order:
+        if current and (len(current) + 1) * lengths[k] > budget:
+            batches.append(np.array(current, dtype=np.int64))
+            current = []
+        current.append((starts[k], lengths[k]))
+    if current:
+        batches.append(np.array(current, dtype=np.int64))
+    return batches
+
+
+def fit_recurrent(module: Any, data: dict[str, Any], train: dict[str, Any], seed: int) -> dict[str, float]:
+    """Cross-entropy of the recurrent learner over the allowed moves, each robot's whole sequence
+    read from a zero memory (as it acts): ``epochs`` passes over batches of about ``batch_size``
+    padded steps, in shuffled order, gradients clipped to norm 1. The last pass's mean loss and
+    accuracy per sample."""
+    import torch
+
+    optimiser = torch.optim.Adam(module.parameters(), lr=float(train["learning_rate"]))
+    x = torch.as_tensor(data["x"])
+    allowed = torch.as_tensor(data["mask"])
+    y = torch.as_tensor(data["label"])
+    batches = sequence_batches(data["seq"], int(train["batch_size"]))
+    rng = np.random.default_rng(seed)
+    loss_sum = hits = 0.0
+    for _ in range(int(train["epochs"])):
+        loss_sum = hits = 0.0
+        for b in rng.permutation(len(batches)):
+            starts, lengths = batches[b][:, 0], batches[b][:, 1]
+            steps = np.arange(int(lengths.max()))
+            valid = steps[None, :] < lengths[:, None]
+            rows = torch.as_tensor(np.where(valid, starts[:, None] + steps[None, :], 0))
+            keep = torch.as_tensor(valid)
+            logits = module(x[rows])[keep]
+            logits = logits.masked_fill(~allowed[rows][keep], -1e9)
+            target = y[rows][keep]
+            loss = torch.nn.functional.cross_entropy(logits, target)
+            optimiser.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(module.parameters(), 1.0)
+            optimiser.step()
+            loss_sum += float(loss.detach()) * len(target)
+            hits += float((logits.argmax(dim=1) == target).sum())
+    return {"loss": loss_sum / len(y), "accuracy": hits / len(y)}
+
+
 def validation_score(entry: dict[str, Any]) -> tuple[float, float, float]:
     """How a round's validation entry ranks (the best is saved as ``best.zip``, the shipped
     checkpoint): robots home, then all home, then fewer refused moves."""
@@ -208,7 +327,10 @@ def main(argv: list[str] | None = None) -> int:
     from sb3_contrib import MaskablePPO
 
     from cellular_ants_env.evaluation.episode import provenance
+    from cellular_ants_env.files import write_text
     from cellular_ants_env.layout import FIELD_SIZES
+    from cellular_ants_env.training.policy import RecurrentPolicy
+    from cellular_ants_env.training.recurrent import ALGORITHM, RecurrentNetwork, write_recurrent
 
     sys.path.insert(0, str(Path(__file__).parent))
     from train_ppo import eval_families, evaluate_maps, save_model, training_env
@@ -218,29 +340,66 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     sizes = dict(FIELD_SIZES)
     fields = [(name, sizes[name]) for name in config["fields"]]
-    spaces_env, _ = training_env({"scenario": "rects", "n_envs": 1, "fields": config["fields"], "slot_swaps": True}, 0)
-    model = MaskablePPO(
-        "MlpPolicy", spaces_env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": config["net_arch"]}
-    )
+    recurrent = config.get("recurrent")
+    algorithm = ALGORITHM if recurrent else "imitation"
+    if recurrent:
+        module = gru_actor(sum(k for _, k in fields), int(recurrent["hidden"]))
+    else:
+        spaces_env, _ = training_env(
+            {"scenario": "rects", "n_envs": 1, "fields": config["fields"], "slot_swaps": True}, 0
+        )
+        model = MaskablePPO(
+            "MlpPolicy", spaces_env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": config["net_arch"]}
+        )
+
+    def learner() -> Any:
+        """What the DAgger rounds play: the recurrent actor's arrays, or the MLP's layers."""
+        return module.arrays() if recurrent else actor_weights(model)
+
+    def scores_now() -> dict[str, Any]:
+        if not recurrent:
+            return evaluate_maps(model, eval_families(config), int(config["eval"]["maps"]), fields)
+        network = RecurrentNetwork("validation", module.arrays(), tuple(fields))
+        return evaluate_maps(
+            None,
+            eval_families(config),
+            int(config["eval"]["maps"]),
+            fields,
+            make_policy=lambda env: RecurrentPolicy(env, network=network),
+        )
+
+    def save(path: Path, meta: dict[str, Any]) -> None:
+        if not recurrent:
+            save_model(model, path, meta)
+            return
+        write_recurrent(path, module.arrays())
+        write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True))
+
     betas = [1.0, *config["dagger"]["betas"]]
     data: dict[str, Any] | None = None
     started = time.time()
     history = []
     best: tuple[float, float, float] | None = None
     for k, beta in enumerate(betas):
-        weights = None if k == 0 else actor_weights(model)
+        weights = None if k == 0 else learner()
         t0 = time.time()
         new = gather(round_jobs(config, args.seed, k, weights, beta), fields, args.workers)
-        np.savez_compressed(args.out / f"data_round{k}.npz", x=new["x"], mask=new["mask"], label=new["label"])
+        np.savez_compressed(
+            args.out / f"data_round{k}.npz", x=new["x"], mask=new["mask"], label=new["label"], seq=new["seq"]
+        )
         played = time.time() - t0
         if data is None:
-            data = {key: new[key] for key in ("x", "mask", "label")}
+            data = {key: new[key] for key in ("x", "mask", "label", "seq")}
         else:
-            data = {key: np.concatenate([data[key], new[key]]) for key in ("x", "mask", "label")}
+            new["seq"] = new["seq"] + int(data["seq"].max()) + 1  # a robot's sequence is one round's
+            data = {key: np.concatenate([data[key], new[key]]) for key in ("x", "mask", "label", "seq")}
         t1 = time.time()
-        fitted = fit(model, data, config["train"], args.seed * 100 + k)
+        if recurrent:
+            fitted = fit_recurrent(module, data, config["train"], args.seed * 100 + k)
+        else:
+            fitted = fit(model, data, config["train"], args.seed * 100 + k)
         trained = time.time() - t1
-        scores = evaluate_maps(model, eval_families(config), int(config["eval"]["maps"]), fields)
+        scores = scores_now()
         entry = {
             "round": k,
             "beta": beta,
@@ -263,16 +422,16 @@ def main(argv: list[str] | None = None) -> int:
             "rounds": k + 1,
             "samples": len(data["label"]),
             "observation_layout": [list(f) for f in fields],
-            "algorithm": "imitation",
+            "algorithm": algorithm,
             "expert": config["expert"],
             "history": history,
             **provenance(),
         }
-        save_model(model, args.out / "checkpoint.zip", meta)
+        save(args.out / "checkpoint.zip", meta)
         score = validation_score(entry)
         if best is None or score > best:  # chosen on validation maps, which no suite holds
             best = score
-            save_model(model, args.out / "best.zip", {**meta, "eval": scores})
+            save(args.out / "best.zip", {**meta, "eval": scores})
     written = ", ".join(str(args.out / n) for n in ("checkpoint.zip", "best.zip", "curve.jsonl"))
     print(f"done in {time.time() - started:.0f} s; wrote {written}")
     return 0
@@ -296,6 +455,11 @@ def check_config(config: dict[str, Any], parser: argparse.ArgumentParser) -> Non
     betas = config.get("dagger", {}).get("betas", [])
     if not all(isinstance(b, (int, float)) and 0 <= b <= 1 for b in betas):
         parser.error(f"dagger.betas must be numbers in 0..1, got {betas}")
+    recurrent = config.get("recurrent")
+    if recurrent is not None:
+        hidden = recurrent.get("hidden") if isinstance(recurrent, dict) else None
+        if type(hidden) is not int or not 1 <= hidden <= 1024 or set(recurrent) != {"hidden"}:
+            parser.error(f'recurrent must be {{"hidden": an integer in 1..1024}}, got {recurrent!r}')
 
 
 if __name__ == "__main__":

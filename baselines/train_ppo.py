@@ -32,6 +32,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -72,16 +73,23 @@ def eval_families(config: dict[str, Any]) -> list[str]:
     return names
 
 
-def evaluate_maps(model: Any, families: list[str], maps: int, fields: list[tuple[str, int]]) -> dict[str, Any]:
+def evaluate_maps(
+    model: Any,
+    families: list[str],
+    maps: int,
+    fields: list[tuple[str, int]],
+    make_policy: Callable[[Any], Any] | None = None,
+) -> dict[str, Any]:
     """Deterministic policy on each family's first ``maps`` validation maps (seeds 2,000,000 and
-    up, in no evaluation suite): success, robots home and collisions, per family and their mean."""
+    up, in no evaluation suite): success, robots home and collisions, per family and their mean.
+    The policy is ``model`` reading ``fields``, or ``make_policy(env)`` when given."""
     from cellular_ants_env.training.policy import PPOPolicy
     from cellular_ants_env.training.validation import validation_scores
 
-    per = {
-        family: validation_scores(family, maps, lambda env: PPOPolicy(env, model=model, fields=fields))
-        for family in families
-    }
+    def make(env: Any) -> Any:
+        return make_policy(env) if make_policy is not None else PPOPolicy(env, model=model, fields=fields)
+
+    per = {family: validation_scores(family, maps, make) for family in families}
     mean = {m: sum(r[m] for r in per.values()) / len(per) for m in ("success", "robots_home", "collisions")}
     return {**mean, "families": per}
 

@@ -66,9 +66,9 @@ def checkpoint_factory(path: str | Path) -> Callable[..., BasePolicy]:
     read_policy(path).check_fits(ObservationLayout(1, 1, 1, 1))  # the layout's fields do not depend on sizes
 
     def make(env: Any, seed: int | None = None) -> BasePolicy:
-        from cellular_ants_env.training.policy import PPOPolicy
+        from cellular_ants_env.training.policy import load_policy
 
-        return PPOPolicy(env, seed=seed, path=path)
+        return load_policy(env, path, seed=seed)
 
     return make
 

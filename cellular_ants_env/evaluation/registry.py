@@ -24,9 +24,9 @@ from cellular_ants_env.training.shipped import LEARNED, SEED_SEPARATOR, members,
 
 def _learned(path: Path, env: Any, seed: int | None = None) -> BasePolicy:
     """A shipped checkpoint as a policy (needs the ``[train]`` extra)."""
-    from cellular_ants_env.training.policy import PPOPolicy
+    from cellular_ants_env.training.policy import load_policy
 
-    return PPOPolicy(env, seed=seed, path=path)
+    return load_policy(env, path, seed=seed)
 
 
 def _registry() -> dict[str, Callable[..., BasePolicy]]:

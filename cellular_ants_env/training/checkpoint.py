@@ -40,6 +40,7 @@ from cellular_ants_env.training.network import (
     parse_json,
     read_json_file,
 )
+from cellular_ants_env.training.recurrent import RecurrentNetwork, is_recurrent_checkpoint, read_recurrent
 from cellular_ants_env.training.rllib_checkpoint import is_rllib_checkpoint, read_rllib_checkpoint
 
 #: The actor's weights in an SB3 ``MlpPolicy`` state dict: hidden layer k and the action layer.
@@ -218,10 +219,14 @@ def _layout_in(sidecar: dict[str, Any] | None, meta: Path) -> tuple[tuple[str, i
     return tuple((name, size) for name, size in layout)
 
 
-def read_policy(path: str | Path) -> PolicyNetwork:
-    """The actor of an SB3 checkpoint file or of an RLlib checkpoint directory, read safely."""
-
-    return read_rllib_checkpoint(path) if is_rllib_checkpoint(path) else read_checkpoint(path)
+def read_policy(path: str | Path) -> PolicyNetwork | RecurrentNetwork:
+    """The actor of an SB3 checkpoint file, of an RLlib checkpoint directory or of a recurrent
+    checkpoint (:mod:`cellular_ants_env.training.recurrent`), read safely."""
+    if is_rllib_checkpoint(path):
+        return read_rllib_checkpoint(path)
+    if is_recurrent_checkpoint(path):
+        return read_recurrent(path)
+    return read_checkpoint(path)
 
 
 __all__ = ["ALGORITHMS", "MAX_BYTES", "CheckpointError", "PolicyNetwork", "read_checkpoint", "read_policy"]

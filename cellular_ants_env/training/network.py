@@ -88,28 +88,41 @@ class PolicyNetwork:
         """The columns of ``layout``'s observations the network reads (its fields, picked by
         name); refuse unless they are all there, their sizes add up to the network's input and
         it acts in ``Discrete(9)``."""
-        fields = self.fields()
-        size = sum(k for _, k in fields)
-        try:
-            columns = layout.columns(fields)
-        except ValueError as err:
-            raise CheckpointError(f"checkpoint {self.path}: it reads {describe(fields)}: {err}") from None
-        if size != self.observation_size:
-            recorded = (
-                "its recorded observation fields"
-                if self.layout is not None
-                else ("with no layout recorded beside it, the fields of env v0-v2")
-            )
-            raise CheckpointError(
-                f"checkpoint {self.path}: its network reads {self.observation_size} values, but {recorded} "
-                f"({describe(fields)}) hold {size}; this env's observation layout is {describe(FIELD_SIZES)}"
-            )
-        if self.n_actions != N_ACTIONS:
-            raise CheckpointError(
-                f"checkpoint {self.path}: it has {self.n_actions} actions; "
-                f"this env's action space is Discrete({N_ACTIONS})"
-            )
-        return columns
+        return check_fits(
+            self.path, self.fields(), self.observation_size, self.n_actions, layout, recorded=self.layout is not None
+        )
+
+
+def check_fits(
+    path: str,
+    fields: tuple[tuple[str, int], ...],
+    observation_size: int,
+    n_actions: int,
+    layout: ObservationLayout,
+    *,
+    recorded: bool,
+) -> npt.NDArray[np.int64]:
+    """The columns of ``layout``'s observations a network reading ``fields`` takes; a
+    ``CheckpointError`` unless they are all there, their sizes add up to ``observation_size`` and
+    the network gives ``N_ACTIONS`` moves (``recorded``: the fields were recorded with it)."""
+    size = sum(k for _, k in fields)
+    try:
+        columns = layout.columns(fields)
+    except ValueError as err:
+        raise CheckpointError(f"checkpoint {path}: it reads {describe(fields)}: {err}") from None
+    if size != observation_size:
+        which = (
+            "its recorded observation fields" if recorded else ("with no layout recorded beside it, the fields of env v0-v2")
+        )
+        raise CheckpointError(
+            f"checkpoint {path}: its network reads {observation_size} values, but {which} "
+            f"({describe(fields)}) hold {size}; this env's observation layout is {describe(FIELD_SIZES)}"
+        )
+    if n_actions != N_ACTIONS:
+        raise CheckpointError(
+            f"checkpoint {path}: it has {n_actions} actions; this env's action space is Discrete({N_ACTIONS})"
+        )
+    return columns
 
 
 def describe(layout: Any) -> str:

@@ -5,7 +5,9 @@
 ``PPOPolicy(env, path=...)`` another one, through the safe loader of
 :mod:`cellular_ants_env.training.checkpoint` (no code from the file runs);
 ``PPOPolicy(env, model=...)`` wraps an SB3 model in memory. Actions are the deterministic ones.
-Needs the ``[train]`` extra.
+:class:`RecurrentPolicy` acts with a recurrent actor (:mod:`cellular_ants_env.training.recurrent`),
+keeping each robot's memory; :func:`load_policy` builds whichever of the two a checkpoint holds.
+Needs the ``[train]`` extra (the recurrent policy itself runs on numpy).
 """
 
 from __future__ import annotations
@@ -14,8 +16,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
-from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray
+from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray, observation_vector
+from cellular_ants_env.training.recurrent import RecurrentNetwork
 from cellular_ants_env.training.shipped import shipped_checkpoint
 
 #: The checkpoint ``PPOPolicy(env)`` loads: the shipped PPO of training seed 0.
@@ -35,6 +39,7 @@ class PPOPolicy(BasePolicy):
         path: str | Path | None = None,
         model: Any = None,
         fields: tuple[tuple[str, int], ...] | list[tuple[str, int]] | None = None,
+        network: Any = None,
     ) -> None:
         super().__init__(env, seed)
         self.model = model
@@ -44,7 +49,10 @@ class PPOPolicy(BasePolicy):
 
             from cellular_ants_env.training.checkpoint import read_policy
 
-            network = read_policy(path if path is not None else SHIPPED)
+            if network is None:
+                network = read_policy(path if path is not None else SHIPPED)
+            if isinstance(network, RecurrentNetwork):
+                raise ValueError(f"{network.path} holds a recurrent actor: load it with RecurrentPolicy or load_policy")
             self._columns = network.check_fits(self.layout)  # the fields it was trained on, by name
             self._masked = network.masked  # MaskablePPO: choose among the moves the robot's masks allow
             self._net = network.module()
@@ -70,3 +78,68 @@ class PPOPolicy(BasePolicy):
                 allowed = self._torch.as_tensor(self.layout.action_masks(obs, self._corner_cutting) > 0)
                 logits = logits.masked_fill(~allowed, float("-inf"))
         return logits.argmax(dim=-1).numpy().astype("int64").reshape(-1)
+
+
+class RecurrentPolicy(BasePolicy):
+    """A recurrent actor acting for every robot, each with a memory of its own: zeros until
+    the robot is released (its ``waiting`` field is set), then carried from step to step;
+    ``reset`` forgets every memory. It acts through ``act`` (the robots' names carry their
+    memories), choosing the highest-scoring move among those the masks allow."""
+
+    name = "imitation_gru"
+
+    def __init__(
+        self, env: Any, seed: int | None = None, *, path: str | Path | None = None, network: Any = None
+    ) -> None:
+        super().__init__(env, seed)
+        if network is None:
+            if path is None:
+                raise ValueError("RecurrentPolicy needs path= (a recurrent checkpoint) or network=")
+            from cellular_ants_env.training.recurrent import read_recurrent
+
+            network = read_recurrent(path)
+        if not isinstance(network, RecurrentNetwork):
+            raise ValueError(f"network must be a RecurrentNetwork, got {type(network).__name__}")
+        self.network = network
+        self._columns = network.check_fits(self.layout)
+        self._waiting = self.layout.slices["waiting"]
+        self._corner_cutting = bool(getattr(getattr(env, "config", None), "corner_cutting", True))
+        self._memory: dict[str, npt.NDArray[np.float32]] = {}
+
+    def reset(self) -> None:
+        super().reset()
+        self._memory = {}
+
+    def act(self, observations: dict[str, ObsArray]) -> dict[str, int]:
+        if not observations:
+            return {}
+        names = list(observations)
+        obs = np.stack([observation_vector(observations[a]) for a in names]).astype(np.float32, copy=False)
+        zero = self.network.initial(1)[0]
+        memory = np.stack([self._memory.get(a, zero) for a in names])
+        released = obs[:, self._waiting][:, 0] == 0
+        memory[~released] = 0.0
+        logits, memory = self.network.step(obs[:, self._columns], memory)
+        memory[~released] = 0.0  # a robot keeps no memory before its release
+        for a, row in zip(names, memory, strict=True):
+            self._memory[a] = row
+        if self.network.masked:
+            allowed = self.layout.action_masks(obs, self._corner_cutting) > 0
+            logits = np.where(allowed, logits, -np.inf)
+        return dict(zip(names, np.argmax(logits, axis=1).tolist(), strict=True))
+
+    def act_batch(self, obs: ObsArray) -> ActArray:
+        raise TypeError(
+            "a recurrent policy acts through act(observations): the robots' names carry their memories"
+        )
+
+
+def load_policy(env: Any, path: str | Path, seed: int | None = None) -> BasePolicy:
+    """The policy of checkpoint ``path``: a :class:`RecurrentPolicy` for a recurrent actor, a
+    :class:`PPOPolicy` for an SB3 or RLlib MLP actor (each read safely)."""
+    from cellular_ants_env.training.checkpoint import read_policy
+
+    network = read_policy(path)
+    if isinstance(network, RecurrentNetwork):
+        return RecurrentPolicy(env, seed=seed, network=network)
+    return PPOPolicy(env, seed=seed, path=path, network=network)
