@@ -240,7 +240,8 @@ def sequence_batches(seq: npt.NDArray[np.int64], budget: int) -> list[npt.NDArra
     starts = np.flatnonzero(np.r_[True, seq[1:] != seq[:-1]])
     lengths = np.diff(np.r_[starts, len(seq)])
     order = np.argsort(lengths, kind="stable")
-    batches, current = [], []
+    batches: list[npt.NDArray[np.int64]] = []
+    current: list[tuple[int, int]] = []
     for k in order:
         if current and (len(current) + 1) * lengths[k] > budget:
             batches.append(np.array(current, dtype=np.int64))

@@ -111,9 +111,9 @@ def check_fits(
     except ValueError as err:
         raise CheckpointError(f"checkpoint {path}: it reads {describe(fields)}: {err}") from None
     if size != observation_size:
-        which = (
-            "its recorded observation fields" if recorded else ("with no layout recorded beside it, the fields of env v0-v2")
-        )
+        which = "its recorded observation fields"
+        if not recorded:
+            which = "with no layout recorded beside it, the fields of env v0-v2"
         raise CheckpointError(
             f"checkpoint {path}: its network reads {observation_size} values, but {which} "
             f"({describe(fields)}) hold {size}; this env's observation layout is {describe(FIELD_SIZES)}"

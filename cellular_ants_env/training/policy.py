@@ -117,10 +117,8 @@ class RecurrentPolicy(BasePolicy):
         obs = np.stack([observation_vector(observations[a]) for a in names]).astype(np.float32, copy=False)
         zero = self.network.initial(1)[0]
         memory = np.stack([self._memory.get(a, zero) for a in names])
-        released = obs[:, self._waiting][:, 0] == 0
-        memory[~released] = 0.0
         logits, memory = self.network.step(obs[:, self._columns], memory)
-        memory[~released] = 0.0  # a robot keeps no memory before its release
+        memory[obs[:, self._waiting][:, 0] != 0] = 0.0  # a robot keeps no memory before its release
         for a, row in zip(names, memory, strict=True):
             self._memory[a] = row
         if self.network.masked:
@@ -129,9 +127,7 @@ class RecurrentPolicy(BasePolicy):
         return dict(zip(names, np.argmax(logits, axis=1).tolist(), strict=True))
 
     def act_batch(self, obs: ObsArray) -> ActArray:
-        raise TypeError(
-            "a recurrent policy acts through act(observations): the robots' names carry their memories"
-        )
+        raise TypeError("a recurrent policy acts through act(observations): the robots' names carry their memories")
 
 
 def load_policy(env: Any, path: str | Path, seed: int | None = None) -> BasePolicy:

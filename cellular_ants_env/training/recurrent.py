@@ -72,7 +72,7 @@ class RecurrentNetwork:
 
     @property
     def hidden(self) -> int:
-        return int(self.arrays["gru_weight_hh"].shape[1])
+        return int(self.arrays["gru_bias_hh"].shape[0] // 3)
 
     @property
     def observation_size(self) -> int:
@@ -129,7 +129,8 @@ def write_recurrent(path: str | Path, arrays: dict[str, Any]) -> Path:
     if missing or set(arrays) - set(ENTRIES):
         raise ValueError(f"arrays: the entries must be exactly {', '.join(ENTRIES)}; missing {missing}")
     buffer = io.BytesIO()
-    np.savez(buffer, **{e: np.ascontiguousarray(arrays[e], dtype=np.float32) for e in ENTRIES})
+    named: dict[str, Any] = {e: np.ascontiguousarray(arrays[e], dtype=np.float32) for e in ENTRIES}
+    np.savez(buffer, **named)
     return write_bytes(path, buffer.getvalue())
 
 
@@ -179,10 +180,10 @@ def read_recurrent(path: str | Path) -> RecurrentNetwork:
         raise
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as err:  # pickled arrays, damaged entries
         raise CheckpointError(f"{where}: its arrays cannot be read without pickle ({type(err).__name__})") from None
-    w_e, w_hh, w_a = arrays["encoder_weight"], arrays["gru_weight_hh"], arrays["action_weight"]
-    if w_e.ndim != 2 or w_hh.ndim != 2 or w_a.ndim != 2:
-        raise CheckpointError(f"{where}: its weight matrices are not two-dimensional")
-    shapes = expected_shapes(w_e.shape[1], w_e.shape[0], w_hh.shape[1], w_a.shape[0])
+    w_e, b_hh, w_a = arrays["encoder_weight"], arrays["gru_bias_hh"], arrays["action_weight"]
+    if w_e.ndim != 2 or w_a.ndim != 2 or b_hh.ndim != 1:
+        raise CheckpointError(f"{where}: its encoder and action weights are not matrices, or its GRU bias not a vector")
+    shapes = expected_shapes(w_e.shape[1], w_e.shape[0], b_hh.shape[0] // 3, w_a.shape[0])
     wrong = [f"{e} {arrays[e].shape} (expected {s})" for e, s in shapes.items() if arrays[e].shape != s]
     if wrong:
         raise CheckpointError(f"{where}: its arrays do not fit each other: {'; '.join(wrong)}")
@@ -200,8 +201,10 @@ def _layout(path: Path) -> tuple[tuple[str, int], ...]:
         got = value.get("algorithm") if isinstance(value, dict) else None
         raise CheckpointError(f"{what}: algorithm must be {ALGORITHM!r} beside a recurrent actor, got {got!r}")
     layout = value.get("observation_layout")
-    if not isinstance(layout, list) or not layout or not all(
-        isinstance(f, list) and len(f) == 2 and isinstance(f[0], str) and type(f[1]) is int for f in layout
+    if (
+        not isinstance(layout, list)
+        or not layout
+        or not all(isinstance(f, list) and len(f) == 2 and isinstance(f[0], str) and type(f[1]) is int for f in layout)
     ):
         raise CheckpointError(f"{what}: observation_layout must be [[field, size], ...]")
     return tuple((name, size) for name, size in layout)
