@@ -31,7 +31,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 #: Results pages the site serves as they are (under ``results/``).
 RESULT_PAGES = ("LEADERBOARD.md", "LEADERBOARD_v3.md", "LEADERBOARD_improvement.md")
 MARKER = re.compile(
-    r"<!-- table: (benchmarks/results/(?:[\w.\-]+\.(?:md|json)|imitation_curves|LEADERBOARD\.csv))(?: (\w+))? -->"
+    r"<!-- table: (benchmarks/results/(?:[\w.\-]+\.(?:md|json)|imitation(?:_gru)?_curves|LEADERBOARD\.csv))(?: (\w+))? -->"
 )
 #: A JSON result -> (the benchmark script, its function that makes the table from the JSON).
 JSON_TABLES = {
@@ -75,7 +75,7 @@ def result_text(path: Path) -> str:
     runs' curves as their rounds' table)."""
     if path.suffix == ".md":
         return path.read_text()
-    if path.name == "imitation_curves":
+    if path.name in ("imitation_curves", "imitation_gru_curves"):
         curves = {
             int(p.stem.removeprefix("seed")): [json.loads(x) for x in p.read_text().splitlines() if x.strip()]
             for p in sorted(path.glob("seed*.jsonl"))
@@ -143,24 +143,34 @@ def _suites_holding(name: str) -> list[str]:
 
 
 def imitation_versus(rows: list[dict[str, str]]) -> str:
-    """Every grid suite of protocol 4: the CA rules' all home / refused moves, imitation's all
-    home [interval] (each seed's) / refused moves, MaskablePPO's all home."""
+    """Every grid suite of protocol 4: the CA rules' all home / refused moves, each imitation
+    baseline's (the MLP's, the GRU's) all home [interval] (each seed's) / refused moves,
+    MaskablePPO's all home."""
     from cellular_ants_env.evaluation.protocol import suites
 
     by = {(r["policy"], r["suite"]): r for r in rows}
-    lines = ["| suite | CA rules | imitation | MaskablePPO |", "|---|---|---|---|"]
+
+    def learned(row: dict[str, str] | None) -> str:
+        if row is None:
+            return "-"
+        seeds = ", ".join(f"{float(v):.2f}" for v in row["success_rate_by_seed"].split())
+        return (
+            f"{float(row['success_rate']):.2f} [{float(row['success_low']):.2f}-{float(row['success_high']):.2f}] "
+            f"({seeds}) / {float(row['collisions_mean']):.1f}"
+        )
+
+    lines = ["| suite | CA rules | imitation (MLP) | imitation (GRU) | MaskablePPO |", "|---|---|---|---|---|"]
     for suite in suites(False):
-        ca, imitation, masked = (by.get((p, suite.name)) for p in ("ca_rules", "imitation", "maskable_ppo"))
-        if suite.backend != "grid" or ca is None or imitation is None:
+        ca, mlp, gru, masked = (
+            by.get((p, suite.name)) for p in ("ca_rules", "imitation", "imitation_gru", "maskable_ppo")
+        )
+        if suite.backend != "grid" or ca is None or (mlp is None and gru is None):
             continue
-        seeds = ", ".join(f"{float(v):.2f}" for v in imitation["success_rate_by_seed"].split())
         name = f"{suite.name} (ood)" if suite.ood else suite.name
         shown = f"{float(masked['success_rate']):.2f}" if masked else "-"
         lines.append(
             f"| {name} | {float(ca['success_rate']):.2f} / {float(ca['collisions_mean']):.1f} "
-            f"| {float(imitation['success_rate']):.2f} [{float(imitation['success_low']):.2f}-"
-            f"{float(imitation['success_high']):.2f}] ({seeds}) / {float(imitation['collisions_mean']):.1f} "
-            f"| {shown} |"
+            f"| {learned(mlp)} | {learned(gru)} | {shown} |"
         )
     return "\n".join(lines)
 

@@ -69,7 +69,8 @@ def test_no_page_holds_a_typed_copy_of_a_results_table(generate: ModuleType) -> 
     readme = re.sub(r"<!-- leaderboard-summary -->.*?<!-- /leaderboard-summary -->", "", readme, flags=re.S)
     texts = {p.name: p.read_text() for p in pages()} | {"README.md": readme}
     sources = {p.name: generate.result_text(p) for p in RESULTS.glob("*.md")}
-    sources |= {name: generate.result_text(RESULTS / name) for name in [*generate.JSON_TABLES, "imitation_curves"]}
+    curves = ["imitation_curves", "imitation_gru_curves"]
+    sources |= {name: generate.result_text(RESULTS / name) for name in [*generate.JSON_TABLES, *curves]}
     sources |= {
         f"LEADERBOARD.csv {name}": make(generate._leaderboard_rows())
         for name, make in generate.LEADERBOARD_TABLES.items()

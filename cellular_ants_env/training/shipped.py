@@ -11,8 +11,14 @@ from typing import Final
 #: Where the shipped checkpoints are.
 CHECKPOINTS: Final = Path(__file__).resolve().parent / "checkpoints"
 #: The learned baselines: name -> training seeds shipped (``baselines/train_ppo.py --algo``;
-#: ``imitation``: ``baselines/train_imitation.py``, the round chosen on validation maps).
-LEARNED: Final[dict[str, tuple[int, ...]]] = {"ppo": (0, 1, 2), "maskable_ppo": (0, 1, 2), "imitation": (0, 1, 2)}
+#: ``imitation``, ``imitation_gru``: ``baselines/train_imitation.py`` with an MLP or a GRU, the round
+#: chosen on validation maps).
+LEARNED: Final[dict[str, tuple[int, ...]]] = {
+    "ppo": (0, 1, 2),
+    "maskable_ppo": (0, 1, 2),
+    "imitation": (0, 1, 2),
+    "imitation_gru": (0, 1, 2),
+}
 #: What separates a learned name from its seed in a member's name (``"ppo/seed1"``).
 SEED_SEPARATOR: Final = "/seed"
 
