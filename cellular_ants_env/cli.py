@@ -385,7 +385,7 @@ def _add_leaderboard(sub: Any, policies: str) -> None:
         "--checkpoint",
         nargs="*",
         default=[],
-        help="checkpoints to rank as well (SB3 .zip files, recurrent actors' .zip files or RLlib checkpoint directories)",
+        help="checkpoints to rank as well (SB3 or recurrent actors' .zip files, or RLlib checkpoint directories)",
     )
     lb.add_argument("--quick", action="store_true", help="quick protocol (under two minutes)")
     lb.add_argument("--workers", type=positive_int, default=2, help="worker processes (default 2)")

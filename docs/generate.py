@@ -31,7 +31,8 @@ RESULTS = ROOT / "benchmarks" / "results"
 #: Results pages the site serves as they are (under ``results/``).
 RESULT_PAGES = ("LEADERBOARD.md", "LEADERBOARD_v3.md", "LEADERBOARD_improvement.md")
 MARKER = re.compile(
-    r"<!-- table: (benchmarks/results/(?:[\w.\-]+\.(?:md|json)|imitation(?:_gru)?_curves|LEADERBOARD\.csv))(?: (\w+))? -->"
+    r"<!-- table: (benchmarks/results/(?:[\w.\-]+\.(?:md|json)|imitation(?:_gru)?_curves|LEADERBOARD\.csv))"
+    r"(?: (\w+))? -->"
 )
 #: A JSON result -> (the benchmark script, its function that makes the table from the JSON).
 JSON_TABLES = {
