@@ -37,6 +37,7 @@ from cellular_ants_env.training.network import (
     MAX_WEIGHTS_BYTES,
     CheckpointError,
     PolicyNetwork,
+    checked_file,
     parse_json,
     read_json_file,
 )
@@ -54,12 +55,7 @@ def read_checkpoint(path: str | Path) -> PolicyNetwork:
     """The actor of an SB3 PPO checkpoint (see the module docstring); never unpickles."""
     import torch
 
-    path = Path(path)
-    where = f"checkpoint {str(path)!r}"
-    if not path.is_file():
-        raise CheckpointError(f"{where} is not a file")
-    if path.stat().st_size > MAX_BYTES:
-        raise CheckpointError(f"{where} has {path.stat().st_size} bytes; at most {MAX_BYTES} are read")
+    path, where = checked_file(path)
     try:
         archive = zipfile.ZipFile(path)
     except zipfile.BadZipFile:

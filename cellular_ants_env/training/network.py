@@ -50,6 +50,18 @@ def read_json_file(file: Path, what: str) -> Any:
     return parse_json(file.read_bytes(), what)
 
 
+def checked_file(path: str | Path) -> tuple[Path, str]:
+    """``path`` and how errors name it (``checkpoint '...'``), once it is a file of at most
+    ``MAX_BYTES``; else ``CheckpointError``."""
+    path = Path(path)
+    where = f"checkpoint {str(path)!r}"
+    if not path.is_file():
+        raise CheckpointError(f"{where} is not a file")
+    if path.stat().st_size > MAX_BYTES:
+        raise CheckpointError(f"{where} has {path.stat().st_size} bytes; at most {MAX_BYTES} are read")
+    return path, where
+
+
 @dataclass(frozen=True)
 class PolicyNetwork:
     """An MLP actor read from a checkpoint: ``act`` gives the deterministic actions."""

@@ -31,10 +31,10 @@ import numpy.typing as npt
 from cellular_ants_env.files import write_bytes
 from cellular_ants_env.layout import ObservationLayout
 from cellular_ants_env.training.network import (
-    MAX_BYTES,
     MAX_WEIGHTS_BYTES,
     CheckpointError,
     check_fits,
+    checked_file,
     read_json_file,
 )
 
@@ -149,12 +149,7 @@ def is_recurrent_checkpoint(path: str | Path) -> bool:
 def read_recurrent(path: str | Path) -> RecurrentNetwork:
     """The recurrent actor in ``path`` and the layout in the JSON beside it (see the module
     docstring); never unpickles."""
-    path = Path(path)
-    where = f"checkpoint {str(path)!r}"
-    if not path.is_file():
-        raise CheckpointError(f"{where} is not a file")
-    if path.stat().st_size > MAX_BYTES:
-        raise CheckpointError(f"{where} has {path.stat().st_size} bytes; at most {MAX_BYTES} are read")
+    path, where = checked_file(path)
     try:
         with zipfile.ZipFile(path) as archive:
             infos = archive.infolist()
