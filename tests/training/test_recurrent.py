@@ -282,3 +282,22 @@ def test_a_bad_recurrent_config_is_refused(tmp_path: Path, recurrent: Any, capsy
         imitation.main(["--config", str(path), "--out", str(tmp_path / "x")])
     assert "recurrent must be" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_evaluate_takes_a_recurrent_checkpoint_and_the_name_acts_as_seed_0(tmp_path: Path) -> None:
+    from cellular_ants_env.cli import main
+    from cellular_ants_env.evaluation.episode import policy_factory
+    from cellular_ants_env.training.shipped import shipped_checkpoint
+
+    shipped = shipped_checkpoint("imitation_gru", 0)
+    log = tmp_path / "log.jsonl"
+    args = ["evaluate", "--checkpoint", str(shipped), "--scenario", "paper_rect", "--episodes", "2"]
+    assert main([*args, "--out", str(log), "--no-progress"]) == 0
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    assert len(records) == 2 and all(r["policy"].startswith("checkpoint:") and r["checkpoint"] for r in records)
+    by_name = tmp_path / "named.jsonl"
+    named = ["evaluate", "--policy", "imitation_gru", "--scenario", "paper_rect", "--episodes", "2"]
+    assert main([*named, "--out", str(by_name), "--no-progress"]) == 0
+    again = [json.loads(line) for line in by_name.read_text().splitlines()]
+    assert [r["metrics"] for r in again] == [r["metrics"] for r in records]  # the same network, the same episodes
+    assert isinstance(policy_factory("imitation_gru/seed2")(ca.parallel_env("paper_rect")), RecurrentPolicy)
