@@ -23,9 +23,10 @@ through the episode whoever chose its moves. Its checkpoint is a zip of plain ar
 
 Only training seeds are played (``FAMILIES[f].train_seeds``, from ``--seed``'s offset); after each
 round the policy is scored on validation maps (seeds 2,000,000 and up: in no evaluation suite),
-appended to ``curve.jsonl``. Writes ``OUT/checkpoint.zip`` and ``checkpoint.json`` (the config,
-the rounds, the samples, the provenance) atomically after every round, and ``OUT/data_round<k>.npz``
-(the samples of round k, plain arrays). Needs the ``[train]`` extra.
+appended to ``curve.jsonl`` and drawn to ``curve.png`` (with matplotlib). Writes
+``OUT/checkpoint.zip`` and ``checkpoint.json`` (the config, the rounds, the samples, the
+provenance) atomically after every round, the best round so far as ``best.zip`` and ``best.json``,
+and ``OUT/data_round<k>.npz`` (the samples of round k, plain arrays). Needs the ``[train]`` extra.
 """
 
 from __future__ import annotations
@@ -287,6 +288,19 @@ def fit_recurrent(module: Any, data: dict[str, Any], train: dict[str, Any], seed
     return {"loss": loss_sum / len(y), "accuracy": hits / len(y)}
 
 
+def plot_rounds(history: list[dict[str, Any]], out: Path) -> tuple[str, ...]:
+    """The rounds' validation curve drawn to ``out/curve.png`` (with matplotlib, the ``bench``
+    extra; without it nothing is drawn): the names of the files written."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return ()
+    from plot_curve import draw
+
+    draw(history, out / "curve.png", out.name or "run")
+    return ("curve.png",)
+
+
 def validation_score(entry: dict[str, Any]) -> tuple[float, float, float]:
     """How a round's validation entry ranks (the best is saved as ``best.zip``, the shipped
     checkpoint): robots home, then all home, then fewer refused moves."""
@@ -381,6 +395,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.time()
     history = []
     best: tuple[float, float, float] | None = None
+    plotted: tuple[str, ...] = ()
     for k, beta in enumerate(betas):
         weights = None if k == 0 else learner()
         t0 = time.time()
@@ -417,6 +432,7 @@ def main(argv: list[str] | None = None) -> int:
             handle.write(json.dumps(entry) + "\n")
         summary = {m: round(entry[m], 3) for m in ("mixture_success", "loss", "accuracy", "success", "robots_home")}
         print(f"round {k} (beta {beta}): {entry['samples']:,} samples, {summary}", flush=True)
+        plotted = plot_rounds(history, args.out)
         meta = {
             "config": config,
             "seed": args.seed,
@@ -433,7 +449,8 @@ def main(argv: list[str] | None = None) -> int:
         if best is None or score > best:  # chosen on validation maps, which no suite holds
             best = score
             save(args.out / "best.zip", {**meta, "eval": scores})
-    written = ", ".join(str(args.out / n) for n in ("checkpoint.zip", "best.zip", "curve.jsonl"))
+    names = ("checkpoint.zip", "checkpoint.json", "best.zip", "best.json", "curve.jsonl", *plotted)
+    written = ", ".join(str(args.out / n) for n in names)
     print(f"done in {time.time() - started:.0f} s; wrote {written}")
     return 0
 

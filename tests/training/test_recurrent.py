@@ -3,6 +3,7 @@ pickle-free checkpoint, the policy's memories, and ``train_imitation.py``'s recu
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import pickle
@@ -259,9 +260,15 @@ def _config(tmp_path: Path, **change: Any) -> Path:
     return path
 
 
-def test_a_short_recurrent_run_writes_checkpoints_the_registry_loader_reads(tmp_path: Path) -> None:
+def test_a_short_recurrent_run_writes_checkpoints_the_registry_loader_reads(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "run"
     assert imitation.main(["--config", str(_config(tmp_path)), "--out", str(out), "--workers", "1"]) == 0
+    wrote = capsys.readouterr().out.rsplit("; wrote ", 1)[1].strip().split(", ")
+    assert len(wrote) >= 5 and all(Path(p).is_file() for p in wrote)  # every path it names exists
+    drawn = importlib.util.find_spec("matplotlib") is not None
+    assert (str(out / "curve.png") in wrote) == drawn  # the curve is drawn where matplotlib is installed
     meta = json.loads((out / "checkpoint.json").read_text())
     assert (meta["algorithm"], meta["rounds"]) == ("imitation_gru", 2)
     for name in ("checkpoint.zip", "best.zip"):
