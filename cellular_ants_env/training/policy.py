@@ -84,7 +84,8 @@ class RecurrentPolicy(BasePolicy):
     """A recurrent actor acting for every robot, each with a memory of its own: zeros until
     the robot is released (its ``waiting`` field is set), then carried from step to step;
     ``reset`` forgets every memory. It acts through ``act`` (the robots' names carry their
-    memories), choosing the highest-scoring move among those the masks allow."""
+    memories) or ``predict`` (the memories passed in and out, as SB3's recurrent policies do),
+    choosing the highest-scoring move among those the masks allow."""
 
     name = "imitation_gru"
 
@@ -110,24 +111,51 @@ class RecurrentPolicy(BasePolicy):
         super().reset()
         self._memory = {}
 
+    def step_memories(self, obs: ObsArray, memory: npt.NDArray[np.float32]) -> tuple[ActArray, npt.NDArray[np.float32]]:
+        """The moves for observations ``obs`` ``(K, D)`` of robots with memories ``memory``
+        ``(K, hidden)``, and their new memories (zeros for robots not yet released)."""
+        obs = np.asarray(obs, dtype=np.float32)
+        logits, memory = self.network.step(obs[:, self._columns], np.asarray(memory, dtype=np.float32))
+        memory[obs[:, self._waiting][:, 0] != 0] = 0.0  # a robot keeps no memory before its release
+        if self.network.masked:
+            allowed = self.layout.action_masks(obs, self._corner_cutting) > 0
+            logits = np.where(allowed, logits, -np.inf)
+        return np.argmax(logits, axis=1).astype(np.int64), memory
+
     def act(self, observations: dict[str, ObsArray]) -> dict[str, int]:
         if not observations:
             return {}
         names = list(observations)
-        obs = np.stack([observation_vector(observations[a]) for a in names]).astype(np.float32, copy=False)
+        obs = np.stack([observation_vector(observations[a]) for a in names])
         zero = self.network.initial(1)[0]
-        memory = np.stack([self._memory.get(a, zero) for a in names])
-        logits, memory = self.network.step(obs[:, self._columns], memory)
-        memory[obs[:, self._waiting][:, 0] != 0] = 0.0  # a robot keeps no memory before its release
+        moves, memory = self.step_memories(obs, np.stack([self._memory.get(a, zero) for a in names]))
         for a, row in zip(names, memory, strict=True):
             self._memory[a] = row
-        if self.network.masked:
-            allowed = self.layout.action_masks(obs, self._corner_cutting) > 0
-            logits = np.where(allowed, logits, -np.inf)
-        return dict(zip(names, np.argmax(logits, axis=1).tolist(), strict=True))
+        return dict(zip(names, moves.tolist(), strict=True))
+
+    def predict(
+        self, observation: ObsArray, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[ActArray, Any]:
+        """SB3's recurrent form: ``observation`` ``(K, D)`` (or ``(D,)``), ``state`` the ``(K,
+        hidden)`` memories the last call returned (None: zeros), ``episode_start`` ``(K,)`` true
+        where an episode begins (those memories start from zero). Returns the moves and the new
+        memories; the policy keeps nothing between these calls."""
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        batch = obs[None] if single else obs
+        memory = self.network.initial(len(batch)) if state is None else np.array(state, dtype=np.float32)
+        if memory.shape != (len(batch), self.network.hidden):
+            raise ValueError(f"state must have shape ({len(batch)}, {self.network.hidden}), got {memory.shape}")
+        if episode_start is not None:
+            memory[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
+        moves, memory = self.step_memories(batch, memory)
+        return (moves[0] if single else moves), memory
 
     def act_batch(self, obs: ObsArray) -> ActArray:
-        raise TypeError("a recurrent policy acts through act(observations): the robots' names carry their memories")
+        raise TypeError(
+            "a recurrent policy acts through act(observations), whose robots' names carry their memories, "
+            "or predict(observation, state), which takes the memories and gives them back"
+        )
 
 
 def load_policy(env: Any, path: str | Path, seed: int | None = None) -> BasePolicy:

@@ -308,3 +308,25 @@ def test_evaluate_takes_a_recurrent_checkpoint_and_the_name_acts_as_seed_0(tmp_p
     again = [json.loads(line) for line in by_name.read_text().splitlines()]
     assert [r["metrics"] for r in again] == [r["metrics"] for r in records]  # the same network, the same episodes
     assert isinstance(policy_factory("imitation_gru/seed2")(ca.parallel_env("paper_rect")), RecurrentPolicy)
+
+
+def test_predict_with_memories_passed_in_acts_as_act() -> None:
+    module = _actor(16, 4)
+    env = ca.parallel_env("traps/12", on_arrival="stay")  # every robot stays: one row per robot throughout
+    network = RecurrentNetwork("t", module.arrays(), FIELDS)
+    named, explicit = RecurrentPolicy(env, network=network), RecurrentPolicy(env, network=network)
+    obs, _ = env.reset(seed=0)
+    state = None
+    for t in range(80):
+        batch = np.stack([obs[a] for a in env.agents])
+        moves, state = explicit.predict(batch, state, episode_start=np.full(len(batch), t == 0))
+        by_name = named.act({a: obs[a] for a in env.agents})
+        assert moves.tolist() == [by_name[a] for a in env.agents]
+        obs, *_ = env.step(dict(zip(env.agents, moves.tolist(), strict=True)))
+    assert np.abs(state).max() > 0
+    one, memory = explicit.predict(batch[0])
+    assert np.ndim(one) == 0 and memory.shape == (1, 16)
+    restarted, _ = explicit.predict(batch, state, episode_start=np.ones(len(batch), dtype=bool))
+    assert restarted.tolist() == explicit.predict(batch)[0].tolist()  # episode_start: memories from zero
+    with pytest.raises(ValueError, match=r"state must have shape \(10, 16\)"):
+        explicit.predict(batch, np.zeros((3, 16)))
