@@ -301,6 +301,72 @@ def plot_rounds(history: list[dict[str, Any]], out: Path) -> tuple[str, ...]:
     return ("curve.png",)
 
 
+class MLPLearner:
+    """The MLP learner: MaskablePPO's actor network, saved as an SB3 checkpoint."""
+
+    algorithm = "imitation"
+
+    def __init__(self, fields: list[tuple[str, int]], config: dict[str, Any], seed: int) -> None:
+        from sb3_contrib import MaskablePPO
+        from train_ppo import training_env
+
+        spec = {"scenario": "rects", "n_envs": 1, "fields": config["fields"], "slot_swaps": True}
+        spaces_env, _ = training_env(spec, 0)
+        self.fields = fields
+        self.model = MaskablePPO(
+            "MlpPolicy", spaces_env, seed=seed, device="cpu", policy_kwargs={"net_arch": config["net_arch"]}
+        )
+
+    def weights(self) -> list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]]:
+        """What the DAgger rounds play: the actor's layers."""
+        return actor_weights(self.model)
+
+    def fit(self, data: dict[str, Any], train: dict[str, Any], seed: int) -> dict[str, float]:
+        return fit(self.model, data, train, seed)
+
+    def policy(self, env: Any) -> Any:
+        from cellular_ants_env.training.policy import PPOPolicy
+
+        return PPOPolicy(env, model=self.model, fields=self.fields)
+
+    def save(self, path: Path, meta: dict[str, Any]) -> None:
+        from train_ppo import save_model
+
+        save_model(self.model, path, meta)
+
+
+class GRULearner:
+    """The recurrent learner (:func:`gru_actor`), saved as a recurrent checkpoint."""
+
+    def __init__(self, fields: list[tuple[str, int]], hidden: int) -> None:
+        from cellular_ants_env.training.recurrent import ALGORITHM
+
+        self.algorithm = ALGORITHM
+        self.fields = fields
+        self.module = gru_actor(sum(k for _, k in fields), hidden)
+
+    def weights(self) -> dict[str, npt.NDArray[np.float32]]:
+        """What the DAgger rounds play: the actor's arrays by name."""
+        arrays: dict[str, npt.NDArray[np.float32]] = self.module.arrays()
+        return arrays
+
+    def fit(self, data: dict[str, Any], train: dict[str, Any], seed: int) -> dict[str, float]:
+        return fit_recurrent(self.module, data, train, seed)
+
+    def policy(self, env: Any) -> Any:
+        from cellular_ants_env.training.policy import RecurrentPolicy
+        from cellular_ants_env.training.recurrent import RecurrentNetwork
+
+        return RecurrentPolicy(env, network=RecurrentNetwork("learner", self.weights(), tuple(self.fields)))
+
+    def save(self, path: Path, meta: dict[str, Any]) -> None:
+        from cellular_ants_env.files import write_text
+        from cellular_ants_env.training.recurrent import write_recurrent
+
+        write_recurrent(path, self.weights())
+        write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True))
+
+
 def validation_score(entry: dict[str, Any]) -> tuple[float, float, float]:
     """How a round's validation entry ranks (the best is saved as ``best.zip``, the shipped
     checkpoint): robots home, then all home, then fewer refused moves."""
@@ -339,16 +405,12 @@ def main(argv: list[str] | None = None) -> int:
     check_config(config, parser)
 
     import torch
-    from sb3_contrib import MaskablePPO
 
     from cellular_ants_env.evaluation.episode import provenance
-    from cellular_ants_env.files import write_text
     from cellular_ants_env.layout import FIELD_SIZES
-    from cellular_ants_env.training.policy import RecurrentPolicy
-    from cellular_ants_env.training.recurrent import ALGORITHM, RecurrentNetwork, write_recurrent
 
     sys.path.insert(0, str(Path(__file__).parent))
-    from train_ppo import eval_families, evaluate_maps, save_model, training_env
+    from train_ppo import eval_families, evaluate_maps
 
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -356,40 +418,9 @@ def main(argv: list[str] | None = None) -> int:
     sizes = dict(FIELD_SIZES)
     fields = [(name, sizes[name]) for name in config["fields"]]
     recurrent = config.get("recurrent")
-    algorithm = ALGORITHM if recurrent else "imitation"
-    if recurrent:
-        module = gru_actor(sum(k for _, k in fields), int(recurrent["hidden"]))
-    else:
-        spaces_env, _ = training_env(
-            {"scenario": "rects", "n_envs": 1, "fields": config["fields"], "slot_swaps": True}, 0
-        )
-        model = MaskablePPO(
-            "MlpPolicy", spaces_env, seed=args.seed, device="cpu", policy_kwargs={"net_arch": config["net_arch"]}
-        )
-
-    def learner() -> Any:
-        """What the DAgger rounds play: the recurrent actor's arrays, or the MLP's layers."""
-        return module.arrays() if recurrent else actor_weights(model)
-
-    def scores_now() -> dict[str, Any]:
-        if not recurrent:
-            return evaluate_maps(model, eval_families(config), int(config["eval"]["maps"]), fields)
-        network = RecurrentNetwork("validation", module.arrays(), tuple(fields))
-        return evaluate_maps(
-            None,
-            eval_families(config),
-            int(config["eval"]["maps"]),
-            fields,
-            make_policy=lambda env: RecurrentPolicy(env, network=network),
-        )
-
-    def save(path: Path, meta: dict[str, Any]) -> None:
-        if not recurrent:
-            save_model(model, path, meta)
-            return
-        write_recurrent(path, module.arrays())
-        write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, sort_keys=True))
-
+    learner: MLPLearner | GRULearner = (
+        GRULearner(fields, int(recurrent["hidden"])) if recurrent else MLPLearner(fields, config, args.seed)
+    )
     betas = [1.0, *config["dagger"]["betas"]]
     data: dict[str, Any] | None = None
     started = time.time()
@@ -397,7 +428,7 @@ def main(argv: list[str] | None = None) -> int:
     best: tuple[float, float, float] | None = None
     plotted: tuple[str, ...] = ()
     for k, beta in enumerate(betas):
-        weights = None if k == 0 else learner()
+        weights = None if k == 0 else learner.weights()
         t0 = time.time()
         new = gather(round_jobs(config, args.seed, k, weights, beta), fields, args.workers)
         np.savez_compressed(
@@ -410,12 +441,11 @@ def main(argv: list[str] | None = None) -> int:
             new["seq"] = new["seq"] + int(data["seq"].max()) + 1  # a robot's sequence is one round's
             data = {key: np.concatenate([data[key], new[key]]) for key in ("x", "mask", "label", "seq")}
         t1 = time.time()
-        if recurrent:
-            fitted = fit_recurrent(module, data, config["train"], args.seed * 100 + k)
-        else:
-            fitted = fit(model, data, config["train"], args.seed * 100 + k)
+        fitted = learner.fit(data, config["train"], args.seed * 100 + k)
         trained = time.time() - t1
-        scores = scores_now()
+        scores = evaluate_maps(
+            None, eval_families(config), int(config["eval"]["maps"]), fields, make_policy=learner.policy
+        )
         entry = {
             "round": k,
             "beta": beta,
@@ -439,16 +469,16 @@ def main(argv: list[str] | None = None) -> int:
             "rounds": k + 1,
             "samples": len(data["label"]),
             "observation_layout": [list(f) for f in fields],
-            "algorithm": algorithm,
+            "algorithm": learner.algorithm,
             "expert": config["expert"],
             "history": history,
             **provenance(),
         }
-        save(args.out / "checkpoint.zip", meta)
+        learner.save(args.out / "checkpoint.zip", meta)
         score = validation_score(entry)
         if best is None or score > best:  # chosen on validation maps, which no suite holds
             best = score
-            save(args.out / "best.zip", {**meta, "eval": scores})
+            learner.save(args.out / "best.zip", {**meta, "eval": scores})
     names = ("checkpoint.zip", "checkpoint.json", "best.zip", "best.json", "curve.jsonl", *plotted)
     written = ", ".join(str(args.out / n) for n in names)
     print(f"done in {time.time() - started:.0f} s; wrote {written}")

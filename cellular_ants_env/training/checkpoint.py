@@ -38,8 +38,9 @@ from cellular_ants_env.training.network import (
     CheckpointError,
     PolicyNetwork,
     checked_file,
+    layout_in,
     parse_json,
-    read_json_file,
+    read_sidecar,
 )
 from cellular_ants_env.training.recurrent import RecurrentNetwork, is_recurrent_checkpoint, read_recurrent
 from cellular_ants_env.training.rllib_checkpoint import is_rllib_checkpoint, read_rllib_checkpoint
@@ -82,9 +83,9 @@ def read_checkpoint(path: str | Path) -> PolicyNetwork:
     n_actions = weights[-1][0].shape[0]
     _check_spaces(where, data, observation_size, n_actions)
     meta = path.with_suffix(".json")
-    sidecar = _read_sidecar(meta) if meta.is_file() else None
+    sidecar = read_sidecar(meta) if meta.is_file() else None
     return PolicyNetwork(
-        str(path), weights, observation_size, n_actions, _layout_in(sidecar, meta), _masked_in(sidecar, meta)
+        str(path), weights, observation_size, n_actions, layout_in(sidecar, meta), _masked_in(sidecar, meta)
     )
 
 
@@ -104,15 +105,6 @@ def read_entry(archive: zipfile.ZipFile, name: str, limit: int, where: str) -> b
     if len(content) > limit:
         raise CheckpointError(f"{where}: entry {name!r} inflates to more than {limit:,} bytes; at most that is read")
     return content
-
-
-def _read_sidecar(meta: Path) -> dict[str, Any]:
-    """The JSON object beside a checkpoint, or ``CheckpointError``."""
-    what = f"checkpoint metadata {str(meta)!r}"
-    value = read_json_file(meta, what)
-    if not isinstance(value, dict):
-        raise CheckpointError(f"{what} is not a JSON object")
-    return value
 
 
 def _check_policy_kwargs(where: str, kwargs: Any) -> None:
@@ -201,18 +193,6 @@ ALGORITHMS = ("ppo", "maskable_ppo")
 RECORDED_ALGORITHMS = (*ALGORITHMS, "imitation")
 #: The algorithms whose policies choose among the moves the robot's masks allow.
 MASKED_ALGORITHMS = ("maskable_ppo", "imitation")
-
-
-def _layout_in(sidecar: dict[str, Any] | None, meta: Path) -> tuple[tuple[str, int], ...] | None:
-    """The observation layout recorded in the ``.json`` beside the checkpoint, if any."""
-    layout = None if sidecar is None else sidecar.get("observation_layout")
-    if layout is None:
-        return None
-    if not isinstance(layout, list) or not all(
-        isinstance(f, list) and len(f) == 2 and isinstance(f[0], str) and isinstance(f[1], int) for f in layout
-    ):
-        raise CheckpointError(f"checkpoint metadata {str(meta)!r}: observation_layout must be [[field, size], ...]")
-    return tuple((name, size) for name, size in layout)
 
 
 def read_policy(path: str | Path) -> PolicyNetwork | RecurrentNetwork:

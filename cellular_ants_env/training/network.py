@@ -50,6 +50,27 @@ def read_json_file(file: Path, what: str) -> Any:
     return parse_json(file.read_bytes(), what)
 
 
+def read_sidecar(meta: Path) -> dict[str, Any]:
+    """The JSON object beside a checkpoint, or ``CheckpointError``."""
+    what = f"checkpoint metadata {str(meta)!r}"
+    value = read_json_file(meta, what)
+    if not isinstance(value, dict):
+        raise CheckpointError(f"{what} is not a JSON object")
+    return value
+
+
+def layout_in(sidecar: dict[str, Any] | None, meta: Path) -> tuple[tuple[str, int], ...] | None:
+    """The observation layout recorded in the ``.json`` beside the checkpoint, if any."""
+    layout = None if sidecar is None else sidecar.get("observation_layout")
+    if layout is None:
+        return None
+    if not isinstance(layout, list) or not all(
+        isinstance(f, list) and len(f) == 2 and isinstance(f[0], str) and isinstance(f[1], int) for f in layout
+    ):
+        raise CheckpointError(f"checkpoint metadata {str(meta)!r}: observation_layout must be [[field, size], ...]")
+    return tuple((name, size) for name, size in layout)
+
+
 def checked_file(path: str | Path) -> tuple[Path, str]:
     """``path`` and how errors name it (``checkpoint '...'``), once it is a file of at most
     ``MAX_BYTES``; else ``CheckpointError``."""

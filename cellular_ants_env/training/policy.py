@@ -19,11 +19,16 @@ import numpy as np
 import numpy.typing as npt
 
 from cellular_ants_env.policies.base import ActArray, BasePolicy, ObsArray, observation_vector
-from cellular_ants_env.training.recurrent import RecurrentNetwork
+from cellular_ants_env.training.recurrent import RecurrentNetwork, read_recurrent
 from cellular_ants_env.training.shipped import shipped_checkpoint
 
 #: The checkpoint ``PPOPolicy(env)`` loads: the shipped PPO of training seed 0.
 SHIPPED = shipped_checkpoint("ppo", 0)
+
+
+def corner_cutting(env: Any) -> bool:
+    """Whether ``env`` lets a diagonal move pass between two obstacle cells (its masks say so)."""
+    return bool(getattr(getattr(env, "config", None), "corner_cutting", True))
 
 
 class PPOPolicy(BasePolicy):
@@ -43,7 +48,7 @@ class PPOPolicy(BasePolicy):
     ) -> None:
         super().__init__(env, seed)
         self.model = model
-        self._corner_cutting = bool(getattr(getattr(env, "config", None), "corner_cutting", True))
+        self._corner_cutting = corner_cutting(env)
         if model is None:
             import torch
 
@@ -96,15 +101,13 @@ class RecurrentPolicy(BasePolicy):
         if network is None:
             if path is None:
                 raise ValueError("RecurrentPolicy needs path= (a recurrent checkpoint) or network=")
-            from cellular_ants_env.training.recurrent import read_recurrent
-
             network = read_recurrent(path)
         if not isinstance(network, RecurrentNetwork):
             raise ValueError(f"network must be a RecurrentNetwork, got {type(network).__name__}")
         self.network = network
         self._columns = network.check_fits(self.layout)
         self._waiting = self.layout.slices["waiting"]
-        self._corner_cutting = bool(getattr(getattr(env, "config", None), "corner_cutting", True))
+        self._corner_cutting = corner_cutting(env)
         self._memory: dict[str, npt.NDArray[np.float32]] = {}
 
     def reset(self) -> None:

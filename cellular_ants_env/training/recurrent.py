@@ -35,7 +35,8 @@ from cellular_ants_env.training.network import (
     CheckpointError,
     check_fits,
     checked_file,
-    read_json_file,
+    layout_in,
+    read_sidecar,
 )
 
 #: The arrays of a recurrent checkpoint, in the order of the network's layers.
@@ -191,15 +192,12 @@ def _layout(path: Path) -> tuple[tuple[str, int], ...]:
     what = f"checkpoint metadata {str(meta)!r}"
     if not meta.is_file():
         raise CheckpointError(f"{what} is missing: a recurrent checkpoint needs its observation layout beside it")
-    value = read_json_file(meta, what)
-    if not isinstance(value, dict) or value.get("algorithm") != ALGORITHM:
-        got = value.get("algorithm") if isinstance(value, dict) else None
-        raise CheckpointError(f"{what}: algorithm must be {ALGORITHM!r} beside a recurrent actor, got {got!r}")
-    layout = value.get("observation_layout")
-    if (
-        not isinstance(layout, list)
-        or not layout
-        or not all(isinstance(f, list) and len(f) == 2 and isinstance(f[0], str) and type(f[1]) is int for f in layout)
-    ):
+    sidecar = read_sidecar(meta)
+    if sidecar.get("algorithm") != ALGORITHM:
+        raise CheckpointError(
+            f"{what}: algorithm must be {ALGORITHM!r} beside a recurrent actor, got {sidecar.get('algorithm')!r}"
+        )
+    layout = layout_in(sidecar, meta)
+    if not layout:
         raise CheckpointError(f"{what}: observation_layout must be [[field, size], ...]")
-    return tuple((name, size) for name, size in layout)
+    return layout

@@ -4,6 +4,7 @@ pickle-free checkpoint, the policy's memories, and ``train_imitation.py``'s recu
 from __future__ import annotations
 
 import importlib.util
+import io
 import json
 import math
 import pickle
@@ -101,7 +102,7 @@ def test_a_checkpoint_reads_back_to_the_same_arrays_and_policy(tmp_path: Path) -
 def _with_entry(tmp_path: Path, arrays: dict[str, Any], name: str, value: Any) -> Path:
     path = _save(tmp_path, arrays)
     with zipfile.ZipFile(path, "a") as archive:
-        buffer = __import__("io").BytesIO()
+        buffer = io.BytesIO()
         np.save(buffer, value, allow_pickle=True)
         archive.writestr(f"{name}.npy", buffer.getvalue())
     return path
@@ -121,8 +122,6 @@ def test_a_pickled_array_is_refused_without_running(tmp_path: Path) -> None:
     path = tmp_path / "gru.zip"
     entries = {k: v for k, v in arrays.items() if k != "action_bias"}
     payload = np.array([Payload()], dtype=object)
-    import io
-
     buffer = io.BytesIO()
     np.savez(buffer, **entries, action_bias=payload)
     path.write_bytes(buffer.getvalue())
@@ -161,8 +160,6 @@ def test_a_damaged_checkpoint_is_named(tmp_path: Path, damage: str, message: str
             meta["observation_layout"] = [["obstacle", "nine"]]
         path = _save(tmp_path, arrays, meta)
         if damage == "int":
-            import io
-
             buffer = io.BytesIO()
             np.savez(buffer, **{**arrays, "encoder_bias": np.zeros(4, dtype=np.int64)})
             path.write_bytes(buffer.getvalue())
