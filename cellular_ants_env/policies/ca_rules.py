@@ -404,9 +404,15 @@ class CARulePolicy(BasePolicy):
         # blocked there (another obstacle), that is a new hit point
         # a wall out of sight two steps in a row cannot be followed (a moving obstacle went
         # away; round a corner the wall comes back into sight after one step): leave too
+        # (ours, ``leave_nearer``: DistBug's rule, anywhere nearer than the hit point with the
+        # greedy move free)
         obstacle_near = p.obstacle.any(axis=1)
         lost = ~obstacle_near & (mem.seen == 0) & ("bypass_end" in self.additions)
-        leave = mem.bypass & ((p.on_line & (p.remaining < mem.hit)) | lost)
+        nearer = p.remaining < mem.hit
+        back = p.on_line & nearer
+        if "leave_nearer" in self.additions:
+            back |= nearer & (p.greedy >= 0) & ~p.obstacle[np.arange(k), p.greedy_safe]
+        leave = mem.bypass & (back | lost)
         was_bypassing = mem.bypass
         mem.bypass = mem.bypass & ~leave & p.active
 
@@ -425,6 +431,8 @@ class CARulePolicy(BasePolicy):
                 # (on the final approach a neighbour standing still is waiting for the line: wait on)
                 stood_too_long = (mem.still[:, m] >= self.parameters["still_limit"]) & ~near_nest
                 waits_for &= ~stood_too_long & (mem.formation_waits < 2 * chebyshev(mate) + 4)
+            if "wait_on_line" in self.additions:  # off its line, farther than regroup_distance, it goes on
+                waits_for &= p.on_line | (p.remaining <= self.parameters["regroup_distance"])
             behind |= waits_for
         facts = mem.bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
         family = np.where(p.active, FAMILY_TABLE[facts], NONE)

@@ -207,6 +207,13 @@ DECLARED: Final[tuple[Addition, ...]] = (
         (Parameter("sync_distance", 3, 0, doc="cells from the nest where the final approach begins (0: never)"),),
     ),
     Addition(
+        "leave_nearer",
+        "a bypass also ends wherever the robot is nearer the nest than where it began, with its greedy move free, "
+        "not only back on the start-nest line (DistBug's leaving rule in place of Bug2's: every new hit point is "
+        "nearer than the last, so the detour ends)",
+        "decide",
+    ),
+    Addition(
         "look_twice",
         "a robot whose greedy move is blocked waits one step and looks again before it bypasses",
         "avoid",
@@ -240,6 +247,15 @@ DECLARED: Final[tuple[Addition, ...]] = (
         "door faces away from the nest, the robot follows it to the end as Bug2 does (acts on turn_back; "
         "nothing without it)",
         "avoid",
+    ),
+    Addition(
+        "wait_on_line",
+        "a robot waits for a formation neighbour behind it only on its own line (start to nest) or within "
+        "regroup_distance of the nest: one that a detour left off its line (leave_nearer, pheromone) goes on, so "
+        "that it does not stand in the way of a neighbour still going round the obstacle; the subgroup falls "
+        "back in line near the nest",
+        "decide",
+        (Parameter("regroup_distance", 6, 0, doc="cells from the nest within which a robot off its line waits again"),),
     ),
     Addition(
         "give_way",

@@ -129,6 +129,43 @@ def test_formation_control(env: ca.CellularAntsEnv, left: tuple[int, int], right
     assert decide(CARulePolicy(env), obs) == (move, "formation")
 
 
+@pytest.mark.parametrize(
+    ("hit", "rules", "move"), [(10.0, {}, "SE"), (10.0, {"without": ("leave_nearer",)}, "N"), (8.0, {}, "N")]
+)
+def test_a_bypass_ends_wherever_the_robot_is_nearer_than_its_hit_point(
+    env: ca.CellularAntsEnv, hit: float, rules: dict[str, Any], move: str
+) -> None:
+    """``leave_nearer``: a robot going round a wall on its east side (counter-clockwise), three
+    cells off its line (start (0, 0), nest (13, 0)), 8 cells from the nest: with its greedy move
+    (south-east) free it leaves the wall if it hit it 10 cells from the nest; Bug2 alone (or a
+    hit point no farther than here) keeps it on the wall, to the free cell north."""
+    policy = CARulePolicy(env, **rules)
+    east = int(np.flatnonzero((RING == (0, 1)).all(axis=1))[0])
+    policy.memory.bypass[0], policy.memory.hit[0], policy.memory.side[0], policy.memory.wall[0] = True, hit, 1, east
+    obs = make_obs(env.layout, obstacle={"E": 1, "NE": 1}, to_nest=(8, 3), to_start=(-5, 3), heading=(1, 0))
+    assert decide(policy, obs) == (move, "avoidance")
+
+
+@pytest.mark.parametrize(
+    ("to_nest", "to_start", "rules", "move"),
+    [
+        ((10, 0), (-3, 0), {}, "stay"),  # on its line: wait for the neighbour behind
+        ((10, 3), (-3, 3), {}, "SE"),  # three cells off its line: go on
+        ((10, 3), (-3, 3), {"without": ("wait_on_line",)}, "stay"),
+        ((6, 3), (-7, 3), {}, "stay"),  # off its line but within regroup_distance (6) of the nest
+        ((7, 3), (-6, 3), {}, "SE"),
+        ((5, 3), (-8, 3), {"regroup_distance": 4}, "SE"),
+    ],
+)
+def test_off_its_line_a_robot_does_not_wait_for_the_formation(
+    env: ca.CellularAntsEnv, to_nest: tuple[int, int], to_start: tuple[int, int], rules: dict[str, Any], move: str
+) -> None:
+    obs = make_obs(
+        env.layout, to_nest=to_nest, to_start=to_start, left=(-2, -5), right=(0, 5), left_present=1, right_present=1
+    )
+    assert decide(CARulePolicy(env, **rules), obs) == (move, "formation")
+
+
 def test_yields_to_a_robot_earlier_in_reading_order(env: ca.CellularAntsEnv) -> None:
     # both could enter the cell south-west of me; the robot to the west comes first
     obs = make_obs(env.layout, robot={"W": 1}, to_nest=(10, -1), to_start=(-3, 0))
