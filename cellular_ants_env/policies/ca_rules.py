@@ -14,7 +14,8 @@ Every step each robot applies the decision order of the paper's flowchart
    right, left goes left; the centre robot takes the side with more free cells, ties to the
    right) and follows the obstacle's wall (:data:`~cellular_ants_env.policies.rules.SCAN_RULES`)
    until it is back on its straight line (start to nest) nearer the nest than where the bypass
-   began, with the greedy move free (the Bug2 leaving rule).
+   began (the Bug2 leaving rule), or (ours, ``leave_nearer``) anywhere nearer than that with its
+   greedy move free (DistBug's).
 2. **Pheromone following** when a front cell holds pheromone: the ACO transition rule (Eq.
    9.4) over the free front cells with pheromone, ``p_j ~ tau_j^alpha * eta_j^beta`` with
    ``eta_j = 1 / (1 + distance to the nest after the move)``, quantised to ``1 / L`` steps and
@@ -22,7 +23,8 @@ Every step each robot applies the decision order of the paper's flowchart
    robot nearer its nest along its greedy direction, excluding moves back along its heading.
 3. **Formation control** otherwise: the robot reads its two formation neighbours' offsets
    (a communication) and waits while one of them is behind it along the direction of travel,
-   else moves greedily. Slot swaps happen in the environment when a robot crosses its
+   else moves greedily; (ours, ``wait_on_line``) off its own line it waits only within
+   ``regroup_distance`` of the nest. Slot swaps happen in the environment when a robot crosses its
    neighbour. On the final approach (within ``sync_distance`` of the nest) formation control
    takes precedence over pheromone, so every subgroup arrives together (ours).
 

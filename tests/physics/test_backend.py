@@ -118,6 +118,18 @@ def test_ca_rules_bring_every_epuck_home_without_touching_an_obstacle(scenario: 
 
 
 @pytest.mark.slow
+def test_wait_on_line_keeps_an_early_leaver_out_of_its_neighbours_way_on_bodies() -> None:
+    """``leave_nearer`` lets a robot leave the rectangle's wall at its corner; without
+    ``wait_on_line`` it waits there for its neighbour still going round, and on bodies blocks it
+    (the neighbour turns back, the run ends with robots away from home)."""
+    results = {}
+    for without in ((), ("wait_on_line",)):
+        env = physics_env("webots_rect")
+        results[without] = rollout(env, CARulePolicy(env, seed=0, without=without), 0).metrics["success"]
+    assert results == {(): True, ("wait_on_line",): False}
+
+
+@pytest.mark.slow
 def test_no_leak_across_a_thousand_resets() -> None:
     env = physics_env("paper_rect")
     env.reset(seed=0)
