@@ -316,6 +316,27 @@ def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
     assert results == {(): True, (addition,): False}
 
 
+@pytest.mark.parametrize(
+    ("scenario", "logged"),
+    [
+        # (robots home, makespan, refused moves, slot swaps, path length) as logged by package 0.11
+        ("traps/1000005", (1.0, 108, 2, 14, 494.923882)),
+        ("mazes/1000003", (1.0, 177, 2, 51, 1076.847763)),
+        ("rooms/1000001", (0.5, 140, 0, 29, 868.215295)),
+        ("bays/1000000", (0.8, 110, 1, 2, 397.911688)),
+        ("crossings/1000002", (1.0, 34, 0, 0, 287.39697)),
+    ],
+)
+def test_without_the_rules_of_0_12_the_rules_are_those_of_0_11(scenario: str, logged: tuple[float, ...]) -> None:
+    """The migration path of CHANGELOG 0.12: without ``leave_nearer`` and ``wait_on_line`` the
+    extended rules play the held-out episodes exactly as the leaderboard logged them before."""
+    env = ca.parallel_env(scenario)
+    policy = CARulePolicy(env, seed=0, without=("leave_nearer", "wait_on_line"))
+    m = rollout(env, policy, 0).metrics
+    got = (m["success_rate"], m["makespan"], m["collisions"], m["swaps"], round(m["path_length"], 6))
+    assert got == logged
+
+
 def test_a_wall_joins_the_edge_when_its_cell_is_an_edge_cell_or_touches_one() -> None:
     from cellular_ants_env.policies.ca_rules import wall_joins_edge
     from cellular_ants_env.policies.rules import RING
