@@ -51,6 +51,7 @@ it either waits or takes the greedy move.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -254,6 +255,11 @@ class Percept:
     slot: npt.NDArray[np.float32]  # (K,) slot minus the centre slot
     mates: tuple[tuple[IntArr, BoolArr], ...]  # (offset, heard) of the left and right neighbour
 
+    @cached_property
+    def greedy_blocked(self) -> BoolArr:
+        """(K,) the cell of the greedy move holds an obstacle (read at ``greedy_safe``)."""
+        return self.obstacle[np.arange(len(self.greedy)), self.greedy_safe]
+
     @property
     def greedy_safe(self) -> IntArr:
         """``greedy`` with -1 read as 0 (for indexing; masked where it matters)."""
@@ -406,14 +412,12 @@ class CARulePolicy(BasePolicy):
         # blocked there (another obstacle), that is a new hit point
         # a wall out of sight two steps in a row cannot be followed (a moving obstacle went
         # away; round a corner the wall comes back into sight after one step): leave too
-        # (ours, ``leave_nearer``: DistBug's rule, anywhere nearer than the hit point with the
-        # greedy move free)
         obstacle_near = p.obstacle.any(axis=1)
         lost = ~obstacle_near & (mem.seen == 0) & ("bypass_end" in self.additions)
         nearer = p.remaining < mem.hit
         back = p.on_line & nearer
-        if "leave_nearer" in self.additions:
-            back |= nearer & (p.greedy >= 0) & ~p.obstacle[np.arange(k), p.greedy_safe]
+        if "leave_nearer" in self.additions:  # (ours, DistBug's rule) anywhere nearer, the greedy move free
+            back |= nearer & (p.greedy >= 0) & ~p.greedy_blocked
         leave = mem.bypass & (back | lost)
         was_bypassing = mem.bypass
         mem.bypass = mem.bypass & ~leave & p.active
@@ -449,9 +453,8 @@ class CARulePolicy(BasePolicy):
         each robot's target ring cell (-1: stay; the greedy move for formation control), the
         decision (``WAIT`` where it waits for a mover), who follows a wall, who starts a bypass
         and who waits for a mover. Updates ``mem.bypass``, ``side``, ``hit`` and ``flips``."""
-        greedy_blocked = p.obstacle[np.arange(len(decision)), p.greedy_safe]
-        decision, wait_for_mover = self._wait_for_movers(p, mem, decision, was_bypassing, greedy_blocked)
-        starting = self._start_bypass(p, mem, decision, was_bypassing, greedy_blocked)
+        decision, wait_for_mover = self._wait_for_movers(p, mem, decision, was_bypassing)
+        starting = self._start_bypass(p, mem, decision, was_bypassing)
         if "turn_back" in self.additions:
             self._turn_back(p, mem, decision)
         mem.flips = np.where(starting | ~mem.bypass, 0, mem.flips)
@@ -461,13 +464,13 @@ class CARulePolicy(BasePolicy):
         return target, decision, follow, starting, wait_for_mover
 
     def _wait_for_movers(
-        self, p: Percept, mem: Memory, decision: IntArr, was_bypassing: BoolArr, greedy_blocked: BoolArr
+        self, p: Percept, mem: Memory, decision: IntArr, was_bypassing: BoolArr
     ) -> tuple[IntArr, BoolArr]:
         """``look_twice`` and ``mover_wait``: a blocked robot first waits a step and looks again;
         if the obstacles around it changed while it stood still, they are moving and it keeps
         waiting (up to ``mover_wait`` steps) for them to pass; if not, it bypasses. Returns the
         decision (``WAIT`` for those) and who waits for a mover."""
-        blocked_here = (decision == GREEDY_OR_BYPASS) & greedy_blocked
+        blocked_here = (decision == GREEDY_OR_BYPASS) & p.greedy_blocked
         probe = blocked_here & (mem.waited == 0) & ~was_bypassing  # a fresh hit: look once more
         probe &= "look_twice" in self.additions
         changed = np.zeros(len(decision), dtype=bool)
@@ -479,12 +482,10 @@ class CARulePolicy(BasePolicy):
         wait_for_mover = (probe | keep_waiting) & (mem.waited < self.parameters["mover_wait"])
         return np.where(wait_for_mover, WAIT, decision), wait_for_mover
 
-    def _start_bypass(
-        self, p: Percept, mem: Memory, decision: IntArr, was_bypassing: BoolArr, greedy_blocked: BoolArr
-    ) -> BoolArr:
+    def _start_bypass(self, p: Percept, mem: Memory, decision: IntArr, was_bypassing: BoolArr) -> BoolArr:
         """The chapter's bypass start: on the side of the slot (the centre robot takes the side
         with more free cells); a re-hit keeps its side (Bug2). Returns who starts one."""
-        starting = (decision == GREEDY_OR_BYPASS) & greedy_blocked
+        starting = (decision == GREEDY_OR_BYPASS) & p.greedy_blocked
         toward_plus = p.slot > 0
         centre = np.flatnonzero(starting & (p.slot == 0))
         if len(centre):

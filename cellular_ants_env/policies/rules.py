@@ -209,7 +209,7 @@ DECLARED: Final[tuple[Addition, ...]] = (
     Addition(
         "leave_nearer",
         "a bypass also ends wherever the robot is nearer the nest than where it began, with its greedy move free, "
-        "not only back on the start-nest line (DistBug's leaving rule in place of Bug2's: every new hit point is "
+        "not only back on the start-nest line (DistBug's leaving rule beside Bug2's: every new hit point is "
         "nearer than the last, so the detour ends)",
         "decide",
     ),
