@@ -22,6 +22,7 @@ import cellular_ants_env as ca
 from cellular_ants_env.evaluation.episode import policy_factory
 from cellular_ants_env.evaluation.log import open_text
 from cellular_ants_env.evaluation.protocol import ON_ARRIVAL
+from cellular_ants_env.evaluation.registry import revision
 from cellular_ants_env.files import write_text
 from cellular_ants_env.render.png import save_png
 from cellular_ants_env.rollout import rollout
@@ -31,7 +32,7 @@ POLICY = "ca_rules"
 
 
 def worst_episodes(log: Path) -> dict[str, dict[str, Any]]:
-    """Per kind, the ``ca_rules`` protocol-4 record with the fewest robots home, then the most
+    """Per kind, the ``ca_rules`` protocol-4 record (of its current revision) with the fewest robots home, then the most
     refused moves (ties: the first scenario by name)."""
     worst: dict[str, dict[str, Any]] = {}
     kinds = set(KIND_FAMILIES) | set(OOD_FAMILIES)
@@ -39,6 +40,8 @@ def worst_episodes(log: Path) -> dict[str, dict[str, Any]]:
         for line in handle:
             r = json.loads(line)
             if r.get("policy") != POLICY or r.get("protocol") != "4" or r.get("suite") not in kinds:
+                continue
+            if r.get("revision") != revision(POLICY):  # an earlier revision's episode
                 continue
             m = r["metrics"]
             key = (m["success_rate"], -m["collisions"], r["scenario"])

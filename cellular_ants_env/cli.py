@@ -25,7 +25,7 @@ from cellular_ants_env.evaluation.protocol import (
     get_suite,
     suite_names,
 )
-from cellular_ants_env.evaluation.registry import POLICIES, policy_names
+from cellular_ants_env.evaluation.registry import POLICIES, policy_names, revision
 from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, LEARNED_LEFT_OUT, evaluate
 
 
@@ -240,7 +240,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if logged is not None and isinstance(logged.get("metrics"), dict):
         differ = sorted(k for k, v in logged["metrics"].items() if k in record.metrics and record.metrics[k] != v)
         if differ:
-            print(f"warning: the replayed episode differs from the logged one in {', '.join(differ)}", file=sys.stderr)
+            why = ""
+            if policy == named and logged.get("revision") != revision(policy):
+                was, now = logged.get("revision"), revision(policy)
+                why = f" (the record is of revision {was} of {policy}; it is at {now} now)"
+            print(
+                f"warning: the replayed episode differs from the logged one in {', '.join(differ)}{why}",
+                file=sys.stderr,
+            )
         else:
             print("the replayed episode has the logged metrics")
     return 0

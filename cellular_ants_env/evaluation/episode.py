@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from cellular_ants_env.evaluation.protocol import ON_ARRIVAL, PROTOCOL_VERSION, metrics_of
-from cellular_ants_env.evaluation.registry import POLICIES
+from cellular_ants_env.evaluation.registry import POLICIES, revision
 from cellular_ants_env.policies.base import BasePolicy
 
 #: A policy spec ``"checkpoint:PATH"`` loads a learned checkpoint through the safe loader.
@@ -169,6 +169,7 @@ def run_episode(
         "scenario": scenario,
         "seed": seed,
         "backend": backend,
+        "revision": revision(policy),
         "params": {
             "height": s.height,
             "width": s.width,

@@ -29,7 +29,7 @@ from cellular_ants_env.evaluation.protocol import (
     headline_of,
     suites,
 )
-from cellular_ants_env.evaluation.registry import CENTRALISED
+from cellular_ants_env.evaluation.registry import CENTRALISED, revision
 from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, check_executor, evaluate
 from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise, versus
 from cellular_ants_env.files import write_text
@@ -89,8 +89,8 @@ def run_leaderboard(
             announce()
         for policy, checkpoint in entries:
             for suite in suites(quick, version):
-                keys = {
-                    (version, policy, checkpoint, suite.name, sc, seed, suite.backend): (sc, seed)
+                keys = {  # a record of another revision of the policy is not this one's episode
+                    (version, policy, checkpoint, suite.name, sc, seed, suite.backend, revision(policy)): (sc, seed)
                     for sc, seed in suite.episodes
                 }
                 wanted.update(keys)

@@ -39,8 +39,9 @@ from typing import IO, Any
 
 from cellular_ants_env.files import atomic_path, write_text
 
-#: The fields that identify an episode across reruns.
-KEY_FIELDS = ("protocol", "policy", "checkpoint", "suite", "scenario", "seed", "backend")
+#: The fields that identify an episode across reruns (``revision``: a scripted policy's, see
+#: ``evaluation.registry.REVISIONS``; absent, as in older records, it reads as ``None``).
+KEY_FIELDS = ("protocol", "policy", "checkpoint", "suite", "scenario", "seed", "backend", "revision")
 #: Seconds a writer waits for another process's lock by default.
 LOCK_TIMEOUT = 10.0
 
@@ -158,6 +159,7 @@ OPTIONAL_KEYS: dict[str, tuple[type, ...]] = {
     "checkpoint": (str, type(None)),
     "suite": (str, type(None)),
     "backend": (str,),
+    "revision": (str, type(None)),
 }
 #: Metrics every record has (the tables count them), and the metrics that are booleans.
 REQUIRED_METRICS = ("success", "collisions")

@@ -46,8 +46,21 @@ def _registry() -> dict[str, Callable[..., BasePolicy]]:
 
 
 POLICIES: Final[dict[str, Callable[..., BasePolicy]]] = _registry()
+#: The revision of a scripted policy whose episodes changed since the first logged ones (the
+#: package version that changed them). It is part of every record's key (``revision``), so the
+#: leaderboard plays a revised policy's episodes again instead of reusing the old records. A
+#: policy not named here is at its first revision (``None``, as in records written before the
+#: field existed); a learned one is known by its checkpoint's hash instead. Change the episodes
+#: a policy plays and its entry here must change too: ``tests/evaluation/test_revisions.py``
+#: fails otherwise.
+REVISIONS: Final[dict[str, str]] = {"ca_rules": "0.12"}
 #: Policies that read the env's whole state rather than each robot's observation.
 CENTRALISED: Final[frozenset[str]] = frozenset({"planner"})
+
+
+def revision(policy: str) -> str | None:
+    """The revision of ``policy`` (a spec) in the records: ``REVISIONS``' entry, else ``None``."""
+    return REVISIONS.get(policy)
 
 
 def policy_names() -> str:
