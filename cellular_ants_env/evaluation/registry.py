@@ -53,7 +53,7 @@ POLICIES: Final[dict[str, Callable[..., BasePolicy]]] = _registry()
 #: field existed); a learned one is known by its checkpoint's hash instead. Change the episodes
 #: a policy plays and its entry here must change too: ``tests/evaluation/test_revisions.py``
 #: fails otherwise.
-REVISIONS: Final[dict[str, str]] = {"ca_rules": "0.12"}
+REVISIONS: Final[dict[str, str]] = {"ca_rules": "0.13"}
 #: Policies that read the env's whole state rather than each robot's observation.
 CENTRALISED: Final[frozenset[str]] = frozenset({"planner"})
 

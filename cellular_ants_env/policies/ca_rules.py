@@ -26,7 +26,10 @@ Every step each robot applies the decision order of the paper's flowchart
    else moves greedily; (ours, ``wait_on_line``) off its own line it waits only within
    ``regroup_distance`` of the nest. Slot swaps happen in the environment when a robot crosses its
    neighbour. On the final approach (within ``sync_distance`` of the nest) formation control
-   takes precedence over pheromone, so every subgroup arrives together (ours).
+   takes precedence over pheromone, so every subgroup arrives together (ours); there (ours,
+   ``level_arrival``) a robot waits for a neighbour with more steps to go to its nest than it
+   has, whether or not that neighbour is behind in the line (the neighbour's nest lies one slot
+   spacing from the robot's, heard at the release).
 
 Before moving, a robot stays instead if its target holds a robot, or (ours, ``give_way``) if a
 robot it knows of (one it sees, or a formation neighbour) that is earlier in reading order
@@ -39,7 +42,8 @@ robot blocked by a robot for a while steps around it (``side_step``); formation 
 bounded (``formation_bound``). The memory per robot is small (:class:`Memory`): the bypass flag,
 side, hit distance and the wall cell followed, how often the bypass turned back, the yield,
 jam, mover-wait and formation-wait counts, what the robot saw last step (its obstacle pattern,
-its offset to the nest, its neighbours' offsets) and how long each neighbour stood still.
+its offset to the nest, its neighbours' offsets), how long each neighbour stood still and the
+slots' spacing heard at the release.
 
 ``act_batch`` runs the decision as named stages over all robots at once: :meth:`~CARulePolicy.perceive`
 (the facts of the observation), ``_decide`` (which rule family fires), ``_avoid`` (collision
@@ -167,6 +171,9 @@ class Memory:
         mates_heard: ``(K, 2)`` whether each neighbour was heard last step.
         still: ``(K, 2)`` consecutive steps each neighbour has not moved.
         formation_waits: consecutive steps waited for a formation neighbour.
+        spacing: ``(K, 2)`` the offset from a slot's start (and nest) to the next slot's, as heard
+            before the robot's first move (its right neighbour's offset, or its left one's negated).
+        spacing_known: ``(K,)`` whether ``spacing`` holds it.
     """
 
     bypass: BoolArr
@@ -183,6 +190,8 @@ class Memory:
     mates_heard: BoolArr
     still: IntArr
     formation_waits: IntArr
+    spacing: IntArr
+    spacing_known: BoolArr
 
     @classmethod
     def fresh(cls, n: int) -> Memory:
@@ -202,6 +211,8 @@ class Memory:
             mates_heard=np.zeros((n, 2), dtype=bool),
             still=np.zeros((n, 2), dtype=np.int64),
             formation_waits=np.zeros(n, dtype=np.int64),
+            spacing=np.zeros((n, 2), dtype=np.int64),
+            spacing_known=np.zeros(n, dtype=bool),
         )
 
     @property
@@ -439,6 +450,14 @@ class CARulePolicy(BasePolicy):
                 waits_for &= ~stood_too_long & (mem.formation_waits < 2 * chebyshev(mate) + 4)
             if "wait_on_line" in self.additions:  # off its line, farther than regroup_distance, it goes on
                 waits_for &= p.on_line | (p.remaining <= self.parameters["regroup_distance"])
+            if "level_arrival" in self.additions:  # (ours) near the nest: level by the steps still to go
+                by_steps = near_nest & mem.spacing_known
+                mate_nest = mem.spacing * (2 * m - 1)  # its nest from the robot's: one slot left or right
+                farther = chebyshev(p.to_nest - mate + mate_nest) > p.remaining
+                farther &= heard & ~close
+                if bounded:
+                    farther &= mem.formation_waits < 2 * chebyshev(mate) + 4
+                waits_for = np.where(by_steps, farther, waits_for)
             behind |= waits_for
         facts = mem.bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
         family = np.where(p.active, FAMILY_TABLE[facts], NONE)
@@ -615,6 +634,10 @@ class CARulePolicy(BasePolicy):
             mem.still[:, m] = np.where(stood, mem.still[:, m] + 1, 0)
             mem.mates_last[:, m] = mate
             mem.mates_heard[:, m] = heard
+            # released and not moved yet: the robot and its neighbour stand on their starts
+            at_start = heard & ~mem.spacing_known & np.all(p.to_start == 0, axis=1) & np.all(p.heading == 0, axis=1)
+            mem.spacing = np.where(at_start[:, None], mate * (2 * m - 1), mem.spacing)
+            mem.spacing_known |= at_start
         mem.formation_waits = np.where(waits_in_line, mem.formation_waits + 1, 0)
         mem.last_to_nest = p.to_nest
         mem.waited = np.where(wait_for_mover, mem.waited + 1, 0)

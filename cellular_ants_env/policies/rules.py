@@ -258,6 +258,15 @@ DECLARED: Final[tuple[Addition, ...]] = (
         (Parameter("regroup_distance", 6, 0, doc="cells from the nest within which a robot off its line waits again"),),
     ),
     Addition(
+        "level_arrival",
+        "on the final approach a robot also waits for a formation neighbour farther from its own nest than the "
+        "robot is from its nest (the neighbour's nest lies from the robot's as the neighbour's start lay from the "
+        "robot's start, remembered when it was released): level by the steps still to go, not only by the line, "
+        "so a neighbour beside the robot but off to the side of its nest is waited for",
+        "decide",
+        memory=("spacing", "spacing_known"),
+    ),
+    Addition(
         "give_way",
         "a robot gives way to a robot earlier in reading order that could enter the same cell, for at most "
         "seen_patience steps to one it sees and patience to one it only hears of",

@@ -20,7 +20,8 @@ from cellular_ants_env.policies import CARulePolicy
 from cellular_ants_env.training.shipped import LEARNED, row_name
 
 #: Maps where the rules of every revision so far play differently: a training map of bays
-#: (``leave_nearer``) and one of mazes (``wait_on_line``), and a paper preset.
+#: (``leave_nearer``, 0.12) and one of mazes (``wait_on_line``, 0.12; ``level_arrival``, 0.13),
+#: and a paper preset.
 MAPS = ("paper_rect", "bays/1", "mazes/1")
 #: The digest of the episodes each scripted policy plays on ``MAPS`` (seed 0), by revision.
 #: A new revision adds a line; it never rewrites one.
@@ -28,6 +29,7 @@ DIGESTS: dict[tuple[str, str | None], str] = {
     ("random", None): "6ae8cc06d301d413dc88a77d9c5c174954c962f6b8af6036116f9a39641f8639",
     ("greedy", None): "3993a0226984a8cb2efe12eb4ea970b1f581c5f0ef7c0abb68429e5b5dbc9ce5",
     ("ca_rules", "0.12"): "f8f9a210881d7987a0b0bae8a127f074ffc001952e23b01e0d90319839ffa6cf",
+    ("ca_rules", "0.13"): "7bdb491c65d5e72375cbc6b62fd32c9a7f1d9179ad330bf6aeb788eed694a3b1",
     ("ca_rules_paper", None): "a9b9546f6b135a7f429b8fa325f20346628d364fcc6021ff644ea800084cebe6",
     ("pibt", None): "588e40c5c5f43cca836bb27b87da3a17669d66e04eb4ea259f31cf6a70e34868",
     ("planner", None): "3f4d03f7f390a95fad150a8baec1c5fa784acb7b2882d23d4f441809dcf79ee0",
@@ -52,6 +54,7 @@ def episodes_digest(make: Any) -> str:
 
 def test_every_scripted_policy_has_a_digest_of_its_current_revision() -> None:
     assert set(SCRIPTED) == {name for name, _ in DIGESTS}
+    assert all((name, revision(name)) in DIGESTS for name in SCRIPTED)
     assert set(REVISIONS) <= set(SCRIPTED)  # a learned policy is known by its checkpoint's hash
 
 
@@ -66,9 +69,12 @@ def test_a_policy_that_plays_other_episodes_has_a_new_revision(name: str) -> Non
 
 
 def test_the_maps_tell_the_ca_rules_revisions_apart() -> None:
-    # the rules of package 0.11 are those without the two additions of 0.12
-    older = episodes_digest(lambda env, seed: CARulePolicy(env, seed=seed, without=("leave_nearer", "wait_on_line")))
-    assert older != DIGESTS[("ca_rules", "0.12")]
+    # each revision's rules are the current ones without the additions made since
+    def older(*without: str) -> str:
+        return episodes_digest(lambda env, seed: CARulePolicy(env, seed=seed, without=without))
+
+    assert older("level_arrival") == DIGESTS[("ca_rules", "0.12")]
+    assert older("leave_nearer", "wait_on_line", "level_arrival") != DIGESTS[("ca_rules", "0.12")]
     assert len(set(DIGESTS.values())) == len(DIGESTS)
 
 

@@ -130,6 +130,20 @@ def test_wait_on_line_keeps_an_early_leaver_out_of_its_neighbours_way_on_bodies(
 
 
 @pytest.mark.slow
+def test_level_arrival_brings_webots_dynamics_second_subgroup_home_on_one_step() -> None:
+    """On bodies one robot of the second subgroup goes round the moving obstacle and comes back
+    level in the line but six cells beside its nest; without ``level_arrival`` its neighbours,
+    three cells from theirs, go on and arrive three steps before it."""
+    together = {}
+    for without in ((), ("level_arrival",)):
+        env = physics_env("webots_dynamic")
+        record = rollout(env, CARulePolicy(env, seed=0, without=without), 0)
+        assert record.metrics["success"]
+        together[without] = [g.arrived_together for g in record.groups]
+    assert together == {(): [True, True], ("level_arrival",): [True, False]}
+
+
+@pytest.mark.slow
 def test_no_leak_across_a_thousand_resets() -> None:
     env = physics_env("paper_rect")
     env.reset(seed=0)

@@ -166,6 +166,50 @@ def test_off_its_line_a_robot_does_not_wait_for_the_formation(
     assert decide(CARulePolicy(env, **rules), obs) == (move, "formation")
 
 
+@pytest.mark.parametrize(
+    ("release", "left", "rules", "move"),
+    [
+        # released with the right neighbour 10 cells east: nests lie 10 cells apart too
+        ((0, 0), (0, -5), {}, "stay"),  # beside, but 5 steps from its nest (this robot: 3): wait
+        ((0, 0), (0, -5), {"without": ("level_arrival",)}, "S"),  # level in the line: go on
+        ((0, 0), (0, -8), {}, "S"),  # 3 steps from its nest, as this robot: go on together
+        ((0, 0), (-1, -13), {}, "stay"),  # behind, 4 steps from its nest
+        ((1, 0), (0, -5), {}, "S"),  # heard only after its first move: no spacing known, the line counts
+    ],
+)
+def test_on_the_final_approach_a_robot_waits_for_a_neighbour_with_more_steps_to_go(
+    env: ca.CellularAntsEnv, release: tuple[int, int], left: tuple[int, int], rules: dict[str, Any], move: str
+) -> None:
+    """``level_arrival``: three cells from its nest (on its line) a robot waits for the left
+    neighbour whose own nest is one spacing west of its nest, if that neighbour has more steps
+    to go than it has, even when it stands level in the line."""
+    policy = CARulePolicy(env, **rules)
+    first = make_obs(
+        env.layout, to_nest=(23, 0), to_start=(0, 0), heading=release, right=(0, 10), right_present=1, left_present=0
+    )
+    decide(policy, first)
+    assert bool(policy.memory.spacing_known[0]) == (release == (0, 0))
+    final = make_obs(
+        env.layout,
+        to_nest=(3, 0),
+        to_start=(-20, 0),
+        heading=(1, 0),
+        left=left,
+        right=(0, 10),
+        left_present=1,
+        right_present=1,
+    )
+    assert decide(policy, final) == (move, "formation")
+
+
+def test_the_spacing_of_the_slots_is_also_heard_from_the_left_neighbour(env: ca.CellularAntsEnv) -> None:
+    policy = CARulePolicy(env)
+    decide(policy, make_obs(env.layout, to_nest=(23, 0), to_start=(0, 0), left=(0, -10), left_present=1))
+    assert policy.memory.spacing[0].tolist() == [0, 10] and policy.memory.spacing_known[0]
+    final = make_obs(env.layout, to_nest=(3, 0), to_start=(-20, 0), heading=(1, 0), left=(0, -5), left_present=1)
+    assert decide(policy, final) == ("stay", "formation")
+
+
 def test_yields_to_a_robot_earlier_in_reading_order(env: ca.CellularAntsEnv) -> None:
     # both could enter the cell south-west of me; the robot to the west comes first
     obs = make_obs(env.layout, robot={"W": 1}, to_nest=(10, -1), to_start=(-3, 0))
@@ -319,6 +363,24 @@ def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
 @pytest.mark.parametrize(
     ("scenario", "logged"),
     [
+        # (robots home, makespan, refused moves, slot swaps, path length) as logged at revision 0.12
+        ("traps/1000005", (1.0, 96, 2, 18, 487.592929)),
+        ("mazes/1000003", (1.0, 157, 3, 52, 1035.600072)),
+        ("rooms/1000001", (0.5, 140, 3, 20, 779.813275)),
+        ("bays/1000000", (1.0, 68, 0, 0, 302.112698)),
+    ],
+)
+def test_without_level_arrival_the_rules_are_those_of_0_12(scenario: str, logged: tuple[float, ...]) -> None:
+    """The migration path of CHANGELOG 0.13: without ``level_arrival`` the extended rules play
+    the held-out episodes exactly as the leaderboard logged them at revision 0.12."""
+    env = ca.parallel_env(scenario)
+    m = rollout(env, CARulePolicy(env, seed=0, without=("level_arrival",)), 0).metrics
+    assert (m["success_rate"], m["makespan"], m["collisions"], m["swaps"], round(m["path_length"], 6)) == logged
+
+
+@pytest.mark.parametrize(
+    ("scenario", "logged"),
+    [
         # (robots home, makespan, refused moves, slot swaps, path length) as logged by package 0.11
         ("traps/1000005", (1.0, 108, 2, 14, 494.923882)),
         ("mazes/1000003", (1.0, 177, 2, 51, 1076.847763)),
@@ -327,11 +389,12 @@ def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
         ("crossings/1000002", (1.0, 34, 0, 0, 287.39697)),
     ],
 )
-def test_without_the_rules_of_0_12_the_rules_are_those_of_0_11(scenario: str, logged: tuple[float, ...]) -> None:
-    """The migration path of CHANGELOG 0.12: without ``leave_nearer`` and ``wait_on_line`` the
-    extended rules play the held-out episodes exactly as the leaderboard logged them before."""
+def test_without_the_rules_since_0_12_the_rules_are_those_of_0_11(scenario: str, logged: tuple[float, ...]) -> None:
+    """The migration path of CHANGELOG 0.12: without ``leave_nearer`` and ``wait_on_line`` (and
+    ``level_arrival``, 0.14) the extended rules play the held-out episodes exactly as the
+    leaderboard logged them before."""
     env = ca.parallel_env(scenario)
-    policy = CARulePolicy(env, seed=0, without=("leave_nearer", "wait_on_line"))
+    policy = CARulePolicy(env, seed=0, without=("leave_nearer", "wait_on_line", "level_arrival"))
     m = rollout(env, policy, 0).metrics
     got = (m["success_rate"], m["makespan"], m["collisions"], m["swaps"], round(m["path_length"], 6))
     assert got == logged
