@@ -1,9 +1,10 @@
 """The learned baselines across their training seeds, beside the extended CA rules: on every grid
 suite of protocol 3 and the Webots lattice on the grid, and the transfer to bodies.
 
-Policies: ``ca_rules``, every shipped seed of each learned baseline (``ppo``, ``maskable_ppo``:
-``training/shipped.py``) and, with ``--runs``, run folders of ``baselines/train_ppo.py``
-(their final ``checkpoint.zip``; ablations), on the grid only unless ``--physics``.
+Policies: ``ca_rules``, every shipped seed of each learned baseline (``ppo``, ``maskable_ppo``,
+``imitation``, ``imitation_gru``: ``training/shipped.py``) and, with ``--runs``, run folders of
+``baselines/train_ppo.py`` (their final ``checkpoint.zip``; ablations), on the grid only unless
+``--physics``.
 
 Episodes: the protocol's suites, plus ``webots_grid`` (``webots_rect``, ``webots_circle``,
 ``webots_dynamic``, seeds 0-9, on the grid: the ``webots`` suite's episodes without bodies).
@@ -110,6 +111,8 @@ ROW_NAMES = {
     "ca_rules": "CA rules",
     "ppo": "PPO",
     "maskable_ppo": "MaskablePPO",
+    "imitation": "Imitation of pibt (MLP)",
+    "imitation_gru": "Imitation of pibt (GRU)",
     "ablation_formation015_seed0": "MaskablePPO, formation 0.15 (seed 0)",
 }
 SUITE_NAMES = {
@@ -144,7 +147,7 @@ def met(row: dict[str, Any], ca: dict[str, Any]) -> str:
 
 def grid_table(results: dict[str, Any]) -> str:
     """All home (mean over seeds [lowest-highest seed]) / refused moves / formation error on the
-    grid suites, and the targets met against the CA rules, for the CA rules, PPO and MaskablePPO
+    grid suites, and the targets met against the CA rules, for the CA rules and every learned row
     (the docs make theirs from ``learned_baselines.json`` with this)."""
     rows = results["rows"]
     order = [*(n for n in ROW_NAMES if n in rows), *(n for n in rows if n not in ROW_NAMES)]

@@ -174,6 +174,7 @@ class Memory:
         spacing: ``(K, 2)`` the offset from a slot's start (and nest) to the next slot's, as heard
             before the robot's first move (its right neighbour's offset, or its left one's negated).
         spacing_known: ``(K,)`` whether ``spacing`` holds it.
+        level_waits: steps in all ``level_arrival`` has made the robot wait where the line's test would not.
     """
 
     bypass: BoolArr
@@ -192,6 +193,7 @@ class Memory:
     formation_waits: IntArr
     spacing: IntArr
     spacing_known: BoolArr
+    level_waits: IntArr
 
     @classmethod
     def fresh(cls, n: int) -> Memory:
@@ -213,6 +215,7 @@ class Memory:
             formation_waits=np.zeros(n, dtype=np.int64),
             spacing=np.zeros((n, 2), dtype=np.int64),
             spacing_known=np.zeros(n, dtype=bool),
+            level_waits=np.zeros(n, dtype=np.int64),
         )
 
     @property
@@ -440,6 +443,7 @@ class CARulePolicy(BasePolicy):
         near_nest = (p.remaining <= self.parameters["sync_distance"]) & ("final_approach" in self.additions)
         behind = np.zeros(k, dtype=bool)  # a neighbour behind, not so close that we are in its way
         bounded = "formation_bound" in self.additions
+        level_wait = np.zeros(k, dtype=bool)
         for m, (mate, heard) in enumerate(p.mates):
             close = chebyshev(mate) <= self.parameters["wait_margin"]
             along = mate[:, 0] * p.travel[:, 0] + mate[:, 1] * p.travel[:, 1]
@@ -451,14 +455,17 @@ class CARulePolicy(BasePolicy):
             if "wait_on_line" in self.additions:  # off its line, farther than regroup_distance, it goes on
                 waits_for &= p.on_line | (p.remaining <= self.parameters["regroup_distance"])
             if "level_arrival" in self.additions:  # (ours) near the nest: level by the steps still to go
-                by_steps = near_nest & mem.spacing_known
+                # (past level_patience steps of it, the line's test again: the spacing may be wrong)
+                by_steps = near_nest & mem.spacing_known & (mem.level_waits < self.parameters["level_patience"])
                 mate_nest = mem.spacing * (2 * m - 1)  # its nest from the robot's: one slot left or right
                 farther = chebyshev(p.to_nest - mate + mate_nest) > p.remaining
                 farther &= heard & ~close
                 if bounded:
                     farther &= mem.formation_waits < 2 * chebyshev(mate) + 4
+                level_wait |= by_steps & farther & ~waits_for  # a wait the line's test would not make
                 waits_for = np.where(by_steps, farther, waits_for)
             behind |= waits_for
+        mem.level_waits = mem.level_waits + (level_wait & p.active)
         facts = mem.bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
         family = np.where(p.active, FAMILY_TABLE[facts], NONE)
         decision = np.where(p.active, DECISION_TABLE[facts], -1)

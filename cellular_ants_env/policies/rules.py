@@ -264,7 +264,8 @@ DECLARED: Final[tuple[Addition, ...]] = (
         "robot's start, remembered when it was released): level by the steps still to go, not only by the line, "
         "so a neighbour beside the robot but off to the side of its nest is waited for",
         "decide",
-        memory=("spacing", "spacing_known"),
+        (Parameter("level_patience", 4, 0, doc="steps in all a robot waits for a neighbour with more steps to go"),),
+        memory=("spacing", "spacing_known", "level_waits"),
     ),
     Addition(
         "give_way",

@@ -29,7 +29,7 @@ DIGESTS: dict[tuple[str, str | None], str] = {
     ("random", None): "6ae8cc06d301d413dc88a77d9c5c174954c962f6b8af6036116f9a39641f8639",
     ("greedy", None): "3993a0226984a8cb2efe12eb4ea970b1f581c5f0ef7c0abb68429e5b5dbc9ce5",
     ("ca_rules", "0.12"): "f8f9a210881d7987a0b0bae8a127f074ffc001952e23b01e0d90319839ffa6cf",
-    ("ca_rules", "0.13"): "7bdb491c65d5e72375cbc6b62fd32c9a7f1d9179ad330bf6aeb788eed694a3b1",
+    ("ca_rules", "0.13"): "7ea2c3469021ae9e2c31465d0c5072076e404bab36d8f97ce353779182cfdd80",
     ("ca_rules_paper", None): "a9b9546f6b135a7f429b8fa325f20346628d364fcc6021ff644ea800084cebe6",
     ("pibt", None): "588e40c5c5f43cca836bb27b87da3a17669d66e04eb4ea259f31cf6a70e34868",
     ("planner", None): "3f4d03f7f390a95fad150a8baec1c5fa784acb7b2882d23d4f441809dcf79ee0",

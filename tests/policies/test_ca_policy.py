@@ -210,6 +210,17 @@ def test_the_spacing_of_the_slots_is_also_heard_from_the_left_neighbour(env: ca.
     assert decide(policy, final) == ("stay", "formation")
 
 
+def test_level_arrival_waits_level_patience_steps_in_all_then_the_line_counts(env: ca.CellularAntsEnv) -> None:
+    """A wrong spacing (nests spread unlike the starts) costs at most ``level_patience`` waits."""
+    policy = CARulePolicy(env, level_patience=3)
+    decide(policy, make_obs(env.layout, to_nest=(23, 0), to_start=(0, 0), right=(0, 10), right_present=1))
+    final = make_obs(env.layout, to_nest=(3, 0), to_start=(-20, 0), heading=(1, 0), left=(0, -5), left_present=1)
+    behind = make_obs(env.layout, to_nest=(3, 0), to_start=(-20, 0), heading=(1, 0), left=(-5, -10), left_present=1)
+    # waits the line's test would make too (the neighbour behind) do not count
+    assert [decide(policy, o)[0] for o in (behind, behind, final, final, final, final)] == ["stay"] * 5 + ["S"]
+    assert decide(policy, behind)[0] == "stay"  # the line's test still holds
+
+
 def test_yields_to_a_robot_earlier_in_reading_order(env: ca.CellularAntsEnv) -> None:
     # both could enter the cell south-west of me; the robot to the west comes first
     obs = make_obs(env.layout, robot={"W": 1}, to_nest=(10, -1), to_start=(-3, 0))
