@@ -221,6 +221,26 @@ def test_level_arrival_waits_level_patience_steps_in_all_then_the_line_counts(en
     assert decide(policy, behind)[0] == "stay"  # the line's test still holds
 
 
+@pytest.mark.parametrize(("start_spacing", "nest_spacing"), [(2, 5), (3, 6), (6, 3)])
+def test_nests_spread_unlike_the_starts_cost_level_arrival_at_most_its_patience(
+    start_spacing: int, nest_spacing: int
+) -> None:
+    """The spacing heard at the release is the nests' only where they lie as the starts do; on
+    an open map where they do not, level_arrival costs at most level_patience steps."""
+    rows = [["."] * 29 for _ in range(22)]
+    for k in range(5):
+        rows[1][(29 - 4 * start_spacing) // 2 + k * start_spacing] = "S"
+        rows[20][(29 - 4 * nest_spacing) // 2 + k * nest_spacing] = "N"
+    scenario = ca.Scenario.from_ascii("\n".join("".join(r) for r in rows), n_groups=2)
+    makespan = {}
+    for without in ((), ("level_arrival",)):
+        env = ca.parallel_env(scenario)
+        metrics = rollout(env, CARulePolicy(env, seed=0, without=without), seed=0).metrics
+        assert metrics["success"]
+        makespan[without] = metrics["makespan"]
+    assert 0 <= makespan[()] - makespan[("level_arrival",)] <= 4
+
+
 def test_yields_to_a_robot_earlier_in_reading_order(env: ca.CellularAntsEnv) -> None:
     # both could enter the cell south-west of me; the robot to the west comes first
     obs = make_obs(env.layout, robot={"W": 1}, to_nest=(10, -1), to_start=(-3, 0))
