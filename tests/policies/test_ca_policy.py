@@ -391,44 +391,33 @@ def test_additions_that_undo_a_deadlock(scenario: str, addition: str) -> None:
     assert results == {(): True, (addition,): False}
 
 
+#: The additions since each revision of the CA rules that the leaderboard logged.
+SINCE = {"0.11": ("leave_nearer", "wait_on_line", "level_arrival"), "0.12": ("level_arrival",)}
+
+
 @pytest.mark.parametrize(
-    ("scenario", "logged"),
+    ("revision", "scenario", "logged"),
     [
-        # (robots home, makespan, refused moves, slot swaps, path length) as logged at revision 0.12
-        ("traps/1000005", (1.0, 96, 2, 18, 487.592929)),
-        ("mazes/1000003", (1.0, 157, 3, 52, 1035.600072)),
-        ("rooms/1000001", (0.5, 140, 3, 20, 779.813275)),
-        ("bays/1000000", (1.0, 68, 0, 0, 302.112698)),
+        # (robots home, makespan, refused moves, slot swaps, path length) as the leaderboard logged them
+        ("0.11", "traps/1000005", (1.0, 108, 2, 14, 494.923882)),
+        ("0.11", "mazes/1000003", (1.0, 177, 2, 51, 1076.847763)),
+        ("0.11", "rooms/1000001", (0.5, 140, 0, 29, 868.215295)),
+        ("0.11", "bays/1000000", (0.8, 110, 1, 2, 397.911688)),
+        ("0.11", "crossings/1000002", (1.0, 34, 0, 0, 287.39697)),
+        ("0.12", "traps/1000005", (1.0, 96, 2, 18, 487.592929)),
+        ("0.12", "mazes/1000003", (1.0, 157, 3, 52, 1035.600072)),
+        ("0.12", "rooms/1000001", (0.5, 140, 3, 20, 779.813275)),
+        ("0.12", "bays/1000000", (1.0, 68, 0, 0, 302.112698)),
     ],
 )
-def test_without_level_arrival_the_rules_are_those_of_0_12(scenario: str, logged: tuple[float, ...]) -> None:
-    """The migration path of CHANGELOG 0.13: without ``level_arrival`` the extended rules play
-    the held-out episodes exactly as the leaderboard logged them at revision 0.12."""
+def test_without_the_additions_since_a_revision_the_rules_play_its_logged_episodes(
+    revision: str, scenario: str, logged: tuple[float, ...]
+) -> None:
+    """The migration paths of the CHANGELOG (0.12, 0.13): without the additions made since a
+    revision the extended rules play held-out episodes exactly as the leaderboard logged them."""
     env = ca.parallel_env(scenario)
-    m = rollout(env, CARulePolicy(env, seed=0, without=("level_arrival",)), 0).metrics
+    m = rollout(env, CARulePolicy(env, seed=0, without=SINCE[revision]), 0).metrics
     assert (m["success_rate"], m["makespan"], m["collisions"], m["swaps"], round(m["path_length"], 6)) == logged
-
-
-@pytest.mark.parametrize(
-    ("scenario", "logged"),
-    [
-        # (robots home, makespan, refused moves, slot swaps, path length) as logged by package 0.11
-        ("traps/1000005", (1.0, 108, 2, 14, 494.923882)),
-        ("mazes/1000003", (1.0, 177, 2, 51, 1076.847763)),
-        ("rooms/1000001", (0.5, 140, 0, 29, 868.215295)),
-        ("bays/1000000", (0.8, 110, 1, 2, 397.911688)),
-        ("crossings/1000002", (1.0, 34, 0, 0, 287.39697)),
-    ],
-)
-def test_without_the_rules_since_0_12_the_rules_are_those_of_0_11(scenario: str, logged: tuple[float, ...]) -> None:
-    """The migration path of CHANGELOG 0.12: without ``leave_nearer`` and ``wait_on_line`` (and
-    ``level_arrival``, 0.14) the extended rules play the held-out episodes exactly as the
-    leaderboard logged them before."""
-    env = ca.parallel_env(scenario)
-    policy = CARulePolicy(env, seed=0, without=("leave_nearer", "wait_on_line", "level_arrival"))
-    m = rollout(env, policy, 0).metrics
-    got = (m["success_rate"], m["makespan"], m["collisions"], m["swaps"], round(m["path_length"], 6))
-    assert got == logged
 
 
 def test_a_wall_joins_the_edge_when_its_cell_is_an_edge_cell_or_touches_one() -> None:
