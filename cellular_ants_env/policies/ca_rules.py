@@ -358,7 +358,9 @@ class CARulePolicy(BasePolicy):
         self.memory.grow(int(rows.max()) + 1 if k else 0)
         if len(self.family) < self.memory.size:
             self.family = np.concatenate([self.family, np.zeros(self.memory.size - len(self.family), np.int64)])
-        mem = self.memory.rows(rows)
+        # every robot in memory order (the usual case): work on the memory itself, not a copy
+        whole = k == self.memory.size and bool((rows == np.arange(k)).all())
+        mem = self.memory if whole else self.memory.rows(rows)
         p = self.perceive(obs)
         family, decision, candidates, was_bypassing = self._decide(p, mem)
         target, decision, follow, starting, wait_for_mover = self._avoid(p, mem, decision, was_bypassing)
@@ -368,7 +370,8 @@ class CARulePolicy(BasePolicy):
         go, yielding = self._give_way(p, mem, target)
         waits_in_line = (family == FORMATION) & (decision == WAIT)
         self._remember(p, mem, target, go, yielding, follow, starting, wait_for_mover, waits_in_line)
-        self.memory.store(rows, mem)
+        if not whole:
+            self.memory.store(rows, mem)
         self.family[rows] = family
         return np.where(go, target + 1, 0).astype(np.int64)
 
@@ -635,16 +638,20 @@ class CARulePolicy(BasePolicy):
         # a neighbour stood still when its offset changed by exactly the robot's own move
         # (a jump, as after a slot swap, counts as moving)
         moved = mem.last_to_nest - p.to_nest  # the robot's own move since last step
+        fresh = None  # ``level_arrival``: released and not moved yet, the robot and its neighbours on their starts
+        if "level_arrival" in self.additions:
+            fresh = ~mem.spacing_known & np.all(p.to_start == 0, axis=1) & np.all(p.heading == 0, axis=1)
+            fresh = fresh if fresh.any() else None
         for m, (mate, heard) in enumerate(p.mates):
             stood = heard & mem.mates_heard[:, m] & (chebyshev(moved) <= 1)
             stood &= np.all(mate + moved == mem.mates_last[:, m], axis=1)
             mem.still[:, m] = np.where(stood, mem.still[:, m] + 1, 0)
             mem.mates_last[:, m] = mate
             mem.mates_heard[:, m] = heard
-            # released and not moved yet: the robot and its neighbour stand on their starts
-            at_start = heard & ~mem.spacing_known & np.all(p.to_start == 0, axis=1) & np.all(p.heading == 0, axis=1)
-            mem.spacing = np.where(at_start[:, None], mate * (2 * m - 1), mem.spacing)
-            mem.spacing_known |= at_start
+            if fresh is not None:
+                at_start = fresh & heard & ~mem.spacing_known
+                mem.spacing = np.where(at_start[:, None], mate * (2 * m - 1), mem.spacing)
+                mem.spacing_known |= at_start
         mem.formation_waits = np.where(waits_in_line, mem.formation_waits + 1, 0)
         mem.last_to_nest = p.to_nest
         mem.waited = np.where(wait_for_mover, mem.waited + 1, 0)

@@ -188,7 +188,7 @@ def test_on_the_final_approach_a_robot_waits_for_a_neighbour_with_more_steps_to_
         env.layout, to_nest=(23, 0), to_start=(0, 0), heading=release, right=(0, 10), right_present=1, left_present=0
     )
     decide(policy, first)
-    assert bool(policy.memory.spacing_known[0]) == (release == (0, 0))
+    assert bool(policy.memory.spacing_known[0]) == (release == (0, 0) and "level_arrival" in policy.additions)
     final = make_obs(
         env.layout,
         to_nest=(3, 0),
