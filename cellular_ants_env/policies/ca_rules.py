@@ -447,6 +447,10 @@ class CARulePolicy(BasePolicy):
         behind = np.zeros(k, dtype=bool)  # a neighbour behind, not so close that we are in its way
         bounded = "formation_bound" in self.additions
         level_wait = np.zeros(k, dtype=bool)
+        # ``level_arrival`` (ours): near the nest, level by the steps still to go (past
+        # level_patience steps of it, the line's test again: the spacing may be wrong)
+        by_steps = near_nest & mem.spacing_known & (mem.level_waits < self.parameters["level_patience"])
+        level = "level_arrival" in self.additions and bool(by_steps.any())
         for m, (mate, heard) in enumerate(p.mates):
             close = chebyshev(mate) <= self.parameters["wait_margin"]
             along = mate[:, 0] * p.travel[:, 0] + mate[:, 1] * p.travel[:, 1]
@@ -457,9 +461,7 @@ class CARulePolicy(BasePolicy):
                 waits_for &= ~stood_too_long & (mem.formation_waits < 2 * chebyshev(mate) + 4)
             if "wait_on_line" in self.additions:  # off its line, farther than regroup_distance, it goes on
                 waits_for &= p.on_line | (p.remaining <= self.parameters["regroup_distance"])
-            if "level_arrival" in self.additions:  # (ours) near the nest: level by the steps still to go
-                # (past level_patience steps of it, the line's test again: the spacing may be wrong)
-                by_steps = near_nest & mem.spacing_known & (mem.level_waits < self.parameters["level_patience"])
+            if level:
                 mate_nest = mem.spacing * (2 * m - 1)  # its nest from the robot's: one slot left or right
                 farther = chebyshev(p.to_nest - mate + mate_nest) > p.remaining
                 farther &= heard & ~close
@@ -468,7 +470,8 @@ class CARulePolicy(BasePolicy):
                 level_wait |= by_steps & farther & ~waits_for  # a wait the line's test would not make
                 waits_for = np.where(by_steps, farther, waits_for)
             behind |= waits_for
-        mem.level_waits = mem.level_waits + (level_wait & p.active)
+        if level:
+            mem.level_waits = mem.level_waits + (level_wait & p.active)
         facts = mem.bypass.astype(np.int64) | obstacle_near << 1 | pheromone_ahead << 2 | near_nest << 3 | behind << 4
         family = np.where(p.active, FAMILY_TABLE[facts], NONE)
         decision = np.where(p.active, DECISION_TABLE[facts], -1)
