@@ -30,10 +30,9 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
+from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, episode_key, file_hash, policy_factory
 from cellular_ants_env.evaluation.log import EpisodeLog, pack, record_key, stale
 from cellular_ants_env.evaluation.protocol import Suite, suites
-from cellular_ants_env.evaluation.registry import revision
 from cellular_ants_env.evaluation.runner import evaluate
 from cellular_ants_env.evaluation.stats import aggregate, label
 from cellular_ants_env.files import write_text
@@ -62,7 +61,7 @@ def key(suite: Suite, policy: str, checkpoint: str | None, scenario: str, seed: 
     name = suite.name
     if name == "hard_grid":
         name = scenario.split("/")[0]
-    return (PROTOCOL_VERSION, policy, checkpoint, name, scenario, seed, suite.backend, revision(policy))
+    return episode_key(PROTOCOL_VERSION, policy, checkpoint, name, scenario, seed, suite.backend)
 
 
 def collect(

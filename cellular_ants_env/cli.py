@@ -240,10 +240,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if logged is not None and isinstance(logged.get("metrics"), dict):
         differ = sorted(k for k, v in logged["metrics"].items() if k in record.metrics and record.metrics[k] != v)
         if differ:
-            why = ""
-            if policy == named and logged.get("revision") != revision(policy):
-                was, now = logged.get("revision"), revision(policy)
-                why = f" (the record is of revision {was} of {policy}; it is at {now} now)"
+            was, now = logged.get("revision"), revision(policy)
+            why = (
+                f" (the record is of revision {was} of {policy}; it is at {now} now)"
+                if policy == named and was != now
+                else ""
+            )
             print(
                 f"warning: the replayed episode differs from the logged one in {', '.join(differ)}{why}",
                 file=sys.stderr,

@@ -16,6 +16,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from cellular_ants_env.evaluation.log import record_key
 from cellular_ants_env.evaluation.protocol import ON_ARRIVAL, PROTOCOL_VERSION, metrics_of
 from cellular_ants_env.evaluation.registry import POLICIES, revision
 from cellular_ants_env.policies.base import BasePolicy
@@ -124,6 +125,15 @@ def provenance() -> dict[str, Any]:
         },
         "commit": commit,
     }
+
+
+def episode_key(
+    protocol: str, policy: str, checkpoint: str | None, suite: str | None, scenario: str, seed: int, backend: str
+) -> tuple[Any, ...]:
+    """The log key (``log.KEY_FIELDS``) of the record ``run_episode`` writes for this episode:
+    the revision is the policy's current one, so an earlier revision's record does not match."""
+    fields = {"protocol": protocol, "policy": policy, "checkpoint": checkpoint, "suite": suite}
+    return record_key({**fields, "scenario": scenario, "seed": seed, "backend": backend, "revision": revision(policy)})
 
 
 def run_episode(

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from cellular_ants_env.errors import check_choice
-from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, file_hash, policy_factory
+from cellular_ants_env.evaluation.episode import CHECKPOINT_PREFIX, episode_key, file_hash, policy_factory
 from cellular_ants_env.evaluation.export import EXPORT_FORMATS, marl_eval
 from cellular_ants_env.evaluation.log import EpisodeLog, pack, record_key, stale
 from cellular_ants_env.evaluation.protocol import (
@@ -29,7 +29,7 @@ from cellular_ants_env.evaluation.protocol import (
     headline_of,
     suites,
 )
-from cellular_ants_env.evaluation.registry import CENTRALISED, revision
+from cellular_ants_env.evaluation.registry import CENTRALISED
 from cellular_ants_env.evaluation.runner import DEFAULT_POLICIES, check_executor, evaluate
 from cellular_ants_env.evaluation.stats import PROPORTIONS, Estimate, aggregate, label, normalise, versus
 from cellular_ants_env.files import write_text
@@ -89,8 +89,8 @@ def run_leaderboard(
             announce()
         for policy, checkpoint in entries:
             for suite in suites(quick, version):
-                keys = {  # a record of another revision of the policy is not this one's episode
-                    (version, policy, checkpoint, suite.name, sc, seed, suite.backend, revision(policy)): (sc, seed)
+                keys = {
+                    episode_key(version, policy, checkpoint, suite.name, sc, seed, suite.backend): (sc, seed)
                     for sc, seed in suite.episodes
                 }
                 wanted.update(keys)

@@ -137,6 +137,10 @@ def obstacles_changed(
     return ((earlier >= 0) & (was_blocked != obstacle)).any(axis=1) & known
 
 
+#: The side of each formation neighbour in ``Percept.mates`` order: -1 left (the slot before), +1 right.
+MATE_SIDE: tuple[int, int] = (-1, 1)
+
+
 def bits(ring: npt.NDArray[np.bool_]) -> npt.NDArray[np.int64]:
     """``(K, 8)`` ring flags as 8-bit patterns (bit k = ring cell k)."""
     return np.packbits(ring, axis=1, bitorder="little")[:, 0].astype(np.int64)
@@ -172,7 +176,7 @@ class Memory:
         still: ``(K, 2)`` consecutive steps each neighbour has not moved.
         formation_waits: consecutive steps waited for a formation neighbour.
         spacing: ``(K, 2)`` the offset from a slot's start (and nest) to the next slot's, as heard
-            before the robot's first move (its right neighbour's offset, or its left one's negated).
+            before the robot's first move (its left neighbour's offset negated, else its right one's).
         spacing_known: ``(K,)`` whether ``spacing`` holds it.
         level_waits: steps in all ``level_arrival`` has made the robot wait where the line's test would not.
     """
@@ -455,18 +459,18 @@ class CARulePolicy(BasePolicy):
             close = chebyshev(mate) <= self.parameters["wait_margin"]
             along = mate[:, 0] * p.travel[:, 0] + mate[:, 1] * p.travel[:, 1]
             waits_for = heard & (along < 0) & ~close
+            not_too_long = mem.formation_waits < 2 * chebyshev(mate) + 4
             if bounded:  # not for a neighbour that stands still, nor for ever
                 # (on the final approach a neighbour standing still is waiting for the line: wait on)
                 stood_too_long = (mem.still[:, m] >= self.parameters["still_limit"]) & ~near_nest
-                waits_for &= ~stood_too_long & (mem.formation_waits < 2 * chebyshev(mate) + 4)
+                waits_for &= ~stood_too_long & not_too_long
             if "wait_on_line" in self.additions:  # off its line, farther than regroup_distance, it goes on
                 waits_for &= p.on_line | (p.remaining <= self.parameters["regroup_distance"])
             if level:
-                mate_nest = mem.spacing * (2 * m - 1)  # its nest from the robot's: one slot left or right
-                farther = chebyshev(p.to_nest - mate + mate_nest) > p.remaining
-                farther &= heard & ~close
+                mate_nest = mem.spacing * MATE_SIDE[m]  # its nest from the robot's: one slot left or right
+                farther = (chebyshev(p.to_nest - mate + mate_nest) > p.remaining) & heard & ~close
                 if bounded:
-                    farther &= mem.formation_waits < 2 * chebyshev(mate) + 4
+                    farther &= not_too_long
                 level_wait |= by_steps & farther & ~waits_for  # a wait the line's test would not make
                 waits_for = np.where(by_steps, farther, waits_for)
             behind |= waits_for
@@ -653,7 +657,7 @@ class CARulePolicy(BasePolicy):
             mem.mates_heard[:, m] = heard
             if fresh is not None:
                 at_start = fresh & heard & ~mem.spacing_known
-                mem.spacing = np.where(at_start[:, None], mate * (2 * m - 1), mem.spacing)
+                mem.spacing = np.where(at_start[:, None], mate * MATE_SIDE[m], mem.spacing)
                 mem.spacing_known |= at_start
         mem.formation_waits = np.where(waits_in_line, mem.formation_waits + 1, 0)
         mem.last_to_nest = p.to_nest
