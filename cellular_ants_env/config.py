@@ -213,6 +213,8 @@ OPTION_TYPES: Final[tuple[type, ...]] = tuple(entry.options for entry in BACKEND
 ON_ARRIVAL: tuple[str, ...] = ("stay", "leave")
 #: How the PettingZoo envs give each robot its observation (``EnvConfig.observation_format``).
 OBSERVATION_FORMATS: tuple[str, ...] = ("box", "dict")
+#: What the PettingZoo envs' ``state()`` returns (``EnvConfig.state_format``).
+STATE_FORMATS: tuple[str, ...] = ("codes", "global")
 #: How the PettingZoo envs hand out each robot's info dict (``EnvConfig.infos``).
 INFO_MODES: tuple[str, ...] = ("fresh", "in_place")
 
@@ -254,6 +256,14 @@ class EnvConfig:
             "action_mask": (9,) int8}``, as PettingZoo's classic envs give it (the mask is the
             infos' ``action_mask``), for libraries that read masks from the observation only
             (Tianshou's ``PettingZooEnv``, PettingZoo's SB3 action-mask recipe).
+        state_format: what ``state()`` returns: ``"codes"`` (the default): the ``(H, W)`` int16
+            grid in the paper's cell codes (a robot hides the pheromone under it, and headings,
+            slots and nests are not in it); ``"global"``: the ``(S,)`` float32 vector of
+            ``layout.StateLayout`` (the step, the obstacle, robot, nest and pheromone planes, and
+            each robot's cell, nest, start, heading, flags, slot and neighbours), from which every
+            robot's observation on the grid backend follows (given ``radio_range``): the state a
+            centralised critic reads. On the physics backend the state is the CA world's as well;
+            the observations' Moore cells there come from the sensors instead.
         infos: ``"fresh"`` (the default): every step returns new info dicts, safe to keep;
             ``"in_place"``: each robot has one info dict that every step updates in place (the
             outer dict is new each step), about 130 ns a robot a step cheaper (an eighth of a step
@@ -276,6 +286,7 @@ class EnvConfig:
     on_arrival: Literal["stay", "leave"] = "stay"
     info_metrics: bool = False
     observation_format: Literal["box", "dict"] = "box"
+    state_format: Literal["codes", "global"] = "codes"
     infos: Literal["fresh", "in_place"] = "fresh"
     memory_budget: float = 4.0
 
@@ -301,6 +312,7 @@ class EnvConfig:
         check_choice("on_arrival", self.on_arrival, ON_ARRIVAL)
         object.__setattr__(self, "info_metrics", check_flag("info_metrics", self.info_metrics))
         check_choice("observation_format", self.observation_format, OBSERVATION_FORMATS)
+        check_choice("state_format", self.state_format, STATE_FORMATS)
         check_choice("infos", self.infos, INFO_MODES)
 
     def options_of(self, kind: type[T]) -> T:

@@ -184,3 +184,111 @@ class ObservationLayout:
             for action, (a, b) in DIAGONAL_SIDES.items():
                 masks[:, action] &= ~(patch[:, a] & patch[:, b])
         return masks
+
+
+# ---------------------------------------------------------------------------- the global state
+#: The planes of the global state (``EnvConfig.state_format="global"``), each ``H * W`` values
+#: in row-major order: 1 on an obstacle cell (static or moving), 1 where a robot stands, 1 on a
+#: nest cell, the pheromone level 0..L.
+STATE_PLANES: tuple[str, ...] = ("obstacle", "robot", "nest", "pheromone")
+#: The fields of each robot's row of the global state, in order: its cell (a waiting robot's is
+#: its start), its current nest and its slot's start as ``(row, col)``; its last move that
+#: happened; the waiting and arrived flags; its slot minus the centre slot; the indices of its
+#: left and right formation neighbours (-1: none).
+STATE_ROBOT_FIELDS: tuple[tuple[str, int], ...] = (
+    ("cell", 2),
+    ("nest", 2),
+    ("start", 2),
+    ("heading", 2),
+    ("waiting", 1),
+    ("arrived", 1),
+    ("slot_offset", 1),
+    ("left", 1),
+    ("right", 1),
+)
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Names, slices and bounds of the global state vector (``EnvConfig.state_format="global"``).
+
+    The vector is the step count, then the ``STATE_PLANES`` (``H * W`` each), then one row of
+    ``STATE_ROBOT_FIELDS`` per robot (``possible_agents`` order): everything a robot's
+    observation is made of on the grid backend, so each observation is a function of the state
+    and the env's ``radio_range``.
+
+    Attributes:
+        height, width: grid size.
+        levels: pheromone levels L.
+        group_size: robots per subgroup (bounds of ``slot_offset``).
+        n_robots: robots in the scenario.
+    """
+
+    height: int
+    width: int
+    levels: int
+    group_size: int
+    n_robots: int
+
+    @property
+    def robot_size(self) -> int:
+        """Values per robot row."""
+        return sum(size for _, size in STATE_ROBOT_FIELDS)
+
+    @property
+    def planes_start(self) -> int:
+        return 1
+
+    @property
+    def robots_start(self) -> int:
+        return 1 + len(STATE_PLANES) * self.height * self.width
+
+    @property
+    def size(self) -> int:
+        """Length of the state vector."""
+        return self.robots_start + self.n_robots * self.robot_size
+
+    def plane(self, state: npt.NDArray[np.float32], name: str) -> npt.NDArray[np.float32]:
+        """Plane ``name`` of ``state`` as ``(H, W)``."""
+        if name not in STATE_PLANES:
+            raise ValueError(f"unknown state plane {name!r}; planes: {', '.join(STATE_PLANES)}")
+        k, cells = STATE_PLANES.index(name), self.height * self.width
+        start = self.planes_start + k * cells
+        return state[start : start + cells].reshape(self.height, self.width)
+
+    def robots(self, state: npt.NDArray[np.float32], name: str) -> npt.NDArray[np.float32]:
+        """Field ``name`` of every robot's row of ``state``, ``(N, size)``."""
+        start = 0
+        for field_name, size in STATE_ROBOT_FIELDS:
+            if field_name == name:
+                rows = state[self.robots_start :].reshape(self.n_robots, self.robot_size)
+                return rows[:, start : start + size]
+            start += size
+        raise ValueError(f"unknown state robot field {name!r}; fields: {', '.join(n for n, _ in STATE_ROBOT_FIELDS)}")
+
+    def bounds(self, max_steps: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+        """``(low, high)`` vectors of the state ``Box`` (``max_steps``: the highest step count)."""
+        low = np.zeros(self.size, dtype=np.float32)
+        high = np.ones(self.size, dtype=np.float32)
+        high[0] = max_steps
+        cells = self.height * self.width
+        pher = self.planes_start + STATE_PLANES.index("pheromone") * cells
+        high[pher : pher + cells] = self.levels
+        rows_low = np.zeros((self.n_robots, self.robot_size), dtype=np.float32)
+        rows_high = np.ones((self.n_robots, self.robot_size), dtype=np.float32)
+        start = 0
+        half = (self.group_size - 1) / 2.0
+        for name, size in STATE_ROBOT_FIELDS:
+            cols = slice(start, start + size)
+            if name in ("cell", "nest", "start"):
+                rows_high[:, cols] = [self.height - 1, self.width - 1]
+            elif name == "heading":
+                rows_low[:, cols] = -1.0
+            elif name == "slot_offset":
+                rows_low[:, cols], rows_high[:, cols] = -half, half
+            elif name in ("left", "right"):
+                rows_low[:, cols], rows_high[:, cols] = -1.0, self.n_robots - 1
+            start += size
+        low[self.robots_start :] = rows_low.reshape(-1)
+        high[self.robots_start :] = rows_high.reshape(-1)
+        return low, high

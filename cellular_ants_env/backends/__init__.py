@@ -30,7 +30,7 @@ from cellular_ants_env.errors import check_choice
 if TYPE_CHECKING:
     from cellular_ants_env.config import EnvConfig
     from cellular_ants_env.core.scenario import Scenario
-    from cellular_ants_env.layout import ObservationLayout
+    from cellular_ants_env.layout import ObservationLayout, StateLayout
 
 
 @dataclass(slots=True)
@@ -79,6 +79,7 @@ class Backend(Protocol):
         metric_names: the keys of :meth:`episode_metrics`.
         info_keys: the keys :meth:`extra_infos` adds to every agent's info.
         layout: the observation layout.
+        state_layout: the layout of :meth:`global_state`.
         max_cycles: ``(B,)`` steps before each environment's episode is truncated.
     """
 
@@ -87,6 +88,7 @@ class Backend(Protocol):
     metric_names: tuple[str, ...]
     info_keys: tuple[str, ...]
     layout: ObservationLayout
+    state_layout: StateLayout
     max_cycles: npt.NDArray[np.int64]
 
     @property
@@ -117,6 +119,11 @@ class Backend(Protocol):
 
     def state(self, b: int = 0) -> npt.NDArray[np.int16]:
         """``(H, W)`` grid of environment ``b`` in the paper's cell codes."""
+        ...
+
+    def global_state(self, b: int = 0) -> npt.NDArray[np.float32]:
+        """Environment ``b`` as the ``(S,)`` float32 vector of ``state_layout``: everything its
+        robots' observations are made of on the grid."""
         ...
 
     def shape(self) -> dict[str, int]:

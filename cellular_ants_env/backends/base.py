@@ -15,7 +15,7 @@ from cellular_ants_env.core.geometry import shape_cells
 from cellular_ants_env.core.observe import Observer
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.core.world import World
-from cellular_ants_env.layout import FIELD_SIZES, ObservationLayout
+from cellular_ants_env.layout import FIELD_SIZES, ObservationLayout, StateLayout
 from cellular_ants_env.render.frames import render_text
 
 OBSERVATION_SIZE = sum(size for _, size in FIELD_SIZES)
@@ -52,6 +52,7 @@ class CABackend:
         self.config = config
         first = scenarios[0]
         self.layout = ObservationLayout(first.height, first.width, first.levels, first.group_size)
+        self.state_layout = StateLayout(first.height, first.width, first.levels, first.group_size, first.n_robots)
         geodesic = config.progress == "geodesic" or (config.progress == "auto" and first.geodesic_affordable)
         need = estimate_bytes(scenarios, geodesic)
         if need > config.memory_budget * 2**30:
@@ -85,6 +86,9 @@ class CABackend:
 
     def state(self, b: int = 0) -> npt.NDArray[np.int16]:
         return self.world.paper_state(b)
+
+    def global_state(self, b: int = 0) -> npt.NDArray[np.float32]:
+        return self.world.global_state(self.state_layout, b)
 
     def shape(self) -> dict[str, int]:
         return self.world.shape()

@@ -13,7 +13,7 @@ from pettingzoo import ParallelEnv
 
 from cellular_ants_env.backends import BACKEND_NAMES, Backend, RobotFacts, make_backend
 from cellular_ants_env.core.formation import group_deviation, remaining_distance
-from cellular_ants_env.core.scenario import Scenario
+from cellular_ants_env.core.scenario import MAX_STEPS, Scenario
 from cellular_ants_env.core.world import check_compatible
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
 from cellular_ants_env.errors import check_choice
@@ -163,7 +163,11 @@ class CellularAntsEnv(ParallelEnv):
     @cached_property
     def state_space(self) -> spaces.Box:
         """The space of :meth:`state`: ``(H, W)`` int16 cell codes (the paper's, Eqs. 9.1-9.3, with
-        a nest code). Built when first asked for: its bounds are two arrays of the map's size."""
+        a nest code), or with ``state_format="global"`` the ``(S,)`` float32 vector of
+        ``layout.StateLayout``. Built when first asked for: its bounds are arrays of the map's size."""
+        if self.config.state_format == "global":
+            low, high = self.simulation.state_layout.bounds(MAX_STEPS)  # the step: any episode's
+            return spaces.Box(low, high, dtype=np.float32)
         codes = paper_cell_codes(self.scenario.n_robots, self.scenario.levels)
         return spaces.Box(0, codes["nest"], (self.scenario.height, self.scenario.width), dtype=np.int16)
 
@@ -403,9 +407,12 @@ class CellularAntsEnv(ParallelEnv):
             info["nest"] = nest
         self._info_link_events = link_events
 
-    def state(self) -> npt.NDArray[np.int16]:
+    def state(self) -> npt.NDArray[Any]:
+        """The state (``state_format``): the paper's cell codes, or the global state vector."""
         if not self._reset_done:
             raise RuntimeError("state() called before reset(); call env.reset() first")
+        if self.config.state_format == "global":
+            return self.simulation.global_state(0)
         return self.simulation.state(0)
 
     def episode_metrics(self) -> dict[str, Any]:
