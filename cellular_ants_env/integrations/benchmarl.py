@@ -17,7 +17,9 @@ torchrl's ``PettingZooWrapper`` around the ParallelEnv: one group, ``robot``, wh
 are the env's vectors and whose action masks come from the infos (``action_mask``), so
 BenchMARL's algorithms choose among the allowed moves. The task's config is the scenario and any
 ``parallel_env`` option (``{"scenario": "mazes", "slot_swaps": True}``); ``max_steps`` is the
-longest episode of the scenario (``Scenario.max_steps``; a family's limit is its largest).
+longest episode of the scenario (``Scenario.max_steps``; a family's limit is its largest). With
+``{"state_format": "global"}`` the task has a state, the env's global state vector (every
+observation follows from it), and MAPPO's critic is centralised on it.
 """
 
 from __future__ import annotations
@@ -63,9 +65,11 @@ class CellularAntsTaskClass(PettingZooClass):
     ) -> Callable[[], EnvBase]:
         scenario, options = self._scenario()
 
+        state = self.has_state()
+
         def make() -> EnvBase:
             env = cellular_ants_env.parallel_env(scenario, **options)
-            return PettingZooWrapper(env=env, categorical_actions=True, device=device, seed=seed)
+            return PettingZooWrapper(env=env, categorical_actions=True, device=device, seed=seed, return_state=state)
 
         return make
 
@@ -76,7 +80,9 @@ class CellularAntsTaskClass(PettingZooClass):
         return True
 
     def has_state(self) -> bool:
-        return False  # the critic of MAPPO reads every robot's observation
+        """With ``state_format="global"`` in the config the env's global state is the task's
+        ``state`` (MAPPO's critic reads it); else the critic reads every robot's observation."""
+        return self._scenario()[1].get("state_format") == "global"
 
     def has_render(self, env: EnvBase) -> bool:
         return False

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -24,12 +25,10 @@ def test_every_preset_and_trainable_family_is_a_task() -> None:
         CellularAntsTask.TRAPS.get_from_yaml("x.yaml")
 
 
-def test_mappo_trains_a_few_iterations_and_acts_among_allowed_moves(tmp_path: Path) -> None:
-    from benchmarl.algorithms import MappoConfig
-    from benchmarl.experiment import Experiment, ExperimentConfig
-    from benchmarl.models.mlp import MlpConfig
+def small_run(tmp_path: Path) -> Any:
+    """BenchMARL's experiment config for a run of two small iterations."""
+    from benchmarl.experiment import ExperimentConfig
 
-    torch.set_num_threads(1)
     config = ExperimentConfig.get_from_yaml()
     config.max_n_iters = 2
     config.max_n_frames = None
@@ -43,7 +42,18 @@ def test_mappo_trains_a_few_iterations_and_acts_among_allowed_moves(tmp_path: Pa
     config.create_json = False
     config.checkpoint_interval = 0
     config.save_folder = str(tmp_path)
+    return config
+
+
+def test_mappo_trains_a_few_iterations_and_acts_among_allowed_moves(tmp_path: Path) -> None:
+    from benchmarl.algorithms import MappoConfig
+    from benchmarl.experiment import Experiment
+    from benchmarl.models.mlp import MlpConfig
+
+    torch.set_num_threads(1)
+    config = small_run(tmp_path)
     task = CellularAntsTask.PAPER_RECT.get_task()
+    assert not task.has_state()
     experiment = Experiment(
         task=task,
         algorithm_config=MappoConfig.get_from_yaml(),
@@ -63,3 +73,28 @@ def test_mappo_trains_a_few_iterations_and_acts_among_allowed_moves(tmp_path: Pa
     masks = rollout["robot", "action_mask"]
     forbidden = (~masks.gather(-1, actions.unsqueeze(-1)).squeeze(-1)).sum()
     assert int(forbidden) == 0  # every move chosen is one its own observation allows
+
+
+def test_mappo_centralises_its_critic_on_the_global_state(tmp_path: Path) -> None:
+    from benchmarl.algorithms import MappoConfig
+    from benchmarl.experiment import Experiment
+    from benchmarl.models.mlp import MlpConfig
+
+    import cellular_ants_env as ca
+
+    torch.set_num_threads(1)
+    task = CellularAntsTask.PAPER_RECT.get_task({"state_format": "global"})
+    assert task.has_state()
+    experiment = Experiment(
+        task=task,
+        algorithm_config=MappoConfig.get_from_yaml(),
+        model_config=MlpConfig.get_from_yaml(),
+        critic_model_config=MlpConfig.get_from_yaml(),
+        seed=0,
+        config=small_run(tmp_path),
+    )
+    experiment.run()
+    assert experiment.n_iters_performed == 2
+    assert experiment.losses["robot"].critic_network.in_keys == ["state"]  # one critic, on the state
+    size = ca.parallel_env("paper_rect", state_format="global").state_space.shape
+    assert experiment.test_env.observation_spec["state"].shape == size

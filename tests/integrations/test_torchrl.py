@@ -50,3 +50,32 @@ def test_a_torchrl_rollout_driven_by_the_ca_rules_runs_to_the_episodes_end(backe
     assert np.isfinite(rewards).all() and rewards.sum() > 0
     masks = rollout["robot", "action_mask"].numpy()
     assert masks[:, :, 0].all()  # stay is always allowed
+
+
+def test_the_global_state_reaches_torchrl_as_the_state_key() -> None:
+    """``return_state=True`` over ``state_format="global"``: the wrapper's ``state`` is the env's
+    global state vector at every step, with the bounds of its ``state_space``."""
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("torchrl")
+    from torchrl.envs import PettingZooWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    base = cellular_ants_env.parallel_env("paper_dynamic", state_format="global")
+    env = PettingZooWrapper(env=base, return_state=True)
+    check_env_specs(env)
+    assert env.observation_spec["state"].shape == base.state_space.shape
+    rules = CARulePolicy(base, seed=0)
+    seen: list[np.ndarray] = []
+
+    def act(td: Any) -> Any:
+        seen.append(base.state())
+        observations = td["robot", "observation"].numpy()
+        td["robot", "action"] = torch.as_tensor(rules.act_batch(observations), dtype=torch.int64)
+        return td
+
+    env.set_seed(0)
+    rollout = env.rollout(max_steps=30, policy=act)
+    states = rollout["state"].numpy()
+    assert states.shape == (30, *base.state_space.shape) and states.dtype == np.float32
+    np.testing.assert_array_equal(states, np.stack(seen))
+    assert states[-1, 0] == 29  # the step count
