@@ -20,7 +20,7 @@ from cellular_ants_env.registration import ENV_IDS, register_envs
 from cellular_ants_env.scenarios import FAMILIES, PRESETS, get_scenario, scenario_names
 from cellular_ants_env.types import ACTION_NAMES, MOVES
 
-__version__ = "0.13.0"
+__version__ = "0.14.0"
 
 __all__ = [
     "ACTION_NAMES",
