@@ -31,33 +31,11 @@ CRITICS = {"state": {"state_format": "global"}, "observations": {}}
 
 def run(task_name: str, options: dict[str, Any], iterations: int, frames: int, envs: int) -> dict[str, Any]:
     """Train MAPPO ``iterations`` x ``frames`` frames on ``task_name`` with env ``options``; the timing."""
-    from benchmarl.algorithms import MappoConfig
-    from benchmarl.experiment import Experiment, ExperimentConfig
-    from benchmarl.models.mlp import MlpConfig
+    from cellular_ants_env.integrations.benchmarl import CellularAntsTask, mappo, short_run
 
-    from cellular_ants_env.integrations.benchmarl import CellularAntsTask
-
-    config = ExperimentConfig.get_from_yaml()
-    config.max_n_iters = iterations
-    config.max_n_frames = None
-    config.on_policy_collected_frames_per_batch = frames
-    config.on_policy_n_envs_per_worker = envs
-    config.evaluation = False
-    config.render = False
-    config.loggers = []
-    config.create_json = False
-    config.checkpoint_interval = 0
     with tempfile.TemporaryDirectory() as folder:
-        config.save_folder = folder
         task = getattr(CellularAntsTask, task_name.upper()).get_task(dict(options))
-        experiment = Experiment(
-            task=task,
-            algorithm_config=MappoConfig.get_from_yaml(),
-            model_config=MlpConfig.get_from_yaml(),
-            critic_model_config=MlpConfig.get_from_yaml(),
-            seed=0,
-            config=config,
-        )
+        experiment = mappo(task, short_run(folder, iterations, frames, envs))
         start = time.perf_counter()
         experiment.run()
         seconds = time.perf_counter() - start

@@ -3,14 +3,11 @@
 BenchMARL 1.5 runs on torchrl 0.11, which cannot share a virtualenv with the torchrl 0.15 of the
 ``integrations`` extra: install it in its own (the README's "BenchMARL" recipe), then
 
-    from benchmarl.algorithms import MappoConfig
-    from benchmarl.experiment import Experiment, ExperimentConfig
-    from benchmarl.models.mlp import MlpConfig
-    from cellular_ants_env.integrations.benchmarl import CellularAntsTask
+    from benchmarl.experiment import ExperimentConfig
+    from cellular_ants_env.integrations.benchmarl import CellularAntsTask, mappo
 
     task = CellularAntsTask.TRAPS.get_task()          # or .get_task({"scenario": "traps", ...})
-    Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(), model_config=MlpConfig.get_from_yaml(),
-               critic_model_config=MlpConfig.get_from_yaml(), seed=0, config=ExperimentConfig.get_from_yaml()).run()
+    mappo(task, ExperimentConfig.get_from_yaml(), seed=0).run()   # MAPPO, BenchMARL's default configs
 
 A task is one scenario (a preset, or a family: a new training map at every reset) wrapped by
 torchrl's ``PettingZooWrapper`` around the ParallelEnv: one group, ``robot``, whose observations
@@ -28,8 +25,11 @@ import copy
 from collections.abc import Callable
 from typing import Any
 
+from benchmarl.algorithms import MappoConfig
 from benchmarl.environments.common import Task
 from benchmarl.environments.pettingzoo.common import PettingZooClass
+from benchmarl.experiment import Experiment, ExperimentConfig
+from benchmarl.models.mlp import MlpConfig
 from torchrl.envs import EnvBase, PettingZooWrapper
 
 import cellular_ants_env
@@ -111,6 +111,37 @@ class _Tasks(Task):
         if path is not None:
             raise ValueError(f"cellular-ants tasks read no YAML file (got path={path!r}); pass get_task(config)")
         return self.get_task()
+
+
+def short_run(save_folder: str, iterations: int, frames_per_batch: int, envs_per_worker: int) -> ExperimentConfig:
+    """BenchMARL's default experiment config cut to ``iterations`` on-policy iterations of
+    ``frames_per_batch`` frames from ``envs_per_worker`` envs, with no evaluation, rendering,
+    logger, JSON or checkpoint (for tests and timings; ``save_folder`` must exist)."""
+    config = ExperimentConfig.get_from_yaml()
+    config.max_n_iters = iterations
+    config.max_n_frames = None
+    config.on_policy_collected_frames_per_batch = frames_per_batch
+    config.on_policy_n_envs_per_worker = envs_per_worker
+    config.evaluation = False
+    config.render = False
+    config.loggers = []
+    config.create_json = False
+    config.checkpoint_interval = 0
+    config.save_folder = save_folder
+    return config
+
+
+def mappo(task: CellularAntsTaskClass, config: ExperimentConfig, seed: int = 0) -> Experiment:
+    """BenchMARL's MAPPO with its default algorithm config and MLP actor and critic on ``task``
+    (the experiment, not yet run)."""
+    return Experiment(
+        task=task,
+        algorithm_config=MappoConfig.get_from_yaml(),
+        model_config=MlpConfig.get_from_yaml(),
+        critic_model_config=MlpConfig.get_from_yaml(),
+        seed=seed,
+        config=config,
+    )
 
 
 #: One member per preset and trainable family (``CellularAntsTask.PAPER_RECT``, ``.TRAPS``, ...).

@@ -12,7 +12,7 @@ pytest.importorskip("benchmarl")
 
 import torch
 
-from cellular_ants_env.integrations.benchmarl import TASK_SCENARIOS, CellularAntsTask
+from cellular_ants_env.integrations.benchmarl import TASK_SCENARIOS, CellularAntsTask, mappo, short_run
 
 
 def test_every_preset_and_trainable_family_is_a_task() -> None:
@@ -26,42 +26,18 @@ def test_every_preset_and_trainable_family_is_a_task() -> None:
 
 
 def small_run(tmp_path: Path) -> Any:
-    """BenchMARL's experiment config for a run of two small iterations."""
-    from benchmarl.experiment import ExperimentConfig
-
-    config = ExperimentConfig.get_from_yaml()
-    config.max_n_iters = 2
-    config.max_n_frames = None
-    config.on_policy_collected_frames_per_batch = 200
-    config.on_policy_n_envs_per_worker = 2
+    """Two iterations of 200 frames from 2 envs, 2 minibatch passes of 100."""
+    config = short_run(str(tmp_path), iterations=2, frames_per_batch=200, envs_per_worker=2)
     config.on_policy_n_minibatch_iters = 2
     config.on_policy_minibatch_size = 100
-    config.evaluation = False
-    config.render = False
-    config.loggers = []
-    config.create_json = False
-    config.checkpoint_interval = 0
-    config.save_folder = str(tmp_path)
     return config
 
 
 def test_mappo_trains_a_few_iterations_and_acts_among_allowed_moves(tmp_path: Path) -> None:
-    from benchmarl.algorithms import MappoConfig
-    from benchmarl.experiment import Experiment
-    from benchmarl.models.mlp import MlpConfig
-
     torch.set_num_threads(1)
-    config = small_run(tmp_path)
     task = CellularAntsTask.PAPER_RECT.get_task()
     assert not task.has_state()
-    experiment = Experiment(
-        task=task,
-        algorithm_config=MappoConfig.get_from_yaml(),
-        model_config=MlpConfig.get_from_yaml(),
-        critic_model_config=MlpConfig.get_from_yaml(),
-        seed=0,
-        config=config,
-    )
+    experiment = mappo(task, small_run(tmp_path))
     experiment.run()
     assert experiment.n_iters_performed == 2
     assert experiment.total_frames == 400
@@ -76,23 +52,12 @@ def test_mappo_trains_a_few_iterations_and_acts_among_allowed_moves(tmp_path: Pa
 
 
 def test_mappo_centralises_its_critic_on_the_global_state(tmp_path: Path) -> None:
-    from benchmarl.algorithms import MappoConfig
-    from benchmarl.experiment import Experiment
-    from benchmarl.models.mlp import MlpConfig
-
     import cellular_ants_env as ca
 
     torch.set_num_threads(1)
     task = CellularAntsTask.PAPER_RECT.get_task({"state_format": "global"})
     assert task.has_state()
-    experiment = Experiment(
-        task=task,
-        algorithm_config=MappoConfig.get_from_yaml(),
-        model_config=MlpConfig.get_from_yaml(),
-        critic_model_config=MlpConfig.get_from_yaml(),
-        seed=0,
-        config=small_run(tmp_path),
-    )
+    experiment = mappo(task, small_run(tmp_path))
     experiment.run()
     assert experiment.n_iters_performed == 2
     assert experiment.losses["robot"].critic_network.in_keys == ["state"]  # one critic, on the state
