@@ -2,7 +2,8 @@
 
 Every route steps ``paper_rect`` (10 robots) with random actions, through the library's API as
 its documentation uses it: our ``ParallelEnv`` directly, our SB3 ``CellularAntsVecEnv``,
-SuperSuit's vector env (into SB3's ``VecEnv``), TorchRL's ``PettingZooWrapper`` rollout,
+SuperSuit's vector env (into SB3's ``VecEnv``), TorchRL's ``PettingZooWrapper`` rollout, our
+batched TorchRL env's rollout (``integrations.torchrl_env``),
 Tianshou's ``Collector`` over our AEC form, and RLlib's env runner sampling through
 ``ParallelPettingZooEnv``. Torch runs on one thread (as the README's snippets set it). An
 env-step moves every robot once; an agent-step is one robot's move. Needs the ``integrations``
@@ -75,6 +76,18 @@ def torchrl_rate(steps: int) -> float:
     return int(rollout.batch_size[0]) / (time.perf_counter() - start)
 
 
+def torchrl_batched_rate(steps: int) -> float:
+    from cellular_ants_env.integrations.torchrl_env import CellularAntsTorchEnv
+
+    envs = 16
+    env = CellularAntsTorchEnv(SCENARIO, n_envs=envs, seed=0)
+    env.rollout(5, break_when_any_done=False)  # warm-up
+    rounds = max(1, steps // envs)
+    start = time.perf_counter()
+    env.rollout(max_steps=rounds, break_when_any_done=False)  # random actions, ended envs reset alone
+    return rounds * envs / (time.perf_counter() - start)
+
+
 def tianshou_rate(steps: int) -> float:
     from tianshou.algorithm.multiagent.marl import MultiAgentOffPolicyAlgorithm
     from tianshou.algorithm.random import MARLRandomDiscreteMaskedOffPolicyAlgorithm
@@ -128,6 +141,7 @@ ROUTES: tuple[tuple[str, str | None, Callable[[int], float]], ...] = (
     ("our CellularAntsVecEnv (16 envs)", "stable_baselines3", vec_env_rate),
     ("SuperSuit -> SB3 VecEnv (2 envs)", "supersuit", supersuit_rate),
     ("TorchRL PettingZooWrapper rollout", "torchrl", torchrl_rate),
+    ("our CellularAntsTorchEnv rollout (16 envs)", "torchrl", torchrl_batched_rate),
     ("Tianshou Collector (AEC form)", "tianshou", tianshou_rate),
     ("RLlib env runner sampling", "ray", rllib_rate),
 )

@@ -79,7 +79,7 @@ class Backend(Protocol):
         metric_names: the keys of :meth:`episode_metrics`.
         info_keys: the keys :meth:`extra_infos` adds to every agent's info.
         layout: the observation layout.
-        state_layout: the layout of :meth:`global_state`.
+        state_layout: the layout of :meth:`global_states`.
         max_cycles: ``(B,)`` steps before each environment's episode is truncated.
     """
 
@@ -121,9 +121,9 @@ class Backend(Protocol):
         """``(H, W)`` grid of environment ``b`` in the paper's cell codes."""
         ...
 
-    def global_state(self, b: int = 0) -> npt.NDArray[np.float32]:
-        """Environment ``b`` as the ``(S,)`` float32 vector of ``state_layout``: everything its
-        robots' observations are made of on the grid."""
+    def global_states(self) -> npt.NDArray[np.float32]:
+        """``(B, S)``: every environment as the float32 vector of ``state_layout``, everything
+        its robots' observations are made of on the grid."""
         ...
 
     def shape(self) -> dict[str, int]:

@@ -87,8 +87,8 @@ class CABackend:
     def state(self, b: int = 0) -> npt.NDArray[np.int16]:
         return self.world.paper_state(b)
 
-    def global_state(self, b: int = 0) -> npt.NDArray[np.float32]:
-        return self.world.global_state(self.state_layout, b)
+    def global_states(self) -> npt.NDArray[np.float32]:
+        return self.world.global_states(self.state_layout)
 
     def shape(self) -> dict[str, int]:
         return self.world.shape()

@@ -603,27 +603,28 @@ class World:
         grid = np.where(occupant > 0, occupant, grid)  # robot i is code i + 1
         return grid.astype(np.int16)
 
-    def global_state(self, layout: StateLayout, b: int = 0) -> npt.NDArray[np.float32]:
-        """Environment ``b`` as the global state vector of ``layout`` (see
+    def global_states(self, layout: StateLayout) -> npt.NDArray[np.float32]:
+        """``(B, S)``: every environment as the global state vector of ``layout`` (see
         :class:`~cellular_ants_env.layout.StateLayout`): the step count, the obstacle, robot,
         nest and pheromone planes, and a row per robot."""
-        out = np.empty(layout.size, dtype=np.float32)
-        out[0] = self.t[b]
-        planes = out[layout.planes_start : layout.robots_start].reshape(len(STATE_PLANES), self.height, self.width)
-        planes[0] = self.cells(WALL | MOVER)[b]
-        planes[1] = self.cells(ROBOT)[b]
-        planes[2] = self.cells(NEST)[b]
-        planes[3] = self.pheromone()[b]
-        rows = out[layout.robots_start :].reshape(self.n_robots, layout.robot_size)
-        status = self.status[b]
-        rows[:, 0:2] = self.robot_rc[b]
-        rows[:, 2:4] = self.nest_rc[b]
-        rows[:, 4:6] = self.start_rc[b]
-        rows[:, 6:8] = MOVES[self.heading[b]]
-        rows[:, 8] = status == WAITING
-        rows[:, 9] = status == ARRIVED
-        rows[:, 10] = self.slot[b] - (self.group_size - 1) / 2.0
-        rows[:, 11:13] = self.neighbour[b]
+        out = np.empty((self.batch, layout.size), dtype=np.float32)
+        out[:, 0] = self.t
+        planes = out[:, layout.planes_start : layout.robots_start].reshape(
+            self.batch, len(STATE_PLANES), self.height, self.width
+        )
+        planes[:, 0] = self.cells(WALL | MOVER)
+        planes[:, 1] = self.cells(ROBOT)
+        planes[:, 2] = self.cells(NEST)
+        planes[:, 3] = self.pheromone()
+        rows = out[:, layout.robots_start :].reshape(self.batch, self.n_robots, layout.robot_size)
+        rows[..., 0:2] = self.robot_rc
+        rows[..., 2:4] = self.nest_rc
+        rows[..., 4:6] = self.start_rc
+        rows[..., 6:8] = MOVES[self.heading]
+        rows[..., 8] = self.status == WAITING
+        rows[..., 9] = self.status == ARRIVED
+        rows[..., 10] = self.slot - (self.group_size - 1) / 2.0
+        rows[..., 11:13] = self.neighbour
         return out
 
     def flags(self, bits: int, cells: IntArr | None = None) -> BoolArr:

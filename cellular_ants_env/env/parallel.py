@@ -412,7 +412,7 @@ class CellularAntsEnv(ParallelEnv):
         if not self._reset_done:
             raise RuntimeError("state() called before reset(); call env.reset() first")
         if self.config.state_format == "global":
-            return self.simulation.global_state(0)
+            return self.simulation.global_states()[0]
         return self.simulation.state(0)
 
     def episode_metrics(self) -> dict[str, Any]:

@@ -79,3 +79,85 @@ def test_the_global_state_reaches_torchrl_as_the_state_key() -> None:
     assert states.shape == (30, *base.state_space.shape) and states.dtype == np.float32
     np.testing.assert_array_equal(states, np.stack(seen))
     assert states[-1, 0] == 29  # the step count
+
+
+def test_the_batched_torchrl_env_passes_its_spec_check_and_names_bad_options() -> None:
+    pytest.importorskip("torchrl")
+    from torchrl.envs.utils import check_env_specs
+
+    from cellular_ants_env.integrations.torchrl_env import CellularAntsTorchEnv
+
+    env = CellularAntsTorchEnv("mazes", n_envs=3, seed=0)
+    check_env_specs(env)
+    td = env.reset()
+    assert td["robot", "observation"].shape == (3, 10, env.layout.size)
+    assert td["robot", "action_mask"].dtype == torch_bool() and td["state"].shape == (3, env.state_layout.size)
+    with pytest.raises(ValueError, match="on_arrival.*'stay'"):
+        CellularAntsTorchEnv("paper_rect", n_envs=2, on_arrival="leave")
+    with pytest.raises(ValueError, match="backend.*'grid'"):
+        CellularAntsTorchEnv("webots_rect", n_envs=2, backend="physics")
+    with pytest.raises(ValueError, match="n_envs"):
+        CellularAntsTorchEnv("paper_rect", n_envs=0)
+
+
+def torch_bool() -> Any:
+    import torch
+
+    return torch.bool
+
+
+def play_alone(scenario: Any) -> tuple[dict[str, Any], np.ndarray]:
+    """The ParallelEnv's episode of ``scenario`` under the CA rules: its metrics and returns."""
+    base = cellular_ants_env.parallel_env(scenario)
+    obs, _ = base.reset(seed=0)
+    rules = CARulePolicy(base, seed=0)
+    returns = np.zeros(base.max_num_agents)
+    while base.agents:
+        obs, rewards, *_ = base.step(rules.act(obs))
+        returns += [rewards[a] for a in base.possible_agents]
+    return base.episode_metrics(), returns
+
+
+def test_the_batched_torchrl_env_plays_the_parallel_envs_episodes() -> None:
+    """Three environments of a family, each driven by its own CA-rule policy: each episode is
+    exactly the ParallelEnv's on the same map (metrics and every robot's return), and an
+    environment that ends is reset alone (a new map) while the others go on."""
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("torchrl")
+    from cellular_ants_env.integrations.torchrl_env import CellularAntsTorchEnv
+
+    env = CellularAntsTorchEnv("mixed", n_envs=3, seed=0)
+    base = cellular_ants_env.parallel_env(env.scenarios[0])
+    policies = [CARulePolicy(base, seed=0) for _ in range(3)]
+    td = env.reset()
+    returns = np.zeros((3, env.n_robots))
+    episodes: list[tuple[Any, dict[str, Any], np.ndarray, int]] = []
+    for step in range(400):
+        observations = td["robot", "observation"].numpy()
+        actions = np.stack([p.act_batch(observations[b]) for b, p in enumerate(policies)])
+        td["robot", "action"] = torch.as_tensor(actions)
+        td = env.step(td)
+        returns += td["next", "robot", "reward"].numpy()[..., 0]
+        done = td["next", "done"].numpy()[:, 0]
+        for b in np.flatnonzero(done):
+            episodes.append((env.scenarios[b], env.episode_metrics(int(b)), returns[b].copy(), step))
+            assert td["next", "terminated"][b, 0] == episodes[-1][1]["success"]
+            returns[b] = 0.0
+            policies[b].reset()
+        td = step_and_reset(env, td)
+    ends = sorted({e[3] for e in episodes})
+    assert len(episodes) >= 4 and len(ends) >= 3  # episodes ended at different steps
+    for scenario, metrics, got, _ in episodes:
+        expected, expected_returns = play_alone(scenario)
+        assert metrics == expected
+        np.testing.assert_allclose(got, expected_returns, rtol=1e-6, atol=1e-5)
+
+
+def step_and_reset(env: Any, td: Any) -> Any:
+    """The next step's tensordict, the environments that ended reset (TorchRL's own way)."""
+    from torchrl.envs.utils import step_mdp
+
+    nxt = step_mdp(td)
+    if nxt["done"].any():
+        nxt = env.reset(nxt.set("_reset", nxt["done"].clone()))
+    return nxt
