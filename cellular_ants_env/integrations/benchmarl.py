@@ -9,10 +9,12 @@ BenchMARL 1.5 runs on torchrl 0.11, which cannot share a virtualenv with the tor
     task = CellularAntsTask.TRAPS.get_task()          # or .get_task({"scenario": "traps", ...})
     mappo(task, ExperimentConfig.get_from_yaml(), seed=0).run()   # MAPPO, BenchMARL's default configs
 
-A task is one scenario (a preset, or a family: a new training map at every reset) wrapped by
-torchrl's ``PettingZooWrapper`` around the ParallelEnv: one group, ``robot``, whose observations
-are the env's vectors and whose action masks come from the infos (``action_mask``), so
-BenchMARL's algorithms choose among the allowed moves. The task's config is the scenario and any
+A task is one scenario (a preset, or a family: a new training map at every reset of an
+environment) as the batched TorchRL env
+:class:`~cellular_ants_env.integrations.torchrl_env.CellularAntsTorchEnv` (BenchMARL's
+``n_envs_per_worker`` environments stepped as one, as its VMAS tasks are): one group, ``robot``,
+whose observations are the env's vectors and whose action masks are the env's, so BenchMARL's
+algorithms choose among the allowed moves. The task's config is the scenario and any
 ``parallel_env`` option (``{"scenario": "mazes", "slot_swaps": True}``); ``max_steps`` is the
 longest episode of the scenario (``Scenario.max_steps``; a family's limit is its largest). With
 ``{"state_format": "global"}`` the task has a state, the env's global state vector (every
@@ -26,13 +28,13 @@ from collections.abc import Callable
 from typing import Any
 
 from benchmarl.algorithms import MappoConfig
-from benchmarl.environments.common import Task
-from benchmarl.environments.pettingzoo.common import PettingZooClass
+from benchmarl.environments.common import Task, TaskClass
 from benchmarl.experiment import Experiment, ExperimentConfig
 from benchmarl.models.mlp import MlpConfig
-from torchrl.envs import EnvBase, PettingZooWrapper
+from torchrl.data import Composite
+from torchrl.envs import EnvBase
 
-import cellular_ants_env
+from cellular_ants_env.integrations.torchrl_env import CellularAntsTorchEnv
 from cellular_ants_env.scenarios import FAMILIES, PRESETS, get_scenario
 
 #: The tasks: every preset and every family with training maps, by upper-case name.
@@ -50,10 +52,10 @@ def _max_steps(scenario: str) -> int:
     return int(get_scenario(scenario).max_steps)
 
 
-class CellularAntsTaskClass(PettingZooClass):
-    """A BenchMARL task class over ``cellular_ants_env.parallel_env`` (see the module docstring).
-    The specs (observation, action mask, info, action, group map) are BenchMARL's own PettingZoo
-    ones; only how the env is made, its actions and its episode limit are ours."""
+class CellularAntsTaskClass(TaskClass):
+    """A BenchMARL task class over :class:`~cellular_ants_env.integrations.torchrl_env.CellularAntsTorchEnv`
+    (see the module docstring): its specs are the batched env's, without the batch dimension (as
+    BenchMARL's vectorised VMAS tasks give theirs)."""
 
     def _scenario(self) -> tuple[str, dict[str, Any]]:
         config = copy.deepcopy(self.config)
@@ -64,12 +66,11 @@ class CellularAntsTaskClass(PettingZooClass):
         self, num_envs: int, continuous_actions: bool, seed: int | None, device: Any
     ) -> Callable[[], EnvBase]:
         scenario, options = self._scenario()
-
         state = self.has_state()
+        options.pop("state_format", None)  # the batched env's state is the global one, or none
 
         def make() -> EnvBase:
-            env = cellular_ants_env.parallel_env(scenario, **options)
-            return PettingZooWrapper(env=env, categorical_actions=True, device=device, seed=seed, return_state=state)
+            return CellularAntsTorchEnv(scenario, n_envs=num_envs, seed=seed, device=device, state=state, **options)
 
         return make
 
@@ -86,6 +87,29 @@ class CellularAntsTaskClass(PettingZooClass):
 
     def has_render(self, env: EnvBase) -> bool:
         return False
+
+    def group_map(self, env: EnvBase) -> dict[str, list[str]]:
+        return dict(env.group_map)
+
+    def _unbatched(self, env: EnvBase, key: str) -> Composite:
+        spec = env.full_observation_spec_unbatched
+        return Composite({"robot": Composite({key: spec["robot", key].clone()}, shape=spec["robot"].shape)})
+
+    def observation_spec(self, env: EnvBase) -> Composite:
+        return self._unbatched(env, "observation")
+
+    def action_mask_spec(self, env: EnvBase) -> Composite:
+        return self._unbatched(env, "action_mask")
+
+    def info_spec(self, env: EnvBase) -> None:
+        return None
+
+    def state_spec(self, env: EnvBase) -> Composite | None:
+        spec = env.full_observation_spec_unbatched
+        return Composite({"state": spec["state"].clone()}) if "state" in spec.keys() else None
+
+    def action_spec(self, env: EnvBase) -> Composite:
+        return env.full_action_spec_unbatched
 
     def max_steps(self, env: EnvBase) -> int:
         return _max_steps(self._scenario()[0])

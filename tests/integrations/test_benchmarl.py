@@ -62,4 +62,4 @@ def test_mappo_centralises_its_critic_on_the_global_state(tmp_path: Path) -> Non
     assert experiment.n_iters_performed == 2
     assert experiment.losses["robot"].critic_network.in_keys == ["state"]  # one critic, on the state
     size = ca.parallel_env("paper_rect", state_format="global").state_space.shape
-    assert experiment.test_env.observation_spec["state"].shape == size
+    assert experiment.test_env.observation_spec["state"].shape[-1:] == size  # (envs, S)
