@@ -19,7 +19,17 @@ from cellular_ants_env.files import write_text
 
 #: The columns, in this order, when their rows are in the table (the floors random and greedy
 #: are in the full table only).
-POLICIES = ("ca_rules", "ca_rules_paper", "imitation", "imitation_gru", "maskable_ppo", "ppo", "pibt", "planner")
+POLICIES = (
+    "ca_rules",
+    "ca_rules_paper",
+    "imitation",
+    "imitation_gru",
+    "maskable_ppo",
+    "mappo",
+    "ppo",
+    "pibt",
+    "planner",
+)
 
 
 def summary(rows: list[dict[str, str]]) -> str:

@@ -112,6 +112,7 @@ ROW_NAMES = {
     "maskable_ppo": "MaskablePPO",
     "imitation": "Imitation of pibt (MLP)",
     "imitation_gru": "Imitation of pibt (GRU)",
+    "mappo": "MAPPO (critic on the global state)",
     "ablation_formation015_seed0": "MaskablePPO, formation 0.15 (seed 0)",
 }
 SUITE_NAMES = {

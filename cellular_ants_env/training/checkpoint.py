@@ -188,11 +188,12 @@ def _masked_in(sidecar: dict[str, Any] | None, meta: Path) -> bool:
 
 #: What ``baselines/train_ppo.py --algo`` trains.
 ALGORITHMS = ("ppo", "maskable_ppo")
-#: What ``"algorithm"`` beside a checkpoint may say: those, and ``imitation``
-#: (``baselines/train_imitation.py``: an MLP actor trained on an expert's moves).
-RECORDED_ALGORITHMS = (*ALGORITHMS, "imitation")
+#: What ``"algorithm"`` beside a checkpoint may say: those, ``imitation``
+#: (``baselines/train_imitation.py``: an MLP actor trained on an expert's moves) and ``mappo``
+#: (``baselines/train_mappo.py``: the MLP actor of MAPPO, trained with a critic on the global state).
+RECORDED_ALGORITHMS = (*ALGORITHMS, "imitation", "mappo")
 #: The algorithms whose policies choose among the moves the robot's masks allow.
-MASKED_ALGORITHMS = ("maskable_ppo", "imitation")
+MASKED_ALGORITHMS = ("maskable_ppo", "imitation", "mappo")
 
 
 def read_policy(path: str | Path) -> PolicyNetwork | RecurrentNetwork:

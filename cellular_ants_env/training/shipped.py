@@ -12,12 +12,13 @@ from typing import Final
 CHECKPOINTS: Final = Path(__file__).resolve().parent / "checkpoints"
 #: The learned baselines: name -> training seeds shipped (``baselines/train_ppo.py --algo``;
 #: ``imitation``, ``imitation_gru``: ``baselines/train_imitation.py`` with an MLP or a GRU, the round
-#: chosen on validation maps).
+#: chosen on validation maps; ``mappo``: ``baselines/train_mappo.py``, the final actor).
 LEARNED: Final[dict[str, tuple[int, ...]]] = {
     "ppo": (0, 1, 2),
     "maskable_ppo": (0, 1, 2),
     "imitation": (0, 1, 2),
     "imitation_gru": (0, 1, 2),
+    "mappo": (0, 1, 2),
 }
 #: What separates a learned name from its seed in a member's name (``"ppo/seed1"``).
 SEED_SEPARATOR: Final = "/seed"

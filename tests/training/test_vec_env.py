@@ -178,7 +178,7 @@ def test_training_script_smoke_and_resume(tmp_path: Path, capsys: pytest.Capture
     assert all(np.isfinite(p.detach().numpy()).all() for p in loss_params)
 
 
-@pytest.mark.parametrize("name", ["ppo", "maskable_ppo", "imitation", "imitation_gru"])
+@pytest.mark.parametrize("name", ["ppo", "maskable_ppo", "imitation", "imitation_gru", "mappo"])
 def test_every_shipped_seed_loads_and_acts(name: str) -> None:
     from cellular_ants_env.evaluation.episode import policy_factory
     from cellular_ants_env.training.shipped import LEARNED, member_checkpoint, members
