@@ -1,6 +1,6 @@
 """Cellular ants as a batched TorchRL env: ``n_envs`` environments stepped as one, tensors only.
 
-TorchRL's ``PettingZooWrapper`` steps one ParallelEnv through its dicts (230 env-steps/s on
+TorchRL's ``PettingZooWrapper`` steps one ParallelEnv through its dicts (234 env-steps/s on
 ``paper_rect`` here, ``benchmarks/interop_throughput.py``). :class:`CellularAntsTorchEnv` talks
 to the batched simulation directly, as ``CellularAntsVecEnv`` does for SB3, and lays its
 tensordicts out as TorchRL's multi-agent envs do (VMAS's layout: one group):
