@@ -169,6 +169,19 @@ def backend_class(name: str) -> type[Backend]:
     return cls
 
 
+def batched_backend(name: Any, who: str, hint: str = "") -> str:
+    """``name`` checked as a registered backend that batches environments, for ``who`` (a vector
+    env); the error names the allowed ones (and ``hint``, what to do instead)."""
+    backend = check_choice("backend", name, BACKEND_NAMES)
+    if not backend_class(backend).batched:
+        batched = [n for n in BACKEND_NAMES if backend_class(n).batched]
+        raise ValueError(
+            f"backend: {who} batches environments, which backend {backend!r} cannot "
+            f"(allowed: {', '.join(map(repr, batched))}){hint}"
+        )
+    return backend
+
+
 def make_backend(scenarios: list[Scenario], config: EnvConfig) -> Backend:
     """Backend ``config.backend`` over ``scenarios`` (one per environment), with ``config.options``."""
     cls = backend_class(config.backend)

@@ -35,10 +35,10 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from cellular_ants_env.backends import BACKEND_NAMES, backend_class, make_backend
+from cellular_ants_env.backends import batched_backend, make_backend
 from cellular_ants_env.core.scenario import MAX_STEPS, Scenario
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
-from cellular_ants_env.errors import check_choice, check_flag, check_int
+from cellular_ants_env.errors import check_flag, check_int
 from cellular_ants_env.layout import MASK_ROWS, mask_bits
 from cellular_ants_env.types import N_ACTIONS
 
@@ -77,13 +77,7 @@ class CellularAntsTorchEnv(EnvBase):
         n_envs = check_int("n_envs", n_envs, minimum=1, maximum=MAX_ENVS)
         if seed is not None:
             check_int("seed", seed, minimum=0)
-        backend = check_choice("backend", overrides.pop("backend", "grid"), BACKEND_NAMES)
-        if not backend_class(backend).batched:
-            batched = [name for name in BACKEND_NAMES if backend_class(name).batched]
-            raise ValueError(
-                f"backend: CellularAntsTorchEnv batches environments, which backend {backend!r} cannot "
-                f"(allowed: {', '.join(map(repr, batched))})"
-            )
+        backend = batched_backend(overrides.pop("backend", "grid"), "CellularAntsTorchEnv")
         for name, allowed in (("observation_format", "box"), ("on_arrival", "stay"), ("state_format", "global")):
             if overrides.get(name, allowed) != allowed:
                 raise ValueError(

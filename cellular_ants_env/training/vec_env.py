@@ -26,10 +26,10 @@ import numpy.typing as npt
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from cellular_ants_env.backends import BACKEND_NAMES, backend_class, make_backend
+from cellular_ants_env.backends import batched_backend, make_backend
 from cellular_ants_env.core.scenario import Scenario
 from cellular_ants_env.env.setup import ScenarioSource, parse_options
-from cellular_ants_env.errors import check_choice, check_int
+from cellular_ants_env.errors import check_int
 from cellular_ants_env.layout import MASK_ROWS, mask_bits
 from cellular_ants_env.types import N_ACTIONS
 
@@ -83,14 +83,9 @@ class CellularAntsVecEnv(SlotVecEnv):
         self.n_envs = check_int("n_envs", n_envs, minimum=1, maximum=MAX_ENVS)
         if seed is not None:
             check_int("seed", seed, minimum=0)
-        backend = check_choice("backend", overrides.pop("backend", "grid"), BACKEND_NAMES)
-        if not backend_class(backend).batched:
-            batched = [name for name in BACKEND_NAMES if backend_class(name).batched]
-            raise ValueError(
-                f"backend: CellularAntsVecEnv batches environments, which backend {backend!r} cannot "
-                f"(allowed: {', '.join(map(repr, batched))}); "
-                f"evaluate on it with parallel_env(..., backend={backend!r})"
-            )
+        name = overrides.pop("backend", "grid")
+        hint = f"; evaluate on it with parallel_env(..., backend={name!r})"
+        backend = batched_backend(name, "CellularAntsVecEnv", hint)
         config, scenario_overrides = parse_options(backend, max_cycles, overrides)
         if config.observation_format != "box":
             raise ValueError(
