@@ -38,12 +38,11 @@ from torchrl.modules import MaskedCategorical, ProbabilisticActor
 from torchrl.objectives import ClipPPOLoss, ValueEstimators
 
 sys.path.insert(0, str(Path(__file__).parent))
-from train_ppo import eval_families, evaluate_maps, save_model
+from train_ppo import eval_families, evaluate_maps, observation_fields, save_model
 
 from cellular_ants_env.evaluation.episode import provenance
 from cellular_ants_env.files import write_text
 from cellular_ants_env.integrations.torchrl_env import CellularAntsTorchEnv
-from cellular_ants_env.layout import FIELD_SIZES
 
 
 class Actor(nn.Module):
@@ -80,23 +79,11 @@ class Critic(nn.Module):
 
 def sb3_model(config: dict[str, Any], fields: list[list[Any]], seed: int) -> Any:
     """A MaskablePPO model with the actor's architecture over ``fields`` (its actor is trained
-    here; the model is what is saved)."""
-    from sb3_contrib import MaskablePPO
-    from train_ppo import training_env
+    here; the model is what is saved): the imitation script's MLP learner."""
+    from train_imitation import MLPLearner
 
-    spec = {"scenario": "rects", "n_envs": 1, "fields": [n for n, _ in fields], "slot_swaps": True}
-    spaces_env, _ = training_env(spec, 0)
-    arch = config["mappo"]["net_arch"]
-    return MaskablePPO("MlpPolicy", spaces_env, seed=seed, device="cpu", policy_kwargs={"net_arch": arch})
-
-
-def chosen_fields(config: dict[str, Any]) -> list[list[Any]]:
-    sizes = dict(FIELD_SIZES)
-    names = config.get("fields") or [name for name, _ in FIELD_SIZES]
-    unknown = [n for n in names if n not in sizes]
-    if unknown:
-        raise ValueError(f"fields: unknown observation field(s) {unknown}; allowed: {', '.join(sizes)}")
-    return [[name, sizes[name]] for name in names]
+    spec = {"fields": [n for n, _ in fields], "net_arch": config["mappo"]["net_arch"]}
+    return MLPLearner([(n, k) for n, k in fields], spec, seed).model
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     config = json.loads(args.config.read_text())
     try:
         families = eval_families(config)
-        fields = chosen_fields(config)
+        fields = observation_fields(config)
     except ValueError as err:
         parser.error(f"{args.config}: {err}")
     if (args.out / "checkpoint.zip").exists():

@@ -106,13 +106,18 @@ def training_env(config: dict[str, Any], seed: int) -> tuple[MixtureVecEnv, list
         )
         for k, part in enumerate(parts)
     ]
+    fields = observation_fields(config)
+    return MixtureVecEnv(vecs, [(n, k) for n, k in fields]), fields
+
+
+def observation_fields(config: dict[str, Any]) -> list[list[Any]]:
+    """The ``[name, size]`` fields of ``config["fields"]`` (default: all), checked by name."""
     sizes = dict(FIELD_SIZES)
     names = config.get("fields") or [name for name, _ in FIELD_SIZES]
     unknown = [n for n in names if n not in sizes]
     if unknown:
         raise ValueError(f"fields: unknown observation field(s) {unknown}; allowed: {', '.join(sizes)}")
-    fields = [[name, sizes[name]] for name in names]
-    return MixtureVecEnv(vecs, [(n, k) for n, k in fields]), fields
+    return [[name, sizes[name]] for name in names]
 
 
 #: The longest validation period by default (agent-steps).

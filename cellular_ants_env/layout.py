@@ -229,6 +229,15 @@ class StateLayout:
     levels: int
     group_size: int
     n_robots: int
+    #: ``columns[name]``: the slice of robot field ``name`` within a robot's row
+    columns: dict[str, slice] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        columns, start = {}, 0
+        for name, size in STATE_ROBOT_FIELDS:
+            columns[name] = slice(start, start + size)
+            start += size
+        object.__setattr__(self, "columns", columns)
 
     @property
     def robot_size(self) -> int:
@@ -248,47 +257,41 @@ class StateLayout:
         """Length of the state vector."""
         return self.robots_start + self.n_robots * self.robot_size
 
+    def planes(self, states: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+        """The planes of ``states`` (``(..., S)``) as a view ``(..., len(STATE_PLANES), H, W)``."""
+        lead = states.shape[:-1]
+        return states[..., self.planes_start : self.robots_start].reshape(
+            *lead, len(STATE_PLANES), self.height, self.width
+        )
+
+    def rows(self, states: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+        """The robot rows of ``states`` (``(..., S)``) as a view ``(..., N, robot_size)``."""
+        return states[..., self.robots_start :].reshape(*states.shape[:-1], self.n_robots, self.robot_size)
+
     def plane(self, state: npt.NDArray[np.float32], name: str) -> npt.NDArray[np.float32]:
         """Plane ``name`` of ``state`` as ``(H, W)``."""
         if name not in STATE_PLANES:
             raise ValueError(f"unknown state plane {name!r}; planes: {', '.join(STATE_PLANES)}")
-        k, cells = STATE_PLANES.index(name), self.height * self.width
-        start = self.planes_start + k * cells
-        return state[start : start + cells].reshape(self.height, self.width)
+        return self.planes(state)[STATE_PLANES.index(name)]
 
     def robots(self, state: npt.NDArray[np.float32], name: str) -> npt.NDArray[np.float32]:
         """Field ``name`` of every robot's row of ``state``, ``(N, size)``."""
-        start = 0
-        for field_name, size in STATE_ROBOT_FIELDS:
-            if field_name == name:
-                rows = state[self.robots_start :].reshape(self.n_robots, self.robot_size)
-                return rows[:, start : start + size]
-            start += size
-        raise ValueError(f"unknown state robot field {name!r}; fields: {', '.join(n for n, _ in STATE_ROBOT_FIELDS)}")
+        if name not in self.columns:
+            raise ValueError(f"unknown state robot field {name!r}; fields: {', '.join(self.columns)}")
+        return self.rows(state)[:, self.columns[name]]
 
     def bounds(self, max_steps: int) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
         """``(low, high)`` vectors of the state ``Box`` (``max_steps``: the highest step count)."""
         low = np.zeros(self.size, dtype=np.float32)
         high = np.ones(self.size, dtype=np.float32)
         high[0] = max_steps
-        cells = self.height * self.width
-        pher = self.planes_start + STATE_PLANES.index("pheromone") * cells
-        high[pher : pher + cells] = self.levels
-        rows_low = np.zeros((self.n_robots, self.robot_size), dtype=np.float32)
-        rows_high = np.ones((self.n_robots, self.robot_size), dtype=np.float32)
-        start = 0
+        self.planes(high)[STATE_PLANES.index("pheromone")] = self.levels
+        rows_low, rows_high, col = self.rows(low), self.rows(high), self.columns
         half = (self.group_size - 1) / 2.0
-        for name, size in STATE_ROBOT_FIELDS:
-            cols = slice(start, start + size)
-            if name in ("cell", "nest", "start"):
-                rows_high[:, cols] = [self.height - 1, self.width - 1]
-            elif name == "heading":
-                rows_low[:, cols] = -1.0
-            elif name == "slot_offset":
-                rows_low[:, cols], rows_high[:, cols] = -half, half
-            elif name in ("left", "right"):
-                rows_low[:, cols], rows_high[:, cols] = -1.0, self.n_robots - 1
-            start += size
-        low[self.robots_start :] = rows_low.reshape(-1)
-        high[self.robots_start :] = rows_high.reshape(-1)
+        for name in ("cell", "nest", "start"):
+            rows_high[:, col[name]] = [self.height - 1, self.width - 1]
+        rows_low[:, col["heading"]] = -1.0
+        rows_low[:, col["slot_offset"]], rows_high[:, col["slot_offset"]] = -half, half
+        for name in ("left", "right"):
+            rows_low[:, col[name]], rows_high[:, col[name]] = -1.0, self.n_robots - 1
         return low, high

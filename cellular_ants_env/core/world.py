@@ -609,22 +609,24 @@ class World:
         nest and pheromone planes, and a row per robot."""
         out = np.empty((self.batch, layout.size), dtype=np.float32)
         out[:, 0] = self.t
-        planes = out[:, layout.planes_start : layout.robots_start].reshape(
-            self.batch, len(STATE_PLANES), self.height, self.width
-        )
-        planes[:, 0] = self.cells(WALL | MOVER)
-        planes[:, 1] = self.cells(ROBOT)
-        planes[:, 2] = self.cells(NEST)
-        planes[:, 3] = self.pheromone()
-        rows = out[:, layout.robots_start :].reshape(self.batch, self.n_robots, layout.robot_size)
-        rows[..., 0:2] = self.robot_rc
-        rows[..., 2:4] = self.nest_rc
-        rows[..., 4:6] = self.start_rc
-        rows[..., 6:8] = MOVES[self.heading]
-        rows[..., 8] = self.status == WAITING
-        rows[..., 9] = self.status == ARRIVED
-        rows[..., 10] = self.slot - (self.group_size - 1) / 2.0
-        rows[..., 11:13] = self.neighbour
+        planes = layout.planes(out)
+        for name, plane in (
+            ("obstacle", self.cells(WALL | MOVER)),
+            ("robot", self.cells(ROBOT)),
+            ("nest", self.cells(NEST)),
+            ("pheromone", self.pheromone()),
+        ):
+            planes[:, STATE_PLANES.index(name)] = plane
+        rows, col = layout.rows(out), layout.columns
+        rows[..., col["cell"]] = self.robot_rc
+        rows[..., col["nest"]] = self.nest_rc
+        rows[..., col["start"]] = self.start_rc
+        rows[..., col["heading"]] = MOVES[self.heading]
+        rows[..., col["waiting"]] = (self.status == WAITING)[..., None]
+        rows[..., col["arrived"]] = (self.status == ARRIVED)[..., None]
+        rows[..., col["slot_offset"]] = (self.slot - (self.group_size - 1) / 2.0)[..., None]
+        rows[..., col["left"]] = self.neighbour[..., 0:1]
+        rows[..., col["right"]] = self.neighbour[..., 1:2]
         return out
 
     def flags(self, bits: int, cells: IntArr | None = None) -> BoolArr:

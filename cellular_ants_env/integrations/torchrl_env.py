@@ -98,7 +98,6 @@ class CellularAntsTorchEnv(EnvBase):
         #: the one group, as TorchRL's multi-agent wrappers name theirs
         self.group_map = {"robot": [f"robot_{i}" for i in range(self.n_robots)]}
         self._make_specs()
-        self._masks = torch.ones((n_envs, self.n_robots, N_ACTIONS), dtype=torch.bool)
 
     def _make_specs(self) -> None:
         b, n = self.n_envs, self.n_robots
@@ -143,9 +142,9 @@ class CellularAntsTorchEnv(EnvBase):
         flat = obs.reshape(self.n_envs * self.n_robots, -1)
         if bits is None:
             bits = mask_bits(self.layout.action_masks(flat, self._corner_cutting))
-        self._masks = MASK_TABLE[torch.as_tensor(bits.reshape(self.n_envs, self.n_robots))]
+        masks = MASK_TABLE[torch.as_tensor(bits.reshape(self.n_envs, self.n_robots))]
         robots = TensorDict(
-            {"observation": torch.as_tensor(obs), "action_mask": self._masks},
+            {"observation": torch.as_tensor(obs), "action_mask": masks},
             batch_size=(self.n_envs, self.n_robots),
         )
         out = TensorDict({"robot": robots}, batch_size=(self.n_envs,))

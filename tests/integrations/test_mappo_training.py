@@ -85,7 +85,7 @@ def test_the_actor_and_the_saved_model_agree() -> None:
     import train_mappo
 
     config = small_config()
-    fields = train_mappo.chosen_fields(config)
+    fields = train_mappo.observation_fields(config)
     model = train_mappo.sb3_model(config, fields, seed=1)
     env = ca.parallel_env("rooms/3")
     columns = torch.as_tensor(env.layout.columns([(n, k) for n, k in fields]))
@@ -96,4 +96,4 @@ def test_the_actor_and_the_saved_model_agree() -> None:
     expected = model.policy.action_net(model.policy.mlp_extractor.forward_actor(features))
     assert torch.equal(actor(batch), expected)
     with pytest.raises(ValueError, match="unknown observation field"):
-        train_mappo.chosen_fields({"fields": ["obstacle", "goal"]})
+        train_mappo.observation_fields({"fields": ["obstacle", "goal"]})

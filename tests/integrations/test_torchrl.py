@@ -82,6 +82,7 @@ def test_the_global_state_reaches_torchrl_as_the_state_key() -> None:
 
 
 def test_the_batched_torchrl_env_passes_its_spec_check_and_names_bad_options() -> None:
+    torch = pytest.importorskip("torch")
     pytest.importorskip("torchrl")
     from torchrl.envs.utils import check_env_specs
 
@@ -91,19 +92,13 @@ def test_the_batched_torchrl_env_passes_its_spec_check_and_names_bad_options() -
     check_env_specs(env)
     td = env.reset()
     assert td["robot", "observation"].shape == (3, 10, env.layout.size)
-    assert td["robot", "action_mask"].dtype == torch_bool() and td["state"].shape == (3, env.state_layout.size)
+    assert td["robot", "action_mask"].dtype == torch.bool and td["state"].shape == (3, env.state_layout.size)
     with pytest.raises(ValueError, match="on_arrival.*'stay'"):
         CellularAntsTorchEnv("paper_rect", n_envs=2, on_arrival="leave")
     with pytest.raises(ValueError, match="backend.*'grid'"):
         CellularAntsTorchEnv("webots_rect", n_envs=2, backend="physics")
     with pytest.raises(ValueError, match="n_envs"):
         CellularAntsTorchEnv("paper_rect", n_envs=0)
-
-
-def torch_bool() -> Any:
-    import torch
-
-    return torch.bool
 
 
 def play_alone(scenario: Any) -> tuple[dict[str, Any], np.ndarray]:
