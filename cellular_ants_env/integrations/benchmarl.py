@@ -34,6 +34,8 @@ from benchmarl.models.mlp import MlpConfig
 from torchrl.data import Composite
 from torchrl.envs import EnvBase
 
+from cellular_ants_env.config import STATE_FORMATS
+from cellular_ants_env.errors import check_choice
 from cellular_ants_env.integrations.torchrl_env import CellularAntsTorchEnv
 from cellular_ants_env.scenarios import FAMILIES, PRESETS, get_scenario
 
@@ -58,8 +60,10 @@ class CellularAntsTaskClass(TaskClass):
     BenchMARL's vectorised VMAS tasks give theirs)."""
 
     def _scenario(self) -> tuple[str, dict[str, Any]]:
+        """The scenario and the env options of the config (``state_format`` checked, default ``"codes"``)."""
         config = copy.deepcopy(self.config)
         scenario = config.pop("scenario", TASK_SCENARIOS[self.name])
+        config["state_format"] = check_choice("state_format", config.get("state_format", "codes"), STATE_FORMATS)
         return scenario, config
 
     def get_env_fun(
@@ -67,7 +71,7 @@ class CellularAntsTaskClass(TaskClass):
     ) -> Callable[[], EnvBase]:
         scenario, options = self._scenario()
         state = self.has_state()
-        options.pop("state_format", None)  # the batched env's state is the global one, or none
+        del options["state_format"]  # the batched env's state is the global one, or none
 
         def make() -> EnvBase:
             return CellularAntsTorchEnv(scenario, n_envs=num_envs, seed=seed, device=device, state=state, **options)
@@ -83,7 +87,7 @@ class CellularAntsTaskClass(TaskClass):
     def has_state(self) -> bool:
         """With ``state_format="global"`` in the config the env's global state is the task's
         ``state`` (MAPPO's critic reads it); else the critic reads every robot's observation."""
-        return self._scenario()[1].get("state_format") == "global"
+        return self._scenario()[1]["state_format"] == "global"
 
     def has_render(self, env: EnvBase) -> bool:
         return False
@@ -129,7 +133,9 @@ class _Tasks(Task):
     def get_task(self, config: dict[str, Any] | None = None) -> CellularAntsTaskClass:
         """The task with ``config`` (default: its scenario with the env's default options); no
         YAML file is read (BenchMARL's own tasks read theirs from its package)."""
-        return CellularAntsTaskClass(name=self.name, config=dict(config or {}))
+        task = CellularAntsTaskClass(name=self.name, config=dict(config or {}))
+        task._scenario()  # a wrong state_format is named now, before BenchMARL builds anything
+        return task
 
     def get_from_yaml(self, path: str | None = None) -> CellularAntsTaskClass:
         if path is not None:

@@ -63,3 +63,9 @@ def test_mappo_centralises_its_critic_on_the_global_state(tmp_path: Path) -> Non
     assert experiment.losses["robot"].critic_network.in_keys == ["state"]  # one critic, on the state
     size = ca.parallel_env("paper_rect", state_format="global").state_space.shape
     assert experiment.test_env.observation_spec["state"].shape[-1:] == size  # (envs, S)
+
+
+def test_a_wrong_state_format_is_named_when_the_task_is_made() -> None:
+    with pytest.raises(ValueError, match=r"state_format must be one of 'codes', 'global'; got 'globl'"):
+        CellularAntsTask.PAPER_RECT.get_task({"state_format": "globl"})
+    assert not CellularAntsTask.PAPER_RECT.get_task({"state_format": "codes"}).has_state()
